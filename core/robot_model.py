@@ -1,0 +1,372 @@
+"""Arm kinematics and collision-shape data parsed once from a URDF, with batched numpy FK.
+
+yourdfpy only parses here: its own FK (`update_cfg`) costs ~0.4 ms per configuration, so the
+kinematic tree is flattened into arrays and evaluated for many configurations at once.
+"""
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Callable
+
+import numpy as np
+
+from .errors import URDFError
+
+FilenameHandler = Callable[[str], str]
+
+_FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class CollisionShape:
+    """One collision primitive of a link, in that link's frame.
+
+    Meshes are replaced by their convex hull (conservative, and FCL checks convex shapes
+    far faster than triangle soups).
+    """
+
+    link: int
+    """Index into `RobotModel.link_names`."""
+    kind: str
+    """'box' | 'cylinder' | 'sphere' | 'convex'."""
+    origin: np.ndarray
+    """(4, 4) pose of the shape in the link frame."""
+    size: tuple[float, ...] = ()
+    """box: (x, y, z) full extents [m]; cylinder: (radius, length) [m]; sphere: (radius,)."""
+    vertices: np.ndarray | None = None
+    """convex: (V, 3) hull vertices in the shape frame [m]."""
+    faces: np.ndarray | None = None
+    """convex: (F, 3) triangle indices of the hull."""
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """Kinematic tree of one arm as flat arrays, plus its collision shapes.
+
+    Links are stored in topological order (every parent before its children), link 0 is
+    the URDF root. The base pose in the world belongs to the scene, not to the model.
+    """
+
+    name: str
+    urdf_path: str
+    joint_names: tuple[str, ...]
+    """Actuated (non-mimic, non-fixed) joints, in URDF order: the configuration vector."""
+    lower: np.ndarray
+    """(n,) position lower limits [rad or m]."""
+    upper: np.ndarray
+    """(n,) position upper limits [rad or m]."""
+    velocity: np.ndarray
+    """(n,) velocity limits [rad/s or m/s] from the URDF."""
+    link_names: tuple[str, ...]
+    parent: np.ndarray
+    """(L,) parent link index, -1 for the root."""
+    joint_origin: np.ndarray
+    """(L, 4, 4) origin of the joint that connects each link to its parent."""
+    joint_axis: np.ndarray
+    """(L, 3) unit axis of that joint, in the child frame."""
+    joint_type: np.ndarray
+    """(L,) 0 fixed, 1 revolute/continuous, 2 prismatic."""
+    joint_source: np.ndarray
+    """(L,) index into the configuration driving the joint (-1 for fixed)."""
+    joint_multiplier: np.ndarray
+    """(L,) mimic multiplier (1 for ordinary joints)."""
+    joint_offset: np.ndarray
+    """(L,) mimic offset."""
+    shapes: tuple[CollisionShape, ...] = ()
+    disabled_pairs: frozenset[tuple[int, int]] = field(default_factory=frozenset)
+    """Link pairs (i < j) never checked for self-collision: adjacent links, links welded by
+    fixed joints, and pairs disabled by an SRDF."""
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike,
+        *,
+        filename_handler: FilenameHandler | None = None,
+        srdf_path: str | os.PathLike | None = None,
+        load_collision: bool = True,
+    ) -> "RobotModel":
+        """Parse a URDF (relative and `package://` mesh paths resolved by `filename_handler`,
+        yourdfpy's "magic" handler by default)."""
+        import yourdfpy
+
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise URDFError(f"URDF file not found: {path}")
+        if filename_handler is None:
+            filename_handler = partial(yourdfpy.filename_handler_magic, dir=os.path.dirname(os.path.abspath(path)))
+        try:
+            urdf = yourdfpy.URDF.load(
+                path, build_scene_graph=False, load_meshes=False, filename_handler=filename_handler
+            )
+        except Exception as exc:  # yourdfpy raises many types for bad XML
+            raise URDFError(f"cannot parse URDF {path}: {exc}") from exc
+        robot = urdf.robot
+        if not robot.links:
+            raise URDFError(f"URDF {path} has no links")
+
+        joints_by_child = {j.child: j for j in robot.joints}
+        link_set = {l.name for l in robot.links}
+        for j in robot.joints:
+            for end in (j.parent, j.child):
+                if end not in link_set:
+                    raise URDFError(f"URDF {path}: joint '{j.name}' refers to unknown link '{end}'")
+            if j.type not in ("fixed", "revolute", "continuous", "prismatic"):
+                raise URDFError(f"URDF {path}: joint '{j.name}' has unsupported type '{j.type}'")
+        roots = [l.name for l in robot.links if l.name not in joints_by_child]
+        if len(roots) != 1:
+            raise URDFError(f"URDF {path}: expected one root link, found {roots}")
+
+        children: dict[str, list[str]] = {}
+        for j in robot.joints:
+            children.setdefault(j.parent, []).append(j.child)
+        order: list[str] = []
+        stack = [roots[0]]
+        while stack:
+            name = stack.pop()
+            order.append(name)
+            stack.extend(reversed(children.get(name, [])))
+        if len(order) != len(robot.links):
+            raise URDFError(f"URDF {path}: links not connected to the root (or a cycle)")
+        index = {name: i for i, name in enumerate(order)}
+
+        actuated = [j for j in robot.joints if j.type != "fixed" and j.mimic is None]
+        joint_names = tuple(j.name for j in actuated)
+        qidx = {name: i for i, name in enumerate(joint_names)}
+        lower, upper, velocity = [], [], []
+        for j in actuated:
+            lim = j.limit
+            if j.type == "continuous":
+                lo, hi = -np.pi, np.pi
+            elif lim is None or lim.lower is None or lim.upper is None:
+                raise URDFError(f"URDF {path}: joint '{j.name}' has no position limits")
+            else:
+                lo, hi = float(lim.lower), float(lim.upper)
+            vel = None if lim is None else lim.velocity
+            if vel is None or not vel > 0:
+                raise URDFError(f"URDF {path}: joint '{j.name}' has no positive velocity limit")
+            lower.append(lo)
+            upper.append(hi)
+            velocity.append(float(vel))
+
+        L = len(order)
+        parent = np.full(L, -1, dtype=np.int64)
+        origin = np.tile(np.eye(4), (L, 1, 1))
+        axis = np.zeros((L, 3))
+        jtype = np.zeros(L, dtype=np.int64)
+        source = np.full(L, -1, dtype=np.int64)
+        mult = np.ones(L)
+        offset = np.zeros(L)
+        for name, i in index.items():
+            j = joints_by_child.get(name)
+            if j is None:
+                continue
+            parent[i] = index[j.parent]
+            if j.origin is not None:
+                origin[i] = np.asarray(j.origin, dtype=float)
+            if j.type == "fixed":
+                continue
+            a = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            axis[i] = a / np.linalg.norm(a)
+            jtype[i] = _PRISMATIC if j.type == "prismatic" else _REVOLUTE
+            if j.mimic is not None:
+                if j.mimic.joint not in qidx:
+                    raise URDFError(f"URDF {path}: joint '{j.name}' mimics unknown joint '{j.mimic.joint}'")
+                source[i] = qidx[j.mimic.joint]
+                mult[i] = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
+                offset[i] = 0.0 if j.mimic.offset is None else float(j.mimic.offset)
+            else:
+                source[i] = qidx[j.name]
+
+        shapes: list[CollisionShape] = []
+        if load_collision:
+            for link in robot.links:
+                for k, col in enumerate(link.collisions):
+                    shapes.append(_shape_from_urdf(path, link.name, k, index[link.name], col, filename_handler))
+
+        disabled = set()
+        for i in range(1, L):
+            disabled.add((int(parent[i]), i))
+        if srdf_path is not None:
+            disabled |= _srdf_disabled_pairs(os.fspath(srdf_path), index)
+        disabled = _close_over_fixed_joints(disabled, parent, jtype)
+
+        return cls(
+            name=robot.name,
+            urdf_path=os.path.abspath(path),
+            joint_names=joint_names,
+            lower=np.array(lower),
+            upper=np.array(upper),
+            velocity=np.array(velocity),
+            link_names=tuple(order),
+            parent=parent,
+            joint_origin=origin,
+            joint_axis=axis,
+            joint_type=jtype,
+            joint_source=source,
+            joint_multiplier=mult,
+            joint_offset=offset,
+            shapes=tuple(shapes),
+            disabled_pairs=frozenset(disabled),
+        )
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    def link_index(self, name: str) -> int:
+        try:
+            return self.link_names.index(name)
+        except ValueError:
+            raise URDFError(f"robot '{self.name}' has no link '{name}'; links: {', '.join(self.link_names)}") from None
+
+    def moving_links(self) -> np.ndarray:
+        """(L,) bool: links whose pose depends on some joint (the others never move)."""
+        moving = np.zeros(len(self.link_names), dtype=bool)
+        for i in range(1, len(self.link_names)):
+            moving[i] = moving[self.parent[i]] or self.joint_type[i] != _FIXED
+        return moving
+
+    def fk(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """Poses of every link for a batch of configurations.
+
+        Args:
+            q: (..., n) joint positions.
+            base: optional (4, 4) pose of the root link in the world.
+        Returns:
+            (..., L, 4, 4) link poses (world frame if `base` is given, else root frame).
+        """
+        q = np.asarray(q, dtype=float)
+        n = self.dof
+        if q.shape[-1] != n:
+            raise ValueError(f"robot '{self.name}' expects {n} joint values, got shape {q.shape}")
+        batch = q.shape[:-1]
+        qf = q.reshape(-1, n)
+        B = qf.shape[0]
+        L = len(self.link_names)
+        out = np.empty((B, L, 4, 4))
+        out[:, 0] = np.eye(4) if base is None else base
+        origin, axis = self.joint_origin, self.joint_axis
+        for i in range(1, L):
+            M = out[:, self.parent[i]] @ origin[i]
+            t = self.joint_type[i]
+            if t == _FIXED:
+                out[:, i] = M
+                continue
+            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
+            if t == _REVOLUTE:
+                out[:, i, :3, :3] = M[:, :3, :3] @ _axis_rotation(axis[i], v)
+                out[:, i, :3, 3] = M[:, :3, 3]
+                out[:, i, 3] = (0.0, 0.0, 0.0, 1.0)
+            else:
+                out[:, i] = M
+                out[:, i, :3, 3] += (M[:, :3, :3] @ axis[i]) * v[:, None]
+        return out.reshape(batch + (L, 4, 4))
+
+    def jacobian(self, link_poses: np.ndarray, link: int) -> np.ndarray:
+        """Geometric Jacobian of a link origin, from poses already computed by `fk`.
+
+        Args:
+            link_poses: (B, L, 4, 4) output of `fk`.
+            link: index of the end link.
+        Returns:
+            (B, 6, n): rows are linear velocity (3) then angular velocity (3), same frame as poses.
+        """
+        B = link_poses.shape[0]
+        J = np.zeros((B, 6, self.dof))
+        p_end = link_poses[:, link, :3, 3]
+        i = link
+        while i > 0:
+            t = self.joint_type[i]
+            if t != _FIXED:
+                w = link_poses[:, i, :3, :3] @ self.joint_axis[i]
+                col = self.joint_source[i]
+                m = self.joint_multiplier[i]
+                if t == _REVOLUTE:
+                    J[:, :3, col] += m * np.cross(w, p_end - link_poses[:, i, :3, 3])
+                    J[:, 3:, col] += m * w
+                else:
+                    J[:, :3, col] += m * w
+            i = self.parent[i]
+        return J
+
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        return np.clip(q, self.lower, self.upper)
+
+
+def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: (B,) angles about one unit axis -> (B, 3, 3)."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s = np.sin(angle)[:, None, None]
+    c = np.cos(angle)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def _shape_from_urdf(path, link_name, k, link_index, col, handler) -> CollisionShape:
+    where = f"URDF {path}: link '{link_name}' collision {k}"
+    origin = np.eye(4) if col.origin is None else np.asarray(col.origin, dtype=float)
+    g = col.geometry
+    if g.box is not None:
+        return CollisionShape(link_index, "box", origin, tuple(float(v) for v in g.box.size))
+    if g.cylinder is not None:
+        return CollisionShape(link_index, "cylinder", origin, (float(g.cylinder.radius), float(g.cylinder.length)))
+    if g.sphere is not None:
+        return CollisionShape(link_index, "sphere", origin, (float(g.sphere.radius),))
+    if g.mesh is not None:
+        import trimesh
+
+        fname = handler(g.mesh.filename)
+        if not os.path.isfile(fname):
+            raise URDFError(f"{where}: mesh '{g.mesh.filename}' not found (resolved to '{fname}')")
+        try:
+            mesh = trimesh.load(fname, force="mesh")
+        except Exception as exc:
+            raise URDFError(f"{where}: cannot load mesh '{fname}': {exc}") from exc
+        if g.mesh.scale is not None:
+            mesh.apply_scale(np.broadcast_to(np.asarray(g.mesh.scale, dtype=float), (3,)))
+        hull = mesh.convex_hull
+        return CollisionShape(
+            link_index, "convex", origin, (), np.asarray(hull.vertices, float), np.asarray(hull.faces, np.int64)
+        )
+    raise URDFError(f"{where}: unsupported geometry")
+
+
+def _srdf_disabled_pairs(srdf_path: str, index: dict[str, int]) -> set[tuple[int, int]]:
+    try:
+        root = ET.parse(srdf_path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise URDFError(f"cannot read SRDF {srdf_path}: {exc}") from exc
+    pairs = set()
+    for el in root.iter("disable_collisions"):
+        a, b = el.get("link1"), el.get("link2")
+        if a in index and b in index:
+            i, j = sorted((index[a], index[b]))
+            pairs.add((i, j))
+    return pairs
+
+
+def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) -> set[tuple[int, int]]:
+    """Links welded together by fixed joints act as one body: a pair disabled for one member
+    is disabled for all of them, and welded links never collide with each other."""
+    L = len(parent)
+    body = np.arange(L)
+    for i in range(1, L):
+        if jtype[i] == _FIXED:
+            body[i] = body[parent[i]]
+    members: dict[int, list[int]] = {}
+    for i in range(L):
+        members.setdefault(int(body[i]), []).append(i)
+    body_pairs = {(int(body[a]), int(body[b])) for a, b in pairs}
+    out = set()
+    for i in range(L):
+        for j in range(i + 1, L):
+            bi, bj = int(body[i]), int(body[j])
+            if bi == bj or (bi, bj) in body_pairs or (bj, bi) in body_pairs:
+                out.add((i, j))
+    return out
