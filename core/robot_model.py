@@ -91,7 +91,11 @@ class RobotModel:
         load_collision: bool = True,
     ) -> "RobotModel":
         """Parse a URDF (relative and `package://` mesh paths resolved by `filename_handler`,
-        yourdfpy's "magic" handler by default)."""
+        yourdfpy's "magic" handler by default).
+
+        Self-collision pairs listed as `disable_collisions` in an SRDF are skipped; without
+        `srdf_path`, a file with the URDF's name and the `.srdf` suffix beside it is used.
+        """
         import yourdfpy
 
         path = os.fspath(path)
@@ -191,6 +195,8 @@ class RobotModel:
         disabled = set()
         for i in range(1, L):
             disabled.add((int(parent[i]), i))
+        if srdf_path is None and os.path.isfile(os.path.splitext(path)[0] + ".srdf"):
+            srdf_path = os.path.splitext(path)[0] + ".srdf"
         if srdf_path is not None:
             disabled |= _srdf_disabled_pairs(os.fspath(srdf_path), index)
         disabled = _close_over_fixed_joints(disabled, parent, jtype)

@@ -1,0 +1,78 @@
+"""Which arm can do which task, and whether the rest poses keep out of each other's way.
+
+This is what `python -m core check` prints, and what the search needs before it can build
+a feasible sequence: a task no arm reaches is reported, not silently dropped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .collision import CollisionChecker, WorldBatch
+from .errors import UnreachableError
+from .ik import TaskGoal, TaskSolver
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Reachability:
+    goals: dict[tuple[int, int], TaskGoal]
+    """(task index, arm index) -> goal configurations, for every reachable pair."""
+    reasons: dict[tuple[int, int], str]
+    """(task index, arm index) -> why the arm cannot do the task."""
+    rest_conflicts: list[str] = field(default_factory=list)
+    """Human-readable conflicts between one arm's rest pose and the others' rests or goals."""
+
+    def arms_for(self, task: int) -> list[int]:
+        return sorted(a for (t, a) in self.goals if t == task)
+
+    def unreachable_tasks(self, n_tasks: int) -> list[int]:
+        return [t for t in range(n_tasks) if not self.arms_for(t)]
+
+
+def analyse(scenario: Scenario, *, seed: int = 0) -> Reachability:
+    """Solve IK for every task on every arm and check the rest poses."""
+    scene = scenario.scene
+    solver = TaskSolver(scene, seed=seed)
+    goals, reasons = {}, {}
+    for t, task in enumerate(scenario.tasks):
+        for a in range(len(scene.arms)):
+            try:
+                goals[(t, a)] = solver.solve(task, a, t)
+            except UnreachableError as exc:
+                reasons[(t, a)] = exc.reason
+    return Reachability(goals, reasons, rest_conflicts(scenario, goals))
+
+
+def rest_conflicts(scenario: Scenario, goals: dict[tuple[int, int], TaskGoal]) -> list[str]:
+    """Every arm at rest must be collision-free with the others at rest, and must not touch
+    another arm standing at any of its task goals (objects at rest)."""
+    scene = scenario.scene
+    checker = CollisionChecker(scene)
+    rests = scene.rest_configurations()
+    out = []
+    for c in checker.check_configuration(rests):
+        out.append(f"rest poses collide: {c}")
+    for (t, a), goal in sorted(goals.items()):
+        Q = np.stack(goal.configurations)
+        qs = tuple(Q if r == a else np.broadcast_to(rests[r], (len(Q), len(rests[r]))) for r in range(len(scene.arms)))
+        hit = checker.check(WorldBatch(qs), focus=a)
+        if hit.any():
+            for c in checker.contacts(WorldBatch(qs), focus=a):
+                if c.kind == "robot-robot":
+                    out.append(f"task '{scenario.tasks[t].name}' on {scene.arms[a].name}: {c} (a rest pose is in the way)")
+                    break
+    return out
+
+
+def format_table(scenario: Scenario, result: Reachability) -> str:
+    """A task x arm table: 'yes' or the reason it is unreachable."""
+    arms = [a.name for a in scenario.scene.arms]
+    width = max(8, *(len(n) for n in arms))
+    name_w = max(6, *(len(t.name) for t in scenario.tasks))
+    lines = [f"{'task':<{name_w}}  " + "  ".join(f"{n:<{width}}" for n in arms)]
+    for t, task in enumerate(scenario.tasks):
+        cells = ["yes" if (t, a) in result.goals else "-" for a in range(len(arms))]
+        lines.append(f"{task.name:<{name_w}}  " + "  ".join(f"{c:<{width}}" for c in cells))
+    return "\n".join(lines)
