@@ -272,7 +272,7 @@ class CollisionChecker:
         space-time planner puts the other arms where they are at each instant.
         """
         q_from, q_to = np.asarray(q_from, float), np.asarray(q_to, float)
-        steps = max(1, int(np.ceil(np.max(np.abs(q_to - q_from)) / resolution_rad)))
+        steps = max(1, int(np.ceil(np.max(np.abs(q_to - q_from)) / resolution_rad - 1e-9)))
         s = np.arange(1, steps + 1) / steps
         q = q_from + s[:, None] * (q_to - q_from)
         o = others(s) if callable(others) else others

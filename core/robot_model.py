@@ -103,6 +103,10 @@ class RobotModel:
             raise URDFError(f"URDF file not found: {path}")
         if filename_handler is None:
             filename_handler = partial(yourdfpy.filename_handler_magic, dir=os.path.dirname(os.path.abspath(path)))
+        try:  # yourdfpy silently "recovers" from broken XML; a broken file must be an error
+            ET.parse(path)
+        except ET.ParseError as exc:
+            raise URDFError(f"cannot parse URDF {path}: not well-formed XML ({exc})") from exc
         try:
             urdf = yourdfpy.URDF.load(
                 path, build_scene_graph=False, load_meshes=False, filename_handler=filename_handler

@@ -1,0 +1,152 @@
+import numpy as np
+import pytest
+
+from core.collision import CollisionChecker, WorldBatch
+from core.robot_model import RobotModel
+from core.scene import Arm, Box, Scene
+from core.transforms import pose
+
+from .conftest import random_configs
+
+
+def _random_batch(scene, n, rng, objects=False):
+    qs = tuple(random_configs(a.model, n, rng) for a in scene.arms)
+    if not objects or not scene.objects:
+        return WorldBatch(qs)
+    M = len(scene.objects)
+    poses = np.broadcast_to(np.stack([o.pose for o in scene.objects]), (n, M, 4, 4)).copy()
+    holder = np.full((n, M), -1)
+    # each state: one random object carried by a random arm, at its TCP
+    for b in range(n):
+        m = rng.integers(M)
+        r = rng.integers(len(scene.arms))
+        holder[b, m] = r
+        poses[b, m] = scene.arms[r].tcp_pose(qs[r][b])
+    return WorldBatch(qs, poses, holder)
+
+
+@pytest.mark.parametrize("name,n", [("grid-2", 3000), ("bin-2", 1500)])
+def test_broad_phase_never_clears_a_colliding_state(name, n):
+    from core import scenario
+
+    sc = scenario.load(name)
+    checker = CollisionChecker(sc.scene)
+    batch = _random_batch(sc.scene, n, np.random.default_rng(7), objects=True)
+    fast = checker.check(batch)
+    exact = checker.check(batch, broad_phase=False)
+    assert 0.05 < exact.mean() < 0.95  # the sample holds both cases
+    assert not np.any(exact & ~fast), "broad phase said free where FCL found a collision"
+    np.testing.assert_array_equal(fast, exact)
+
+
+def test_broad_phase_conservative_per_pair_in_focus_mode(grid4):
+    checker = CollisionChecker(grid4.scene)
+    batch = _random_batch(grid4.scene, 400, np.random.default_rng(8))
+    for focus in (0, 2):
+        np.testing.assert_array_equal(checker.check(batch, focus=focus),
+                                      checker.check(batch, focus=focus, broad_phase=False))
+
+
+def test_focus_sees_exactly_the_pairs_of_that_arm(grid2):
+    checker = CollisionChecker(grid2.scene)
+    batch = _random_batch(grid2.scene, 400, np.random.default_rng(9))
+    contacts = checker.contacts(batch)
+    for focus, name in enumerate(["left", "right"]):
+        expected = sorted({c.state for c in contacts if c.a.startswith(name + ":") or c.b.startswith(name + ":")})
+        got = np.flatnonzero(checker.check(batch, focus=focus)).tolist()
+        assert got == expected
+
+
+def test_contacts_name_the_pair(grid2):
+    sc = grid2.scene
+    checker = CollisionChecker(sc)
+    rest = sc.rest_configurations()
+    assert checker.check_configuration(rest) == []
+    # point the left arm straight down into the table
+    down = rest[0].copy()
+    down[1] = 1.6
+    kinds = {(c.kind, c.b) for c in checker.check_configuration([down, rest[1]])}
+    assert ("robot-environment", "table") in kinds
+
+
+def test_arm_arm_collision_is_found_and_named(grid2):
+    sc = grid2.scene
+    checker = CollisionChecker(sc)
+    # both arms reach straight at each other at shoulder height
+    left = np.array([0.0, 1.57, 0.0, -0.07, 0.0, 1.6, 0.0])
+    right = left.copy()
+    # left base faces +y; turn its arm to +x (towards the right arm) and the right one to -x
+    left[0], right[0] = -1.5708, 1.5708
+    cs = checker.check_configuration([left, right])
+    assert any(c.kind == "robot-robot" and c.a.startswith("left:") and c.b.startswith("right:") for c in cs)
+
+
+def test_check_arm_and_motion(grid2):
+    sc = grid2.scene
+    checker = CollisionChecker(sc)
+    rest = sc.rest_configurations()
+    q_goal = rest[0].copy()
+    q_goal[1] = 1.6  # into the table
+    assert not checker.check_arm(0, rest[0][None])[0]
+    assert checker.check_arm(0, q_goal[None])[0]
+    assert checker.check_motion(0, rest[0], rest[0] + 0.05)
+    assert not checker.check_motion(0, rest[0], q_goal, resolution_rad=0.05)
+    # the other arm moving along with the samples: a callable of the motion fraction
+    seen = []
+
+    def others(s):
+        seen.append(len(s))
+        return [None, np.broadcast_to(rest[1], (len(s), 7))]
+
+    assert checker.check_motion(0, rest[0], rest[0] + 0.1, resolution_rad=0.01, others=others)
+    assert seen == [10]
+
+
+def test_object_carried_and_resting(bin2):
+    sc = bin2.scene
+    checker = CollisionChecker(sc)
+    rest = sc.rest_configurations()
+    M = len(sc.objects)
+    resting = np.stack([o.pose for o in sc.objects])[None]
+    # resting cubes in their bins do not collide with bins or table (contact margin)
+    assert not checker.check(WorldBatch(tuple(r[None] for r in rest), resting, np.full((1, M), -1)))[0]
+    # a cube moved onto the other arm's elbow collides with that arm
+    moved = resting.copy()
+    elbow = sc.arms[1].fk(rest[1])[sc.arms[1].model.link_index("link4")]
+    moved[0, 0] = elbow
+    hit_resting = checker.contacts(WorldBatch(tuple(r[None] for r in rest), moved, np.full((1, M), -1)))
+    assert any(c.kind == "robot-object" and c.b == "cube-0" for c in hit_resting)
+    # a cube in the hand: touching the hand and fingers is allowed only for the arm holding it
+    in_hand = resting.copy()
+    in_hand[0, 0] = sc.arms[1].tcp_pose(rest[1])
+    in_hand[0, 0, :3, 3] -= in_hand[0, 0, :3, 2] * 0.03  # pushed up into the palm (TCP z points out)
+    free = np.full((1, M), -1)
+    cs = checker.contacts(WorldBatch(tuple(r[None] for r in rest), in_hand, free))
+    assert any(c.kind == "robot-object" and c.a == "right:tool" for c in cs)
+    holder = np.full((1, M), -1)
+    holder[0, 0] = 1
+    cs = checker.contacts(WorldBatch(tuple(r[None] for r in rest), in_hand, holder))
+    assert not any(c.kind == "robot-object" and c.b == "cube-0" for c in cs)
+    # a carried cube pushed into a bin wall is an object-environment collision
+    wall = next(o for o in sc.obstacles if o.name == "bin-n-wall-s")
+    moved2 = resting.copy()
+    moved2[0, 0] = wall.pose
+    cs = checker.contacts(WorldBatch(tuple(r[None] for r in rest), moved2, holder))
+    assert any(c.kind == "object-environment" and c.b == "bin-n-wall-s" for c in cs)
+
+
+def test_real_panda_meshes_in_a_scene(erd_panda_urdf):
+    srdf = erd_panda_urdf.replace("urdf/panda.urdf", "srdf/panda.srdf")
+    model = RobotModel.from_urdf(erd_panda_urdf, srdf_path=srdf)
+    ready = np.array([0, -0.785, 0, -2.356, 0, 1.571, 0.785, 0.02])
+    arms = (Arm("a", model, pose((-0.4, 0, 0)), ready, model.link_index("panda_hand_tcp")),
+            Arm("b", model, pose((0.4, 0, 0), (0, 0, np.pi)), ready, model.link_index("panda_hand_tcp")))
+    scene = Scene(arms, (Box("table", np.array([2.0, 1.0, 0.05]), pose((0, 0, -0.025))),))
+    checker = CollisionChecker(scene)
+    assert checker.check_configuration([ready, ready]) == []
+    reach = ready.copy()
+    reach[1], reach[3] = 1.2, -0.3  # both lean forward: hands meet in the middle
+    cs = checker.check_configuration([reach, reach])
+    assert any(c.kind == "robot-robot" for c in cs)
+    batch = _random_batch(scene, 800, np.random.default_rng(4))
+    np.testing.assert_array_equal(checker.check(batch), checker.check(batch, broad_phase=False))
