@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from functools import partial
+from functools import cached_property, partial
 from typing import Callable
 
 import numpy as np
@@ -18,6 +18,7 @@ from .errors import URDFError
 FilenameHandler = Callable[[str], str]
 
 _FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
+_SOA_MIN_BATCH = 48  # measured crossover of the two FK layouts (benchmarks/bench_fk.py)
 
 
 @dataclass(frozen=True)
@@ -259,24 +260,81 @@ class RobotModel:
         qf = q.reshape(-1, n)
         B = qf.shape[0]
         L = len(self.link_names)
-        out = np.empty((B, L, 4, 4))
-        out[:, 0] = np.eye(4) if base is None else base
+        out = self._fk_stacked(qf, base) if B < _SOA_MIN_BATCH else self._fk_soa(qf, base)
+        return out.reshape(batch + (L, 4, 4))
+
+    def _fk_stacked(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+        """FK with stacked (B, 3, 3) matrix products: least call overhead for small batches."""
+        B, L = qf.shape[0], len(self.link_names)
+        R = np.empty((B, L, 3, 3))
+        t = np.empty((B, L, 3))
+        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        R[:, 0] = base[:3, :3]
+        t[:, 0] = base[:3, 3]
+        A, Ks, K2s = self._local_terms
         origin, axis = self.joint_origin, self.joint_axis
         for i in range(1, L):
-            M = out[:, self.parent[i]] @ origin[i]
-            t = self.joint_type[i]
-            if t == _FIXED:
-                out[:, i] = M
+            p = self.parent[i]
+            Rp = R[:, p]
+            t[:, i] = t[:, p] + Rp @ origin[i, :3, 3]
+            jt = self.joint_type[i]
+            if jt == _FIXED:
+                R[:, i] = Rp @ A[i]
                 continue
             v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
-            if t == _REVOLUTE:
-                out[:, i, :3, :3] = M[:, :3, :3] @ _axis_rotation(axis[i], v)
-                out[:, i, :3, 3] = M[:, :3, 3]
-                out[:, i, 3] = (0.0, 0.0, 0.0, 1.0)
+            if jt == _REVOLUTE:
+                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
+                R[:, i] = Rp @ (A[i] + np.sin(v)[:, None, None] * Ks[i] + (1.0 - np.cos(v))[:, None, None] * K2s[i])
             else:
-                out[:, i] = M
-                out[:, i, :3, 3] += (M[:, :3, :3] @ axis[i]) * v[:, None]
-        return out.reshape(batch + (L, 4, 4))
+                R[:, i] = Rp @ A[i]
+                t[:, i] += (R[:, i] @ axis[i]) * v[:, None]
+        out = np.zeros((B, L, 4, 4))
+        out[..., :3, :3] = R
+        out[..., :3, 3] = t
+        out[..., 3, 3] = 1.0
+        return out
+
+    def _fk_soa(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+        """FK in a structure-of-arrays layout (L, 3, 3, B): for large batches numpy multiplies
+        many small matrices faster as long vector operations than as B separate products."""
+        B, L = qf.shape[0], len(self.link_names)
+        R = np.empty((L, 3, 3, B))
+        t = np.empty((L, 3, B))
+        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        R[0] = base[:3, :3, None]
+        t[0] = base[:3, 3, None]
+        A, Ks, K2s = self._local_terms
+        origin, axis = self.joint_origin, self.joint_axis
+        for i in range(1, L):
+            p = self.parent[i]
+            Rp = R[p]
+            t[i] = t[p] + np.einsum("ikb,k->ib", Rp, origin[i, :3, 3])
+            jt = self.joint_type[i]
+            if jt == _FIXED:
+                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
+                continue
+            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
+            if jt == _REVOLUTE:
+                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
+                local = A[i][:, :, None] + Ks[i][:, :, None] * np.sin(v) + K2s[i][:, :, None] * (1.0 - np.cos(v))
+                np.einsum("ikb,kjb->ijb", Rp, local, out=R[i])
+            else:
+                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
+                t[i] += np.einsum("ikb,k->ib", R[i], axis[i]) * v
+        out = np.zeros((B, L, 4, 4))
+        out[..., :3, :3] = R.transpose(3, 0, 1, 2)
+        out[..., :3, 3] = t.transpose(2, 0, 1)
+        out[..., 3, 3] = 1.0
+        return out
+
+    @cached_property
+    def _local_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per link: joint origin rotation A, A K and A K^2 (K: skew matrix of the axis)."""
+        A = self.joint_origin[:, :3, :3].copy()
+        K = np.zeros_like(A)
+        x, y, z = self.joint_axis.T
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 0], K[:, 1, 2], K[:, 2, 0], K[:, 2, 1] = -z, y, z, -x, -y, x
+        return A, A @ K, A @ K @ K
 
     def jacobian(self, link_poses: np.ndarray, link: int) -> np.ndarray:
         """Geometric Jacobian of a link origin, from poses already computed by `fk`.
@@ -307,15 +365,6 @@ class RobotModel:
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         return np.clip(q, self.lower, self.upper)
-
-
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rodrigues: (B,) angles about one unit axis -> (B, 3, 3)."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
 
 
 def _shape_from_urdf(path, link_name, k, link_index, col, handler) -> CollisionShape:

@@ -27,13 +27,15 @@ def _compare_with_yourdfpy(path, n=40, seed=0):
 
 
 @pytest.mark.parametrize("path", OWN_ARMS)
-def test_fk_matches_yourdfpy_on_own_arms(path):
-    assert _compare_with_yourdfpy(path) < 1e-9
+@pytest.mark.parametrize("n", [40, 120])  # both FK layouts (small and large batches)
+def test_fk_matches_yourdfpy_on_own_arms(path, n):
+    assert _compare_with_yourdfpy(path, n=n) < 1e-9
 
 
-def test_fk_matches_yourdfpy_on_real_panda(erd_panda_urdf):
+@pytest.mark.parametrize("n", [40, 120])
+def test_fk_matches_yourdfpy_on_real_panda(erd_panda_urdf, n):
     # has a mimic finger joint and package:// mesh paths
-    assert _compare_with_yourdfpy(erd_panda_urdf) < 1e-9
+    assert _compare_with_yourdfpy(erd_panda_urdf, n=n) < 1e-9
 
 
 def test_fk_matches_yourdfpy_on_real_ur5(erd_ur5_urdf):
