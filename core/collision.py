@@ -158,6 +158,10 @@ class CollisionChecker:
         self._obj_radius = np.array(
             [float(np.linalg.norm(geoms[g].half)) + 1e-4 for g in self._object_ids]) if len(self._object_ids) else np.zeros(0)
 
+        self._geom_index = np.array([g.index for g in geoms], np.int64)
+        self._geom_touch = np.array([g.link in self._touch[g.index] for g in geoms[:n_robot_geoms]], bool)
+        self._geoms_by_link = _group_by_link(self._geom_arm, self._geom_link)
+        self._spheres_by_link = _group_by_link(self._sph_arm, self._sph_link)
         self._tables = self._build_tables()
         self._focus_cache: dict[int | None, dict[str, _PairTable]] = {None: self._tables}
 
@@ -283,6 +287,26 @@ class CollisionChecker:
         return self.contacts(WorldBatch(tuple(np.atleast_2d(np.asarray(c, float)) for c in configs)))
 
     # ------------------------------------------------------------------ internals
+    def _dense_masks(self, focus):
+        """Per focus: (G, G) pair ids of the self/robot-robot table (-1: not a candidate),
+        (G, K) ids of the robot-static table, (G, M) ids of the robot-object table."""
+        key = ("dense", focus)
+        if key not in self._focus_cache:
+            t = self._tables_for(focus)
+            G, K, M = self._n_robot_geoms, len(self._static_ids), len(self._object_ids)
+            ss = np.full((G, G), -1, np.int64)
+            ss[t["ss"].a, t["ss"].b] = np.arange(len(t["ss"]))
+            sb = np.full((G, max(K, 1)), -1, np.int64)
+            if K:
+                col = np.searchsorted(self._static_ids, t["sb"].b)
+                sb[t["sb"].a, col] = np.arange(len(t["sb"]))
+            so = np.full((G, max(M, 1)), -1, np.int64)
+            if M:
+                col = np.searchsorted(self._object_ids, t["so"].b)
+                so[t["so"].a, col] = np.arange(len(t["so"]))
+            self._focus_cache[key] = (ss, sb, so)
+        return self._focus_cache[key]
+
     def _run(self, batch: WorldBatch, focus, broad_phase, hit, contacts):
         B = batch.size
         arms = self.scene.arms
@@ -294,20 +318,20 @@ class CollisionChecker:
             holder = batch.holder if batch.holder is not None else np.full((B, M), -1, np.int64)
         else:
             obj_pose = holder = None
-        sph_world = self._world_points(link_poses, self._sph_arm, self._sph_link, self._sph_centre)
-        gb_world = self._world_points(link_poses, self._geom_arm, self._geom_link, self._gb_centre)
         tables = self._tables_for(focus)
+        if broad_phase:
+            level1 = self._level1(link_poses, obj_pose, focus, tables)
+        else:
+            level1 = {name: tuple(np.nonzero(np.ones((B, len(t)), bool))) for name, t in tables.items() if len(t)}
+        sph_world = {}
         candidates = []  # (state idx array, table, pair idx array)
-        for name in ("ss", "sb", "so", "oe", "oo"):
+        for name, (b_idx, p_idx) in level1.items():
             t = tables[name]
-            if not len(t):
-                continue
-            active = self._active_mask(name, t, B, holder, focus)
-            if broad_phase:
-                maybe = self._maybe(name, t, gb_world, sph_world, obj_pose, active)
-            else:
-                maybe = active
-            b_idx, p_idx = np.nonzero(maybe)
+            if len(b_idx) and name in ("so", "oe", "oo"):
+                keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
+                b_idx, p_idx = b_idx[keep], p_idx[keep]
+            if len(b_idx) and broad_phase and name in ("ss", "sb", "so"):
+                b_idx, p_idx = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sph_world)
             if len(b_idx):
                 candidates.append((b_idx, t, p_idx))
         if not candidates:
@@ -327,86 +351,117 @@ class CollisionChecker:
                 if contacts is not None:
                     contacts.append(Contact(b, KINDS[t.kind_ids[p]], self._geoms[ga].name, self._geoms[gb].name))
 
-    @staticmethod
-    def _world_points(link_poses, arm_of, link_of, local):
-        B = link_poses[0].shape[0] if link_poses else 0
-        out = np.empty((B, len(arm_of), 3))
-        for r, P in enumerate(link_poses):
-            sel = np.flatnonzero(arm_of == r)
-            if len(sel) == 0:
-                continue
-            T = P[:, link_of[sel]]  # (B, k, 4, 4)
-            out[:, sel] = np.einsum("bkij,kj->bki", T[..., :3, :3], local[sel]) + T[..., :3, 3]
+    def _geometry_centres(self, link_poses) -> np.ndarray:
+        """(B, G, 3) world centres of the robot geometries' bounding spheres."""
+        B = link_poses[0].shape[0]
+        out = np.empty((B, self._n_robot_geoms, 3))
+        for r, l, idx in self._geoms_by_link:
+            P = link_poses[r][:, l]
+            out[:, idx] = (P[:, None, :3, :3] @ self._gb_centre[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
         return out
 
-    def _active_mask(self, name, t, B, holder, focus):
-        if name in ("ss", "sb"):
-            return np.ones((B, len(t)), dtype=bool)
-        geoms = self._geoms
+    def _sphere_centres(self, link_poses, b_sub: np.ndarray) -> np.ndarray:
+        """(len(b_sub), S, 3) world centres of every cover sphere, for a subset of states."""
+        out = np.empty((len(b_sub), len(self._sph_radius), 3))
+        for r, l, idx in self._spheres_by_link:
+            P = link_poses[r][b_sub, l]
+            out[:, idx] = (P[:, None, :3, :3] @ self._sph_centre[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
+        return out
+
+    def _level1(self, link_poses, obj_pose, focus, tables):
+        """Geometry bounding spheres against each other and against boxes, dense over the
+        batch: returns per table the (state, pair) candidates that were not cleared."""
+        ss_id, sb_id, so_id = self._dense_masks(focus)
+        C = self._geometry_centres(link_poses)
+        out = {}
+        if len(tables["ss"]):
+            sq = np.einsum("bgi,bgi->bg", C, C)
+            d2 = sq[:, :, None] + sq[:, None, :] - 2.0 * (C @ np.swapaxes(C, 1, 2))
+            r = self._gb_radius
+            near = (d2 < (r[:, None] + r[None, :]) ** 2) & (ss_id >= 0)
+            b_idx, ga, gb = np.nonzero(near)
+            out["ss"] = (b_idx, ss_id[ga, gb])
+        r = self._gb_radius
+        if len(tables["sb"]):
+            parts = []
+            for k, g_static in enumerate(self._static_ids):
+                geo = self._geoms[g_static]
+                local = (C - geo.origin[:3, 3]) @ geo.origin[:3, :3]
+                excess = np.maximum(np.abs(local) - geo.half, 0.0)
+                near = (np.einsum("bgi,bgi->bg", excess, excess) < r * r) & (sb_id[:, k] >= 0)
+                b_idx, g = np.nonzero(near)
+                parts.append((b_idx, sb_id[g, k]))
+            out["sb"] = _cat(parts)
+        if len(tables["so"]):
+            parts = []
+            for k, g_obj in enumerate(self._object_ids):
+                P = obj_pose[:, self._geoms[g_obj].index]
+                local = ((C - P[:, None, :3, 3])[:, :, None, :] @ P[:, None, :3, :3])[:, :, 0, :]
+                excess = np.maximum(np.abs(local) - self._geoms[g_obj].half, 0.0)
+                near = (np.einsum("bgi,bgi->bg", excess, excess) < r * r) & (so_id[:, k] >= 0)
+                b_idx, g = np.nonzero(near)
+                parts.append((b_idx, so_id[g, k]))
+            out["so"] = _cat(parts)
+        B = C.shape[0]
+        for name in ("oe", "oo"):
+            t = tables[name]
+            if not len(t):
+                continue
+            b_idx, p_idx = np.nonzero(np.ones((B, len(t)), bool))
+            if name == "oe":
+                R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
+                oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
+                near = _sphere_box(oc, orad, R, c, h)
+            else:
+                ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
+                cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
+                d = ca - cb
+                near = np.einsum("ij,ij->i", d, d) < (ra + rb) ** 2
+            out[name] = (b_idx[near], p_idx[near])
+        return out
+
+    def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
+        """Which (state, pair) candidates apply, given who holds which object in that state."""
         if name == "so":
-            arm = self._geom_arm[t.a]
-            obj = np.array([geoms[g].index for g in t.b])
-            touch = np.array([self._geom_link[g] in self._touch[self._geom_arm[g]] for g in t.a])
-            h = holder[:, obj]  # (B, P)
-            active = ~((h == arm) & touch)
+            arm = self._geom_arm[t.a[p_idx]]
+            obj = self._geom_index[t.b[p_idx]]
+            h = holder[b_idx, obj]
+            active = ~((h == arm) & self._geom_touch[t.a[p_idx]])
             if focus is not None:
                 active &= (arm == focus) | (h == focus)
             return active
+        ha = holder[b_idx, self._geom_index[t.a[p_idx]]]
         if name == "oe":
-            h = holder[:, [geoms[g].index for g in t.a]]
-            return (h == focus) if focus is not None else (h >= 0)
-        ha = holder[:, [geoms[g].index for g in t.a]]
-        hb = holder[:, [geoms[g].index for g in t.b]]
+            return (ha == focus) if focus is not None else (ha >= 0)
+        hb = holder[b_idx, self._geom_index[t.b[p_idx]]]
         if focus is not None:
             return (ha == focus) | (hb == focus)
         return (ha >= 0) | (hb >= 0)
 
-    def _maybe(self, name, t, gb_world, sph_world, obj_pose, active):
-        """(B, P) bool: pairs the broad phase cannot clear (only where active)."""
-        b_idx, p_idx = np.nonzero(active)
-        if len(b_idx) == 0:
-            return active
+    def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache):
+        """The geometries' own spheres, for the candidates whose bounding spheres met."""
+        counts = t.counts[p_idx]
+        rep = np.repeat(np.arange(len(b_idx)), counts)
+        first = np.cumsum(counts) - counts
+        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
+        b_sub, b_local = np.unique(b_idx, return_inverse=True)
+        key = b_sub.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = self._sphere_centres(link_poses, b_sub)
+        W = cache[key]
+        sa, bs = t.sphere_a[offs], b_local[rep]
         if name == "ss":
-            ga, gb = t.a[p_idx], t.b[p_idx]
-            d = gb_world[b_idx, ga] - gb_world[b_idx, gb]
-            rr = self._gb_radius[ga] + self._gb_radius[gb]
-            near = np.einsum("ij,ij->i", d, d) < rr * rr
-        elif name in ("sb", "so"):
-            R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-            near = _sphere_box(gb_world[b_idx, t.a[p_idx]], self._gb_radius[t.a[p_idx]], R, c, h)
-        elif name == "oe":
-            R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-            oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-            near = _sphere_box(oc, orad, R, c, h)
+            sb = t.sphere_b[offs]
+            d = W[bs, sa] - W[bs, sb]
+            rr = self._sph_radius[sa] + self._sph_radius[sb]
+            ov = np.einsum("ij,ij->i", d, d) < rr * rr
         else:
-            ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-            cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
-            d = ca - cb
-            near = np.einsum("ij,ij->i", d, d) < (ra + rb) ** 2
-        out = np.zeros_like(active)
-        if name in ("ss", "sb", "so"):
-            # stage 1b: the geometry's own spheres, for the pairs whose bounding spheres met
-            b_idx, p_idx = b_idx[near], p_idx[near]
-            if len(b_idx):
-                counts = t.counts[p_idx]
-                rep = np.repeat(np.arange(len(b_idx)), counts)
-                first = np.cumsum(counts) - counts
-                offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
-                sa, bs = t.sphere_a[offs], b_idx[rep]
-                if name == "ss":
-                    sb = t.sphere_b[offs]
-                    d = sph_world[bs, sa] - sph_world[bs, sb]
-                    rr = self._sph_radius[sa] + self._sph_radius[sb]
-                    ov = np.einsum("ij,ij->i", d, d) < rr * rr
-                else:
-                    R, c, h = self._box_frames(t.sphere_b[offs], bs, obj_pose)
-                    ov = _sphere_box(sph_world[bs, sa], self._sph_radius[sa], R, c, h)
-                hit_block = np.zeros(len(b_idx), dtype=bool)
-                np.logical_or.at(hit_block, rep, ov)
-                out[b_idx[hit_block], p_idx[hit_block]] = True
-        else:
-            out[b_idx[near], p_idx[near]] = True
-        return out
+            R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
+            ov = _sphere_box(W[bs, sa], self._sph_radius[sa], R, c, h)
+        keep = np.zeros(len(b_idx), dtype=bool)
+        np.logical_or.at(keep, rep, ov)
+        return b_idx[keep], p_idx[keep]
 
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
@@ -446,6 +501,18 @@ class CollisionChecker:
         oa.setTransform(fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
         ob.setTransform(fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
         return fcl.collide(oa, ob, self._request, fcl.CollisionResult()) > 0
+
+
+def _group_by_link(arm_of: np.ndarray, link_of: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
+    """[(arm, link, indices)] so world positions are computed one link at a time."""
+    keys = sorted(set(zip(arm_of.tolist(), link_of.tolist())))
+    return [(r, l, np.flatnonzero((arm_of == r) & (link_of == l))) for r, l in keys]
+
+
+def _cat(parts):
+    if not parts:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def _append_pair(table, kind, a, b, sa, sb):

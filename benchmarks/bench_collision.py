@@ -1,0 +1,78 @@
+"""State and edge checks per second in the grid scenarios, broad phase + FCL vs FCL alone.
+
+    .venv/bin/python -m benchmarks.bench_collision
+
+States are what a planner asks about: each arm somewhere on a straight joint motion between
+two of its task goals or its rest pose (mostly free, sometimes close to the other arms).
+Both variants check the same states in the same process; the ratio is the figure to watch.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from core import scenario
+from core.collision import CollisionChecker, WorldBatch
+from core.reachability import analyse
+
+
+def planner_like_states(sc, n: int, rng) -> WorldBatch:
+    reach = analyse(sc)
+    qs = []
+    for a, arm in enumerate(sc.scene.arms):
+        pool = [arm.rest] + [g.configurations[0] for (t, r), g in reach.goals.items() if r == a]
+        pool = np.array(pool)
+        i, j = rng.integers(len(pool), size=(2, n))
+        s = rng.uniform(0, 1, (n, 1))
+        qs.append(pool[i] + s * (pool[j] - pool[i]))
+    return WorldBatch(tuple(qs))
+
+
+def timed(fn, repeats=3) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    for name in ("grid-2", "grid-4"):
+        sc = scenario.load(name)
+        checker = CollisionChecker(sc.scene)
+        R = len(sc.scene.arms)
+        batch = planner_like_states(sc, 2000, rng)
+        n_ref = 200
+        ref_batch = WorldBatch(tuple(q[:n_ref] for q in batch.q))
+        hit = checker.check(batch)
+        t_fast = timed(lambda: checker.check(batch))
+        t_ref = timed(lambda: checker.check(ref_batch, broad_phase=False), 1)
+        assert np.array_equal(hit[:n_ref], checker.check(ref_batch, broad_phase=False))
+        us_fast, us_ref = t_fast / 2000 * 1e6, t_ref / n_ref * 1e6
+        print(f"{name}: {R} arms, {hit.mean() * 100:.1f}% of states in collision")
+        print(f"  full-scene state check, batch 2000 : {us_fast:8.1f} us/state  ({1e6 / us_fast:9.0f} states/s)")
+        print(f"  same states, FCL alone             : {us_ref:8.1f} us/state  ({1e6 / us_ref:9.0f} states/s)")
+        print(f"  ratio                              : {us_ref / us_fast:8.1f}x  (target < 20 us per two-arm state)")
+        # one arm against the others at the same instants (the space-time planner's call)
+        t_arm = timed(lambda: checker.check(batch, focus=0))
+        print(f"  one arm vs the others, batch 2000  : {t_arm / 2000 * 1e6:8.1f} us/state")
+        # edges: straight motions of arm 0 between planner-like states, others fixed
+        starts, ends = batch.q[0][:200], batch.q[0][200:400]
+        others = [q[0] for q in batch.q]
+        free_edges = 0
+
+        def edges():
+            nonlocal free_edges
+            free_edges = sum(checker.check_motion(0, a, b, resolution_rad=0.05, others=others) for a, b in zip(starts, ends))
+
+        t_edge = timed(edges, 1)
+        samples = sum(int(np.ceil(np.max(np.abs(b - a)) / 0.05)) for a, b in zip(starts, ends))
+        print(f"  edge checks (0.05 rad resolution)  : {t_edge / 200 * 1e3:8.2f} ms/edge  ({200 / t_edge:7.0f} edges/s,"
+              f" {samples / 200:.0f} samples/edge, {free_edges} of 200 free)")
+
+
+if __name__ == "__main__":
+    main()
