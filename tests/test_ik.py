@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+from core.collision import CollisionChecker
+from core.errors import UnreachableError
+from core.ik import POSITION_TOL_M, TaskSolver, reach_bound
+from core.scene import Scene
+from core.tasks import PickPlace, Stipple
+
+
+def test_stipple_goal_touches_the_dot_with_the_pen_vertical(grid2):
+    solver = TaskSolver(grid2.scene, seed=1)
+    arm = grid2.scene.arms[0]
+    for i in (0, 5, 15):
+        task = grid2.tasks[i]
+        goal = solver.solve(task, 0, i)
+        (q,) = goal.configurations
+        assert np.all(q >= arm.model.lower - 1e-12) and np.all(q <= arm.model.upper + 1e-12)
+        T = arm.tcp_pose(q)
+        assert np.linalg.norm(T[:3, 3] - task.point) < POSITION_TOL_M
+        assert T[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(1e-3)
+        solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles))
+        assert solo.check_configuration([q]) == []
+
+
+def test_same_seed_same_goal_other_seed_may_differ(grid2):
+    a = TaskSolver(grid2.scene, seed=3).solve(grid2.tasks[7], 1, 7)
+    b = TaskSolver(grid2.scene, seed=3).solve(grid2.tasks[7], 1, 7)
+    np.testing.assert_array_equal(a.configurations[0], b.configurations[0])
+
+
+def test_unreachable_dot_is_reported_with_robot_and_reason(grid2):
+    far = Stipple("far-away", np.array([0.0, 1.6, 0.0]))
+    with pytest.raises(UnreachableError) as e:
+        TaskSolver(grid2.scene).solve(far, 0)
+    assert e.value.task == "far-away" and e.value.robot == "left"
+    assert "reaches at most" in str(e.value)
+
+
+def test_dot_under_the_base_is_unreachable_not_a_bad_configuration(grid2):
+    # inside the reach bound, but the pen cannot stand on a dot right beside the base column
+    close = Stipple("at-base", np.array([-0.4, 0.05, 0.0]))
+    with pytest.raises(UnreachableError, match="left"):
+        TaskSolver(grid2.scene).solve(close, 0)
+
+
+def test_pick_place_goals_keep_one_grasp(bin2):
+    solver = TaskSolver(bin2.scene, seed=0)
+    task = bin2.tasks[0]
+    assert isinstance(task, PickPlace)
+    goal = solver.solve(task, 1, 0)
+    arm = bin2.scene.arms[1]
+    pick, place = goal.configurations
+    grasp = task.grasp_in_tcp(goal.alternative)
+    # the object frame carried by the TCP lands exactly on the goal pose
+    np.testing.assert_allclose(arm.tcp_pose(pick) @ grasp, task.start, atol=2e-3)
+    np.testing.assert_allclose(arm.tcp_pose(place) @ grasp, task.goal, atol=2e-3)
+
+
+def test_reach_bound_is_an_upper_bound(grid2):
+    arm = grid2.scene.arms[0]
+    anchor, reach = reach_bound(arm)
+    q = np.random.default_rng(0).uniform(arm.model.lower, arm.model.upper, (3000, 7))
+    d = np.linalg.norm(arm.tcp_pose(q)[:, :3, 3] - anchor, axis=1)
+    assert d.max() <= reach + 1e-9

@@ -1,0 +1,172 @@
+import copy
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from core import scenario
+from core.errors import ScenarioError
+from core.tasks import PickPlace, Stipple
+
+from .conftest import ROOT
+
+BUILTIN = ["bin-2", "grid-2", "grid-4", "logo-large", "logo-small"]
+
+
+def test_builtin_scenarios_load():
+    assert scenario.builtin_names() == BUILTIN
+    counts = {n: (len(s.scene.arms), len(s.tasks)) for n in BUILTIN for s in [scenario.load(n)]}
+    assert counts == {"bin-2": (2, 6), "grid-2": (2, 16), "grid-4": (4, 16), "logo-large": (2, 31), "logo-small": (2, 31)}
+
+
+def test_grid2_geometry_as_specified(grid2):
+    bases = [a.base[:3, 3] for a in grid2.scene.arms]
+    np.testing.assert_allclose(bases, [[-0.4, 0, 0], [0.4, 0, 0]])
+    pts = np.array([t.point for t in grid2.tasks])
+    np.testing.assert_allclose(np.ptp(pts[:, :2], axis=0), [0.3, 0.3])
+    np.testing.assert_allclose(pts[:, :2].mean(axis=0), [0.0, 0.3], atol=1e-12)
+    assert np.all(pts[:, 2] == 0.0)
+
+
+def test_grid4_corners_turned_to_centre(grid4):
+    for a in grid4.scene.arms:
+        x, y = a.base[:2, 3]
+        assert abs(abs(x) - 0.5) < 1e-12 and abs(abs(y) - 0.45) < 1e-12
+        forward = a.base[:2, 0]
+        to_centre = -np.array([x, y]) / np.hypot(x, y)
+        assert abs(np.degrees(np.arccos(forward @ np.array([np.sign(-x), 0.0])))) == pytest.approx(45.0)
+        assert forward @ to_centre > 0.99
+
+
+@pytest.mark.parametrize("name,size", [("logo-small", (0.08, 0.09)), ("logo-large", (0.30, 0.3375))])
+def test_logo_dots(name, size):
+    sc = scenario.load(name)
+    pts = np.array([t.point[:2] for t in sc.tasks])
+    assert len(pts) == 31
+    np.testing.assert_allclose(np.ptp(pts, axis=0), size, atol=1e-3)
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2) + np.eye(31)
+    assert d.min() >= 0.00999
+
+
+def test_bin2_layout(bin2):
+    sc = bin2.scene
+    np.testing.assert_allclose([a.base[:2, 3] for a in sc.arms], [[-0.5, -0.1], [0.5, 0.1]])
+    assert len(sc.objects) == 6 and all(np.allclose(o.size, 0.06) for o in sc.objects)
+    assert all(isinstance(t, PickPlace) for t in bin2.tasks)
+    walls = [o for o in sc.obstacles if "wall" in o.name]
+    assert len(walls) == 8 and all(np.isclose(w.size[2], 0.1) for w in walls)
+
+
+def _write(tmp_path, data, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data) if not isinstance(data, str) else data)
+    return str(p)
+
+
+def _grid2_data():
+    with open(scenario.resolve("grid-2")) as f:
+        return yaml.safe_load(f)
+
+
+def _mutate(fn):
+    d = copy.deepcopy(_grid2_data())
+    fn(d)
+    return d
+
+
+BAD = [
+    ("missing field", lambda d: d.pop("robots"), "'robots'", "is required"),
+    ("wrong type", lambda d: d["robots"][0]["base"].__setitem__("xyz", [0.0, 0.0]), "robots[0].base.xyz", "3 numbers"),
+    ("unknown key", lambda d: d["robots"][1].__setitem__("colour", "red"), "robots[1]", "unknown key"),
+    ("broken URDF path", lambda d: d["robots"][0].__setitem__("urdf", "arms/missing.urdf"), "robots[0].urdf", "not found"),
+    ("unknown builtin arm", lambda d: d["robots"][0].__setitem__("urdf", "builtin:octopus"), "robots[0].urdf", "builtin:pen"),
+    ("rest outside limits", lambda d: d["robots"][0]["rest"].__setitem__(3, 0.5), "robots[0].rest", "joint4"),
+    ("unknown task type", lambda d: d["tasks"][2].__setitem__("type", "weld"), "tasks[2].type", "stipple"),
+    ("non-number", lambda d: d["tasks"][0].__setitem__("point", [0.1, "x"]), "tasks[0].point", "numbers"),
+    ("duplicate task", lambda d: d["tasks"][1].__setitem__("name", d["tasks"][0]["name"]), "tasks", "used twice"),
+    ("too many robots", lambda d: d["robots"].extend([d["robots"][0]] * 3), "robots", "at most 4"),
+    ("bad velocity scale", lambda d: d["robots"][0].__setitem__("velocity_scale", 2), "robots[0].velocity_scale", "(0, 1]"),
+]
+
+
+@pytest.mark.parametrize("label,mutate,field,reason", BAD, ids=[b[0] for b in BAD])
+def test_bad_scenarios_name_file_field_and_reason(tmp_path, label, mutate, field, reason):
+    path = _write(tmp_path, _mutate(mutate))
+    with pytest.raises(ScenarioError) as e:
+        scenario.load(path)
+    msg = str(e.value)
+    assert path in msg and field in msg and reason in msg, msg
+
+
+def test_invalid_yaml(tmp_path):
+    path = _write(tmp_path, "robots: [unclosed\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        scenario.load(path)
+
+
+def test_broken_urdf_file(tmp_path):
+    (tmp_path / "bad.urdf").write_text("<robot name='x'><link name='a'>")
+    d = _mutate(lambda d: d["robots"][0].__setitem__("urdf", "bad.urdf"))
+    with pytest.raises(ScenarioError, match=r"robots\[0\]\.urdf.*not well-formed"):
+        scenario.load(_write(tmp_path, d))
+
+
+def test_unknown_object_in_pick_place(tmp_path):
+    with open(scenario.resolve("bin-2")) as f:
+        d = yaml.safe_load(f)
+    d["tasks"][0]["object"] = "mug"
+    with pytest.raises(ScenarioError, match=r"tasks\[0\]\.object.*cube-0"):
+        scenario.load(_write(tmp_path, d))
+
+
+def test_json_and_third_party_urdf(tmp_path, erd_panda_urdf):
+    import json
+
+    d = _grid2_data()
+    for r in d["robots"]:
+        r["urdf"] = erd_panda_urdf
+        r["tcp_link"] = "panda_hand_tcp"
+        r["rest"] = r["rest"] + [0.02]
+    d["tasks"] = d["tasks"][:2]
+    p = tmp_path / "panda.json"
+    p.write_text(json.dumps(d))
+    sc = scenario.load(str(p))
+    assert sc.scene.arms[0].model.dof == 8 and isinstance(sc.tasks[0], Stipple)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "core", *args], capture_output=True, text=True, cwd=ROOT, timeout=300)
+
+
+def test_cli_scenarios_lists_counts():
+    r = _cli("scenarios")
+    assert r.returncode == 0
+    line = next(l for l in r.stdout.splitlines() if l.startswith("grid-4"))
+    assert line.split()[1:3] == ["4", "16"]
+
+
+def test_cli_check_reports_reachability():
+    r = _cli("check", "grid-4")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ok: every task reachable" in r.stdout
+    row = next(l for l in r.stdout.splitlines() if l.startswith("dot-00"))
+    assert row.split()[1:] == ["yes", "-", "-", "-"]
+
+
+@pytest.mark.parametrize("label,mutate,field,reason", BAD[:5], ids=[b[0] for b in BAD[:5]])
+def test_cli_check_bad_file_one_clear_line(tmp_path, label, mutate, field, reason):
+    path = _write(tmp_path, _mutate(mutate))
+    r = _cli("check", path)
+    assert r.returncode == 2
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0], r.stderr
+
+
+def test_cli_check_unreachable_task_exits_nonzero(tmp_path):
+    d = _mutate(lambda d: d["tasks"].append({"type": "stipple", "name": "off-table", "point": [0.0, 1.7]}))
+    r = _cli("check", _write(tmp_path, d))
+    assert r.returncode == 1
+    assert "task 'off-table' is reachable by no robot" in r.stdout
