@@ -239,10 +239,10 @@ class CollisionChecker:
         return hit
 
     def contacts(self, batch: WorldBatch, *, focus: int | None = None) -> list[Contact]:
-        """Every colliding pair of every state, named."""
+        """Every colliding pair of every state, named (one entry per state and pair of names)."""
         out: list[Contact] = []
         self._run(batch, focus, True, np.zeros(batch.size, dtype=bool), out)
-        return out
+        return list(dict.fromkeys(out))
 
     def check_arm(self, arm: int, q: np.ndarray, others: Sequence[np.ndarray] | None = None, *,
                   object_poses: np.ndarray | None = None, holder: np.ndarray | None = None) -> np.ndarray:

@@ -12,3 +12,9 @@ if [ "${1:-}" = "dev" ]; then
 else
   .venv/bin/python -m pip install --quiet -r requirements.txt
 fi
+# the project itself, editable, so `import core` works from examples and notebooks anywhere
+log=$(mktemp)
+if ! .venv/bin/python -m pip install --quiet --no-deps -e . >"$log" 2>&1; then
+  cat "$log"; exit 1
+fi
+rm -f "$log"
