@@ -48,12 +48,17 @@ def main() -> None:
         n_ref = 200
         ref_batch = WorldBatch(tuple(q[:n_ref] for q in batch.q))
         hit = checker.check(batch)
-        t_fast = timed(lambda: checker.check(batch))
+        t_fast = timed(lambda: checker.check(batch), 5)
+        free = WorldBatch(tuple(q[~hit] for q in batch.q))
+        colliding = WorldBatch(tuple(q[hit] for q in batch.q))
+        t_free = timed(lambda: checker.check(free), 5) / max(free.size, 1) * 1e6
+        t_col = timed(lambda: checker.check(colliding), 5) / max(colliding.size, 1) * 1e6
         t_ref = timed(lambda: checker.check(ref_batch, broad_phase=False), 1)
         assert np.array_equal(hit[:n_ref], checker.check(ref_batch, broad_phase=False))
         us_fast, us_ref = t_fast / 2000 * 1e6, t_ref / n_ref * 1e6
         print(f"{name}: {R} arms, {hit.mean() * 100:.1f}% of states in collision")
         print(f"  full-scene state check, batch 2000 : {us_fast:8.1f} us/state  ({1e6 / us_fast:9.0f} states/s)")
+        print(f"    of which free / colliding states : {t_free:8.1f} / {t_col:.1f} us/state")
         print(f"  same states, FCL alone             : {us_ref:8.1f} us/state  ({1e6 / us_ref:9.0f} states/s)")
         print(f"  ratio                              : {us_ref / us_fast:8.1f}x  (target < 20 us per two-arm state)")
         # one arm against the others at the same instants (the space-time planner's call)

@@ -18,7 +18,7 @@ import fcl
 import numpy as np
 
 from .scene import Scene
-from .sphere_cover import bounding_sphere, cover
+from .sphere_cover import bounding_sphere, cover, inner_radii
 
 OBJECT_MARGIN_M = 1e-3
 """Movable objects are checked shrunk by this much per side, so an object resting on the
@@ -110,12 +110,13 @@ class CollisionChecker:
         self.scene = scene
         self._request = fcl.CollisionRequest()
         geoms: list[_Geometry] = []
-        sph_geom, sph_link, sph_centre, sph_radius, sph_arm = [], [], [], [], []
+        sph_geom, sph_link, sph_centre, sph_radius, sph_arm, sph_inner = [], [], [], [], [], []
         gb_centre, gb_radius = [], []  # bounding sphere per robot geometry, link frame
         self._moving = [a.model.moving_links() for a in scene.arms]
         for r, arm in enumerate(scene.arms):
             for shape in arm.model.shapes:
                 c, rad = cover(shape.kind, shape.size, shape.vertices)
+                inner = inner_radii(shape.kind, shape.size, c)
                 c_link = c @ shape.origin[:3, :3].T + shape.origin[:3, 3]
                 g = len(geoms)
                 half = np.asarray(shape.size, float) / 2 if shape.kind == "box" else None
@@ -128,6 +129,7 @@ class CollisionChecker:
                     sph_link.append(shape.link)
                     sph_centre.append(c_link[k])
                     sph_radius.append(rad[k])
+                    sph_inner.append(inner[k])
                     sph_arm.append(r)
                 bc, br = bounding_sphere(c_link, rad)
                 gb_centre.append(bc)
@@ -148,6 +150,7 @@ class CollisionChecker:
         self._sph_link = np.array(sph_link, np.int64)
         self._sph_centre = np.array(sph_centre, float).reshape(-1, 3)
         self._sph_radius = np.array(sph_radius, float)
+        self._sph_inner = np.array(sph_inner, float)
         self._sph_arm = np.array(sph_arm, np.int64)
         self._gb_centre = np.array(gb_centre, float).reshape(-1, 3)
         self._gb_radius = np.array(gb_radius, float)
@@ -304,7 +307,10 @@ class CollisionChecker:
             if M:
                 col = np.searchsorted(self._object_ids, t["so"].b)
                 so[t["so"].a, col] = np.arange(len(t["so"]))
-            self._focus_cache[key] = (ss, sb, so)
+            # squared contact distance of each candidate pair, -1 where the pair is not checked
+            r = self._gb_radius
+            ss_thr = np.where(ss >= 0, (r[:, None] + r[None, :]) ** 2, -1.0)
+            self._focus_cache[key] = (ss, sb, so, ss_thr)
         return self._focus_cache[key]
 
     def _run(self, batch: WorldBatch, focus, broad_phase, hit, contacts):
@@ -331,7 +337,13 @@ class CollisionChecker:
                 keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
                 b_idx, p_idx = b_idx[keep], p_idx[keep]
             if len(b_idx) and broad_phase and name in ("ss", "sb", "so"):
-                b_idx, p_idx = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sph_world)
+                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sph_world)
+                # inner spheres overlap: a proven collision, no FCL call needed
+                hit[b_idx[certain]] = True
+                if contacts is not None:
+                    for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
+                        contacts.append(Contact(b, KINDS[t.kind_ids[p]], self._geoms[t.a[p]].name, self._geoms[t.b[p]].name))
+                b_idx, p_idx = b_idx[~certain], p_idx[~certain]
             if len(b_idx):
                 candidates.append((b_idx, t, p_idx))
         if not candidates:
@@ -371,15 +383,16 @@ class CollisionChecker:
     def _level1(self, link_poses, obj_pose, focus, tables):
         """Geometry bounding spheres against each other and against boxes, dense over the
         batch: returns per table the (state, pair) candidates that were not cleared."""
-        ss_id, sb_id, so_id = self._dense_masks(focus)
+        ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus)
         C = self._geometry_centres(link_poses)
         out = {}
         if len(tables["ss"]):
             sq = np.einsum("bgi,bgi->bg", C, C)
-            d2 = sq[:, :, None] + sq[:, None, :] - 2.0 * (C @ np.swapaxes(C, 1, 2))
-            r = self._gb_radius
-            near = (d2 < (r[:, None] + r[None, :]) ** 2) & (ss_id >= 0)
-            b_idx, ga, gb = np.nonzero(near)
+            d2 = C @ np.swapaxes(C, 1, 2)
+            d2 *= -2.0
+            d2 += sq[:, :, None]
+            d2 += sq[:, None, :]
+            b_idx, ga, gb = np.nonzero(d2 < ss_thr)
             out["ss"] = (b_idx, ss_id[ga, gb])
         r = self._gb_radius
         if len(tables["sb"]):
@@ -454,14 +467,21 @@ class CollisionChecker:
         if name == "ss":
             sb = t.sphere_b[offs]
             d = W[bs, sa] - W[bs, sb]
+            d2 = np.einsum("ij,ij->i", d, d)
             rr = self._sph_radius[sa] + self._sph_radius[sb]
-            ov = np.einsum("ij,ij->i", d, d) < rr * rr
+            ov = d2 < rr * rr
+            ri = self._sph_inner[sa] + self._sph_inner[sb]
+            sure = d2 < ri * ri
         else:
             R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
-            ov = _sphere_box(W[bs, sa], self._sph_radius[sa], R, c, h)
+            d2 = _sphere_box_d2(W[bs, sa], R, c, h)
+            ov = d2 < self._sph_radius[sa] ** 2
+            sure = d2 < self._sph_inner[sa] ** 2
         keep = np.zeros(len(b_idx), dtype=bool)
         np.logical_or.at(keep, rep, ov)
-        return b_idx[keep], p_idx[keep]
+        certain = np.zeros(len(b_idx), dtype=bool)
+        np.logical_or.at(certain, rep, sure)
+        return b_idx[keep], p_idx[keep], certain[keep]
 
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
@@ -526,11 +546,16 @@ def _append_pair(table, kind, a, b, sa, sb):
     SB.extend(int(x) for x in sb)
 
 
-def _sphere_box(centres, radii, R, c, h) -> np.ndarray:
-    """(N,) bool: sphere (N, 3), (N,) overlaps oriented box rotation R (N,3,3), centre c, half h."""
+def _sphere_box_d2(centres, R, c, h) -> np.ndarray:
+    """(N,) squared distance from points (N, 3) to oriented boxes: rotation R (N, 3, 3), centre c, half h."""
     local = np.einsum("nij,ni->nj", R, centres - c)
     excess = np.maximum(np.abs(local) - h, 0.0)
-    return np.einsum("ij,ij->i", excess, excess) < radii * radii
+    return np.einsum("ij,ij->i", excess, excess)
+
+
+def _sphere_box(centres, radii, R, c, h) -> np.ndarray:
+    """(N,) bool: spheres (N, 3), (N,) overlap the oriented boxes."""
+    return _sphere_box_d2(centres, R, c, h) < radii * radii
 
 
 def _fcl_box(size: np.ndarray) -> fcl.CollisionObject:

@@ -91,3 +91,21 @@ def _cover_convex(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         centres.append(mid)
         radii.append(float(np.linalg.norm(P - mid, axis=1).max()))
     return np.array(centres), np.array(radii)
+
+
+def inner_radii(kind: str, size: tuple[float, ...], centres: np.ndarray) -> np.ndarray:
+    """Radius of the largest sphere at each cover centre that lies inside the shape.
+
+    Two such inner spheres overlapping prove the shapes collide, so a state can be declared
+    in collision without asking FCL. Zero where no inner sphere is known (convex hulls).
+    """
+    centres = np.asarray(centres, float)
+    if kind == "sphere":
+        return np.array([size[0]])
+    if kind == "cylinder":
+        r, length = size
+        return np.maximum(np.minimum(r, length / 2 - np.abs(centres[:, 2])), 0.0)
+    if kind == "box":
+        half = np.asarray(size, float) / 2
+        return np.maximum(np.min(half - np.abs(centres), axis=1), 0.0)
+    return np.zeros(len(centres))

@@ -62,3 +62,22 @@ def test_bounding_sphere_contains_all():
     r = np.array([0.5, 0.1, 0.3])
     mid, R = bounding_sphere(c, r)
     assert np.all(np.linalg.norm(c - mid, axis=1) + r <= R + 1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(kind=st.sampled_from(["cylinder", "box"]), a=st.floats(0.005, 0.3), b=st.floats(0.005, 0.6), c=st.floats(0.005, 0.3))
+def test_inner_spheres_lie_inside_the_shape(kind, a, b, c):
+    from core.sphere_cover import inner_radii
+
+    size = (a, b) if kind == "cylinder" else (a, b, c)
+    centres, _ = cover(kind, size)
+    rho = inner_radii(kind, size, centres)
+    rng = np.random.default_rng(5)
+    for ctr, r in zip(centres, rho):
+        d = rng.normal(size=(200, 3))
+        pts = ctr + r * d / np.linalg.norm(d, axis=1, keepdims=True)  # on the inner sphere's surface
+        if kind == "cylinder":
+            inside = (np.hypot(pts[:, 0], pts[:, 1]) <= a + 1e-12) & (np.abs(pts[:, 2]) <= b / 2 + 1e-12)
+        else:
+            inside = np.all(np.abs(pts) <= np.array(size) / 2 + 1e-12, axis=1)
+        assert inside.all()
