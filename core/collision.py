@@ -238,13 +238,17 @@ class CollisionChecker:
             broad_phase: False sends every candidate pair to FCL (for benchmarks and tests).
         """
         hit = np.zeros(batch.size, dtype=bool)
-        self._run(batch, focus, broad_phase, hit, None)
+        for lo, part in _chunks(batch):
+            self._run(part, focus, broad_phase, hit[lo : lo + part.size], None)
         return hit
 
     def contacts(self, batch: WorldBatch, *, focus: int | None = None) -> list[Contact]:
         """Every colliding pair of every state, named (one entry per state and pair of names)."""
         out: list[Contact] = []
-        self._run(batch, focus, True, np.zeros(batch.size, dtype=bool), out)
+        for lo, part in _chunks(batch):
+            found: list[Contact] = []
+            self._run(part, focus, True, np.zeros(part.size, dtype=bool), found)
+            out.extend(Contact(c.state + lo, c.kind, c.a, c.b) for c in found)
         return list(dict.fromkeys(out))
 
     def check_arm(self, arm: int, q: np.ndarray, others: Sequence[np.ndarray] | None = None, *,
@@ -284,6 +288,27 @@ class CollisionChecker:
         q = q_from + s[:, None] * (q_to - q_from)
         o = others(s) if callable(others) else others
         return not bool(np.any(self.check_arm(arm, q, o, object_poses=object_poses, holder=holder)))
+
+    def check_motions(self, arm: int, q_from: np.ndarray, q_to: np.ndarray, *, resolution_rad: float = 0.02,
+                      others: Sequence[np.ndarray] | None = None) -> np.ndarray:
+        """Many straight motions of one arm in one batched call (what a planner's extend step needs).
+
+        Args:
+            q_from, q_to: (E, n) motion endpoints; q_from itself is not checked.
+            others: per arm, fixed (n_r,) configurations of the other arms (None: at rest).
+        Returns:
+            (E,) bool, True where the motion is collision-free.
+        """
+        q_from, q_to = np.atleast_2d(np.asarray(q_from, float)), np.atleast_2d(np.asarray(q_to, float))
+        steps = np.maximum(1, np.ceil(np.max(np.abs(q_to - q_from), axis=1) / resolution_rad - 1e-9).astype(np.int64))
+        edge = np.repeat(np.arange(len(steps)), steps)
+        k = np.arange(len(edge)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+        s = (k / steps[edge])[:, None]
+        q = q_from[edge] + s * (q_to[edge] - q_from[edge])
+        hit = self.check_arm(arm, q, others)
+        blocked = np.zeros(len(steps), dtype=bool)
+        np.logical_or.at(blocked, edge, hit)
+        return ~blocked
 
     def check_configuration(self, configs: Sequence[np.ndarray]) -> list[Contact]:
         """Contacts of one full-scene state (one configuration per arm, objects at rest)."""
@@ -521,6 +546,24 @@ class CollisionChecker:
         oa.setTransform(fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
         ob.setTransform(fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
         return fcl.collide(oa, ob, self._request, fcl.CollisionResult()) > 0
+
+
+CHUNK_STATES = 512
+"""States per internal batch, so the dense first level stays in cache (measured on grid-2:
+15.4 us per state in chunks of 512, 18.9 us in one batch of 2,000)."""
+
+
+def _chunks(batch: WorldBatch):
+    """(offset, sub-batch) slices of at most CHUNK_STATES states."""
+    n = batch.size
+    if n <= CHUNK_STATES:
+        yield 0, batch
+        return
+    for lo in range(0, n, CHUNK_STATES):
+        sl = slice(lo, lo + CHUNK_STATES)
+        yield lo, WorldBatch(tuple(q[sl] for q in batch.q),
+                             None if batch.object_poses is None else batch.object_poses[sl],
+                             None if batch.holder is None else batch.holder[sl])
 
 
 def _group_by_link(arm_of: np.ndarray, link_of: np.ndarray) -> list[tuple[int, int, np.ndarray]]:

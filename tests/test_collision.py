@@ -150,3 +150,18 @@ def test_real_panda_meshes_in_a_scene(erd_panda_urdf):
     assert any(c.kind == "robot-robot" for c in cs)
     batch = _random_batch(scene, 800, np.random.default_rng(4))
     np.testing.assert_array_equal(checker.check(batch), checker.check(batch, broad_phase=False))
+
+
+def test_batched_motions_match_one_by_one(grid2):
+    sc = grid2.scene
+    checker = CollisionChecker(sc)
+    rng = np.random.default_rng(11)
+    model = sc.arms[0].model
+    a = random_configs(model, 60, rng)
+    b = a + rng.normal(scale=0.4, size=a.shape)
+    b = np.clip(b, model.lower, model.upper)
+    others = [None, sc.arms[1].rest]
+    batched = checker.check_motions(0, a, b, resolution_rad=0.03, others=others)
+    single = np.array([checker.check_motion(0, x, y, resolution_rad=0.03, others=others) for x, y in zip(a, b)])
+    np.testing.assert_array_equal(batched, single)
+    assert 0 < batched.sum() < len(a)
