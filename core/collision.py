@@ -282,10 +282,7 @@ class CollisionChecker:
         or a function of the motion fractions s (K,) returning (K, n_r) per arm - how the
         space-time planner puts the other arms where they are at each instant.
         """
-        q_from, q_to = np.asarray(q_from, float), np.asarray(q_to, float)
-        steps = max(1, int(np.ceil(np.max(np.abs(q_to - q_from)) / resolution_rad - 1e-9)))
-        s = np.arange(1, steps + 1) / steps
-        q = q_from + s[:, None] * (q_to - q_from)
+        q, _, s = _motion_samples(q_from, q_to, resolution_rad)
         o = others(s) if callable(others) else others
         return not bool(np.any(self.check_arm(arm, q, o, object_poses=object_poses, holder=holder)))
 
@@ -299,14 +296,9 @@ class CollisionChecker:
         Returns:
             (E,) bool, True where the motion is collision-free.
         """
-        q_from, q_to = np.atleast_2d(np.asarray(q_from, float)), np.atleast_2d(np.asarray(q_to, float))
-        steps = np.maximum(1, np.ceil(np.max(np.abs(q_to - q_from), axis=1) / resolution_rad - 1e-9).astype(np.int64))
-        edge = np.repeat(np.arange(len(steps)), steps)
-        k = np.arange(len(edge)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
-        s = (k / steps[edge])[:, None]
-        q = q_from[edge] + s * (q_to[edge] - q_from[edge])
+        q, edge, _ = _motion_samples(q_from, q_to, resolution_rad)
         hit = self.check_arm(arm, q, others)
-        blocked = np.zeros(len(steps), dtype=bool)
+        blocked = np.zeros(len(np.atleast_2d(q_from)), dtype=bool)
         np.logical_or.at(blocked, edge, hit)
         return ~blocked
 
@@ -546,6 +538,22 @@ class CollisionChecker:
         oa.setTransform(fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
         ob.setTransform(fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
         return fcl.collide(oa, ob, self._request, fcl.CollisionResult()) > 0
+
+
+def _motion_samples(q_from, q_to, resolution_rad):
+    """Samples of straight motions so no joint moves more than `resolution_rad` between them.
+
+    Args:
+        q_from, q_to: (n,) or (E, n) endpoints; the start itself is not sampled.
+    Returns:
+        q (K, n) samples, edge (K,) index of each sample's motion, s (K,) fraction along it.
+    """
+    q_from, q_to = np.atleast_2d(np.asarray(q_from, float)), np.atleast_2d(np.asarray(q_to, float))
+    steps = np.maximum(1, np.ceil(np.max(np.abs(q_to - q_from), axis=1) / resolution_rad - 1e-9).astype(np.int64))
+    edge = np.repeat(np.arange(len(steps)), steps)
+    k = np.arange(len(edge)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+    s = k / steps[edge]
+    return q_from[edge] + s[:, None] * (q_to[edge] - q_from[edge]), edge, s
 
 
 CHUNK_STATES = 512
