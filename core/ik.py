@@ -47,7 +47,8 @@ def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: i
     z_goal = target.rotation[:, 2]
     damping = 1e-3
     done = np.zeros(len(q), dtype=bool)
-    for _ in range(max_iter):
+    last_best = np.inf
+    for it in range(max_iter):
         P = arm.fk(q)
         T = P[:, arm.tcp_link]
         e = np.empty((len(q), 6))
@@ -61,6 +62,12 @@ def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: i
         done = (pos_err < POSITION_TOL_M) & (ang_err < ANGLE_TOL_RAD)
         if done.all() or done.sum() >= enough:
             break
+        if it % 40 == 39:
+            # no seed has come within 1 cm and the best one stopped improving: give up early
+            best = float(pos_err.min())
+            if not done.any() and best > 0.01 and best > 0.9 * last_best:
+                break
+            last_best = best
         J = model.jacobian(P, arm.tcp_link)
         JJt = J @ np.swapaxes(J, 1, 2) + damping * np.eye(6)
         dq = np.einsum("bji,bj->bi", J, np.linalg.solve(JJt, e[..., None])[..., 0])
