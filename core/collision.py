@@ -346,7 +346,7 @@ class CollisionChecker:
             level1 = self._level1(link_poses, obj_pose, focus, tables)
         else:
             level1 = {name: tuple(np.nonzero(np.ones((B, len(t)), bool))) for name, t in tables.items() if len(t)}
-        sph_world = {}
+        sphere_cache = {}
         candidates = []  # (state idx array, table, pair idx array)
         for name, (b_idx, p_idx) in level1.items():
             t = tables[name]
@@ -354,7 +354,7 @@ class CollisionChecker:
                 keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
                 b_idx, p_idx = b_idx[keep], p_idx[keep]
             if len(b_idx) and broad_phase and name in ("ss", "sb", "so"):
-                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sph_world)
+                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sphere_cache)
                 # inner spheres overlap: a proven collision, no FCL call needed
                 hit[b_idx[certain]] = True
                 if contacts is not None:
@@ -380,28 +380,26 @@ class CollisionChecker:
                 if contacts is not None:
                     contacts.append(Contact(b, KINDS[t.kind_ids[p]], self._geoms[ga].name, self._geoms[gb].name))
 
-    def _geometry_centres(self, link_poses) -> np.ndarray:
-        """(B, G, 3) world centres of the robot geometries' bounding spheres."""
-        B = link_poses[0].shape[0]
-        out = np.empty((B, self._n_robot_geoms, 3))
-        for r, l, idx in self._geoms_by_link:
-            P = link_poses[r][:, l]
-            out[:, idx] = (P[:, None, :3, :3] @ self._gb_centre[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
-        return out
+    @staticmethod
+    def _link_points(link_poses, groups, local: np.ndarray, states=slice(None)) -> np.ndarray:
+        """World positions (B', K, 3) of points fixed to links, for some or all states.
 
-    def _sphere_centres(self, link_poses, b_sub: np.ndarray) -> np.ndarray:
-        """(len(b_sub), S, 3) world centres of every cover sphere, for a subset of states."""
-        out = np.empty((len(b_sub), len(self._sph_radius), 3))
-        for r, l, idx in self._spheres_by_link:
-            P = link_poses[r][b_sub, l]
-            out[:, idx] = (P[:, None, :3, :3] @ self._sph_centre[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
+        Args:
+            groups: [(arm, link, indices)] from `_group_by_link`.
+            local: (K, 3) points in their link frames.
+        """
+        first = link_poses[0][states]
+        out = np.empty((first.shape[0], len(local), 3))
+        for r, l, idx in groups:
+            P = link_poses[r][states, l]
+            out[:, idx] = (P[:, None, :3, :3] @ local[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
         return out
 
     def _level1(self, link_poses, obj_pose, focus, tables):
         """Geometry bounding spheres against each other and against boxes, dense over the
         batch: returns per table the (state, pair) candidates that were not cleared."""
         ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus)
-        C = self._geometry_centres(link_poses)
+        C = self._link_points(link_poses, self._geoms_by_link, self._gb_centre)
         out = {}
         if len(tables["ss"]):
             sq = np.einsum("bgi,bgi->bg", C, C)
@@ -416,9 +414,7 @@ class CollisionChecker:
             parts = []
             for k, g_static in enumerate(self._static_ids):
                 geo = self._geoms[g_static]
-                local = (C - geo.origin[:3, 3]) @ geo.origin[:3, :3]
-                excess = np.maximum(np.abs(local) - geo.half, 0.0)
-                near = (np.einsum("bgi,bgi->bg", excess, excess) < r * r) & (sb_id[:, k] >= 0)
+                near = (_points_box_d2(C, geo.origin[:3, :3], geo.origin[:3, 3], geo.half) < r * r) & (sb_id[:, k] >= 0)
                 b_idx, g = np.nonzero(near)
                 parts.append((b_idx, sb_id[g, k]))
             out["sb"] = _cat(parts)
@@ -426,9 +422,8 @@ class CollisionChecker:
             parts = []
             for k, g_obj in enumerate(self._object_ids):
                 P = obj_pose[:, self._geoms[g_obj].index]
-                local = ((C - P[:, None, :3, 3])[:, :, None, :] @ P[:, None, :3, :3])[:, :, 0, :]
-                excess = np.maximum(np.abs(local) - self._geoms[g_obj].half, 0.0)
-                near = (np.einsum("bgi,bgi->bg", excess, excess) < r * r) & (so_id[:, k] >= 0)
+                d2 = _points_box_d2(C, P[:, :3, :3], P[:, None, :3, 3], self._geoms[g_obj].half)
+                near = (d2 < r * r) & (so_id[:, k] >= 0)
                 b_idx, g = np.nonzero(near)
                 parts.append((b_idx, so_id[g, k]))
             out["so"] = _cat(parts)
@@ -478,7 +473,7 @@ class CollisionChecker:
         key = b_sub.tobytes()
         if key not in cache:
             cache.clear()
-            cache[key] = self._sphere_centres(link_poses, b_sub)
+            cache[key] = self._link_points(link_poses, self._spheres_by_link, self._sph_centre, b_sub)
         W = cache[key]
         sa, bs = t.sphere_a[offs], b_local[rep]
         if name == "ss":
@@ -595,6 +590,13 @@ def _append_pair(table, kind, a, b, sa, sb):
     counts.append(len(sa))
     SA.extend(int(x) for x in sa)
     SB.extend(int(x) for x in sb)
+
+
+def _points_box_d2(points, R, c, h) -> np.ndarray:
+    """(B, G) squared distances from points (B, G, 3) to one box per state or one for all:
+    rotation R (3, 3) or (B, 3, 3), centre c (3,) or (B, 1, 3), half extents h (3,)."""
+    excess = np.maximum(np.abs((points - c) @ R) - h, 0.0)
+    return np.einsum("bgi,bgi->bg", excess, excess)
 
 
 def _sphere_box_d2(centres, R, c, h) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 from .collision import CollisionChecker, WorldBatch
 from .errors import UnreachableError
 from .scene import Arm, Scene
-from .tasks import PickPlace, Stipple, Task, ToolTarget
+from .tasks import PickPlace, Task, ToolTarget
 from .transforms import rotation_log
 
 POSITION_TOL_M = 1e-4
@@ -205,5 +205,3 @@ def _summarize(reasons: list[str]) -> str:
             seen.append(r)
     return "; ".join(seen) if seen else "no solution"
 
-
-__all__ = ["TaskGoal", "TaskSolver", "solve_target", "reach_bound", "Stipple", "PickPlace"]
