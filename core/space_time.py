@@ -1,0 +1,118 @@
+"""One arm in configuration x time among the fixed trajectories of a plan.
+
+This is the checker the space-time planner talks to (through the `SpaceTimeChecker`
+protocol, so a test can hand it a toy world). Every other arm and every object is where
+the plan puts it at the same instant; the arm being planned may carry an object.
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from .collision import CollisionChecker, WorldBatch
+from .plan import Plan
+
+DEFAULT_RESOLUTION_RAD = 0.02
+"""Largest joint step, of the planned arm or of any moving obstacle arm, between two
+checked instants of a motion."""
+
+
+class SpaceTimeChecker(Protocol):
+    """What the space-time planner needs from the world."""
+
+    def states_free(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(B,) True where configuration q[b] (B, n) is free at time t[b] (B,)."""
+
+    def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        """(E,) True where the straight space-time motion (qa, ta) -> (qb, tb) is free.
+        The (qa, ta) end is not checked (the caller has)."""
+
+    def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
+        """Sorted instants in [t0, t1] at which standing still at q collides (on a grid
+        fine enough for the moving obstacles); the state after `horizon` never changes."""
+
+    @property
+    def horizon(self) -> float:
+        """Time after which the obstacles no longer move [s]."""
+
+
+class PlanWorld:
+    """`SpaceTimeChecker` for arm `arm` against everything else in `plan`."""
+
+    def __init__(self, checker: CollisionChecker, plan: Plan, arm: int, *,
+                 carry: tuple[int, np.ndarray] | None = None, resolution_rad: float = DEFAULT_RESOLUTION_RAD):
+        """
+        Args:
+            carry: (object index, (4, 4) object pose in the TCP frame) while the arm holds it.
+        """
+        self.checker = checker
+        self.plan = plan
+        self.arm = arm
+        self.carry = carry
+        self.resolution_rad = resolution_rad
+        self._breaks, self._speed = plan.motion_speed_profile(exclude=arm)
+        self.horizon = float(max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0))
+        self.checks = 0
+        """States checked so far (a cost counter for benchmarks)."""
+
+    # ------------------------------------------------------------------ protocol
+    def states_free(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        q = np.atleast_2d(np.asarray(q, float))
+        t = np.broadcast_to(np.asarray(t, float), (len(q),))
+        if len(q) == 0:
+            return np.zeros(0, bool)
+        self.checks += len(q)
+        qs = list(self.plan.configurations_at(t))
+        qs[self.arm] = q
+        poses, holder = self.plan.objects_at(t, tuple(qs))
+        if self.carry is not None:
+            m, grasp = self.carry
+            poses[:, m] = self.checker.scene.arms[self.arm].tcp_pose(q) @ grasp
+            holder[:, m] = self.arm
+        return ~self.checker.check(WorldBatch(tuple(qs), poses, holder), focus=self.arm)
+
+    def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
+        ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
+        E = len(qa)
+        own = np.abs(qb - qa).max(axis=1)
+        other = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
+        steps = np.maximum(1, np.ceil(np.maximum(own, other * np.abs(tb - ta)) / self.resolution_rad)).astype(int)
+        edge = np.repeat(np.arange(E), steps)
+        first = np.cumsum(steps) - steps
+        s = ((np.arange(len(edge)) - first[edge]) + 1) / steps[edge]
+        q = qa[edge] + s[:, None] * (qb - qa)[edge]
+        t = ta[edge] + s * (tb - ta)[edge]
+        free = self.states_free(q, t)
+        ok = np.ones(E, dtype=bool)
+        np.logical_and.at(ok, edge, free)
+        return ok
+
+    def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
+        t = self.time_grid(t0, t1)
+        free = self.states_free(np.broadcast_to(q, (len(t), len(q))), t)
+        return t[~free]
+
+    # ------------------------------------------------------------------ helpers
+    def obstacle_speed(self, t0: float, t1: float) -> float:
+        """Fastest joint speed of any other arm within [t0, t1] [rad/s]."""
+        br = self._breaks
+        i0 = max(int(np.searchsorted(br, t0, side="right")) - 1, 0)
+        i1 = int(np.searchsorted(br, t1, side="left"))
+        seg = self._speed[i0:max(i1, i0 + 1)]
+        return float(seg.max()) if len(seg) else 0.0
+
+    def time_grid(self, t0: float, t1: float) -> np.ndarray:
+        """Instants in [t0, t1], both included, with no obstacle joint moving more than the
+        resolution between neighbours."""
+        if t1 <= t0:
+            return np.array([t0])
+        br = self._breaks
+        inner = br[(br > t0) & (br < t1)]
+        edges = np.concatenate([[t0], inner, [t1]])
+        parts = [np.array([t0])]
+        for a, b in zip(edges[:-1], edges[1:]):
+            n = max(1, int(np.ceil(self.obstacle_speed(a, b) * (b - a) / self.resolution_rad)))
+            parts.append(a + (b - a) * np.arange(1, n + 1) / n)
+        return np.concatenate(parts)

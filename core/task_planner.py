@@ -1,0 +1,198 @@
+"""Plan one (task, robot) pair into a plan: the task's motions, then the escape to rest.
+
+Every other trajectory of the plan is a fixed, moving obstacle. The arm's previous escape
+path is dropped and the arm sets off from where it finished its last task. When the
+space-time planner cannot solve a motion within its budget, the safe fallback that the
+method's assumption guarantees takes over: keep the old escape path to the rest pose, wait
+there until every other arm has parked, then move along static collision-free paths.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .errors import CoreError
+from .ik import TaskGoal
+from .plan import Carry, Plan, TaskRecord
+from .shortcut import shortcut
+from .space_time import DEFAULT_RESOLUTION_RAD, PlanWorld
+from .static_planner import StaticSettings, plan_static, time_at_full_speed
+from .strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
+from .tasks import PickPlace, Task
+from .trajectory import Trajectory
+from .transforms import invert
+
+
+class PlanningError(CoreError):
+    """A (task, robot) pair that could not be planned, with the reason."""
+
+    def __init__(self, task: str, robot: str, reason: str):
+        self.task, self.robot, self.reason = task, robot, reason
+        super().__init__(f"task '{task}' on robot '{robot}': {reason}")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    strrt: STRRTSettings = field(default_factory=STRRTSettings)
+    static: StaticSettings = field(default_factory=StaticSettings)
+    shortcut_iterations: int = 30
+    resolution_rad: float = DEFAULT_RESOLUTION_RAD
+    fallback: bool = True
+    """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
+
+
+@dataclass(frozen=True)
+class TaskStats:
+    seconds: float
+    iterations: int
+    """ST-RRT* iterations over all motions of the pair."""
+    direct: int
+    """Motions solved by a direct move, without growing trees."""
+    motions: int
+    fallback: bool
+    fallback_reason: str = ""
+    timed_out: bool = False
+    """Some motion hit the wall-clock cap (then the result depends on machine speed)."""
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    plan: Plan
+    record: TaskRecord
+    stats: TaskStats
+
+
+@dataclass(frozen=True)
+class _Segment:
+    q: np.ndarray
+    hold_s: float
+    kind: str  # 'touch' | 'pick' | 'place'
+    carried: bool
+
+
+class _Failed(Exception):
+    pass
+
+
+def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal, arm: int, *,
+              rng: np.random.Generator, t_min: float = 0.0,
+              settings: PlannerSettings = PlannerSettings()) -> TaskOutcome:
+    """Add (task, arm) to `plan`; the task must finish no earlier than `t_min`."""
+    clock = time.perf_counter()
+    segs, obj, grasp = _segments(checker, task, goal, arm)
+    stats = {"iterations": 0, "direct": 0, "motions": 0, "timed_out": False}
+    try:
+        new_plan, record = _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats)
+        fb, why = False, ""
+    except _Failed as e:
+        if not settings.fallback:
+            raise PlanningError(task.name, checker.scene.arms[arm].name, str(e)) from None
+        new_plan, record = _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings)
+        fb, why = True, str(e)
+    return TaskOutcome(new_plan, record, TaskStats(time.perf_counter() - clock, stats["iterations"], stats["direct"],
+                                                   stats["motions"], fb, why, stats["timed_out"]))
+
+
+def _segments(checker, task, goal, arm):
+    a = checker.scene.arms[arm]
+    if isinstance(task, PickPlace):
+        q_pick, q_place = goal.configurations
+        grasp = invert(a.tcp_pose(q_pick)) @ task.start
+        obj = checker.scene.object_index(task.object)
+        return [_Segment(q_pick, task.dwell_s, "pick", False), _Segment(q_place, task.dwell_s, "place", True)], obj, grasp
+    return [_Segment(goal.configurations[0], task.dwell_s, "touch", False)], None, None
+
+
+def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats):
+    a = checker.scene.arms[arm]
+    t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
+    traj = plan.trajectories[arm].until(t_start)
+    work = plan.with_arm(arm, traj, escape_from=None)
+    t_cur, q_cur = t_start, traj.at(t_start)
+    events, t_pick = [], None
+    for k, seg in enumerate(segs):
+        carry = (obj, grasp) if seg.carried else None
+        world = PlanWorld(checker, work, arm, carry=carry, resolution_rad=settings.resolution_rad)
+        last = k == len(segs) - 1
+        t, q = _solve(world, a, q_cur, t_cur, seg.q, t_min if last else 0.0, seg.hold_s, False, rng, settings, stats,
+                      f"the motion to the {seg.kind} pose")
+        events.append((seg.kind, float(t[-1])))
+        if seg.hold_s > 0:
+            t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
+        traj = traj.then(Trajectory.through(t, q))
+        t_cur, q_cur = traj.end_time, seg.q
+        if seg.kind == "pick":
+            t_pick = t_cur
+    finish = t_cur
+    carries = _carries(a, arm, obj, grasp, t_pick, finish, segs)
+    work = work.with_arm(arm, traj, carries=carries)
+    world = PlanWorld(checker, work, arm, resolution_rad=settings.resolution_rad)
+    t, q = _solve(world, a, q_cur, finish, a.rest, 0.0, 0.0, True, rng, settings, stats, "the escape to the rest pose")
+    full = traj.then(Trajectory.through(t, q))
+    record = TaskRecord(task.name, a.name, t_start, finish, tuple(events))
+    return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _solve(world, a, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what):
+    query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
+                           hold_forever=forever)
+    planner = STRRTStar(world, settings.strrt)
+    res = planner.solve(query, rng)
+    stats["iterations"] += res.iterations
+    stats["motions"] += 1
+    stats["direct"] += int(res.direct)
+    stats["timed_out"] |= res.timed_out
+    if not res.ok:
+        raise _Failed(f"{what}: {res.reason}")
+    return shortcut(world, res.times, res.positions, a.velocity_limits, rng=rng,
+                    iterations=settings.shortcut_iterations, t_min=t_min, goal_valid=planner.goal_valid)
+
+
+def _carries(a, arm, obj, grasp, t_pick, t_place, segs):
+    if obj is None:
+        return {}
+    place_pose = a.tcp_pose(segs[-1].q) @ grasp
+    return {obj: Carry(arm, float(t_pick), float(t_place), grasp, place_pose)}
+
+
+def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings):
+    """Old escape path to rest, wait until everything is parked, then static paths."""
+    a = checker.scene.arms[arm]
+    traj = plan.trajectories[arm]
+    others_end = max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0)
+    t_cur = max(traj.end_time, others_end, plan.end_time)
+    work = plan
+    events, t_pick, q_cur = [], None, a.rest
+    legs = [(s.q, s) for s in segs] + [(a.rest, None)]
+    carries: dict = {}
+    for k, (q_to, seg) in enumerate(legs):
+        carry = (obj, grasp) if seg is not None and seg.carried else None
+        world = PlanWorld(checker, work, arm, carry=carry, resolution_rad=settings.resolution_rad)
+        if not world.states_free(q_to[None], np.array([t_cur]))[0]:
+            what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
+            raise PlanningError(task.name, a.name, f"{what} is in collision even with every other arm parked")
+        path = plan_static(world, t_cur, q_cur, q_to, a.model.lower, a.model.upper, rng, settings.static)
+        if path is None:
+            what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
+            raise PlanningError(task.name, a.name, f"no collision-free path to {what} even with every other arm parked")
+        times = time_at_full_speed(path, a.velocity_limits, t_cur)
+        if seg is not None and k == len(segs) - 1 and times[-1] < t_min:
+            times = times + (t_min - times[-1])
+        if seg is not None:
+            events.append((seg.kind, float(times[-1])))
+            if seg.hold_s > 0:
+                times, path = np.append(times, times[-1] + seg.hold_s), np.vstack([path, path[-1]])
+        traj = traj.then(Trajectory.through(times, path))
+        t_cur, q_cur = traj.end_time, q_to
+        if seg is not None and seg.kind == "pick":
+            t_pick = t_cur
+        if seg is not None and k == len(segs) - 1:
+            finish = t_cur
+            carries = _carries(a, arm, obj, grasp, t_pick, finish, segs)
+            work = work.with_arm(arm, traj, carries=carries)
+    t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
+    record = TaskRecord(task.name, a.name, t_start, finish, tuple(events), fallback=True)
+    return plan.with_arm(arm, traj, escape_from=finish, task=record, carries=carries), record
