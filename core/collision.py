@@ -343,7 +343,7 @@ class CollisionChecker:
             obj_pose = holder = None
         tables = self._tables_for(focus)
         if broad_phase:
-            level1 = self._level1(link_poses, obj_pose, focus, tables)
+            level1 = self._level1(link_poses, obj_pose, holder, focus, tables)
         else:
             level1 = {name: tuple(np.nonzero(np.ones((B, len(t)), bool))) for name, t in tables.items() if len(t)}
         sphere_cache = {}
@@ -395,7 +395,7 @@ class CollisionChecker:
             out[:, idx] = (P[:, None, :3, :3] @ local[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
         return out
 
-    def _level1(self, link_poses, obj_pose, focus, tables):
+    def _level1(self, link_poses, obj_pose, holder, focus, tables):
         """Geometry bounding spheres against each other and against boxes, dense over the
         batch: returns per table the (state, pair) candidates that were not cleared."""
         ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus)
@@ -433,6 +433,9 @@ class CollisionChecker:
             if not len(t):
                 continue
             b_idx, p_idx = np.nonzero(np.ones((B, len(t)), bool))
+            # pairs of resting objects are never checked: drop them before any geometry
+            keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
+            b_idx, p_idx = b_idx[keep], p_idx[keep]
             if name == "oe":
                 R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
                 oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
@@ -515,7 +518,7 @@ class CollisionChecker:
         return R, c, h
 
     def _object_spheres(self, geom_ids, b_idx, obj_pose):
-        m = np.array([self._geoms[g].index for g in geom_ids], np.int64)
+        m = self._geom_index[geom_ids]
         return obj_pose[b_idx, m, :3, 3], self._obj_radius[m]
 
     def _pose_of(self, g: int, b: int, link_poses, obj_pose) -> np.ndarray:

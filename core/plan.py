@@ -124,9 +124,9 @@ class Plan:
         return poses, holder
 
     def motion_speed_profile(self, exclude: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Breakpoints (P,) and the fastest joint speed of any arm but `exclude` on each of the
-        P-1 intervals between them [rad/s]; zero outside. Lets a motion check sample only as
-        densely as the moving obstacles need."""
+        """Breakpoints (P,) and, on each of the P-1 intervals between them, a bound on how fast
+        any point of any arm but `exclude` moves [m/s] (zero outside). Lets a motion check
+        sample only as densely as the moving obstacles need."""
         pts = [tr.times for r, tr in enumerate(self.trajectories) if r != exclude and len(tr.times) > 1]
         if not pts:
             return np.zeros(2), np.zeros(1)
@@ -138,7 +138,8 @@ class Plan:
                 continue
             seg = np.clip(np.searchsorted(tr.times, mid, side="right") - 1, 0, len(tr.times) - 2)
             inside = (mid >= tr.times[0]) & (mid < tr.times[-1])
-            speed = np.maximum(speed, np.where(inside, tr.segment_speeds()[seg], 0.0))
+            lever = self.scene.arms[r].model.lever_arms
+            speed = np.maximum(speed, np.where(inside, tr.segment_speeds(lever)[seg], 0.0))
         return br, speed
 
     def with_arm(self, arm: int, trajectory: Trajectory, *, escape_from: float | None = None,

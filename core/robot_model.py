@@ -328,6 +328,48 @@ class RobotModel:
         return out
 
     @cached_property
+    def lever_arms(self) -> np.ndarray:
+        """(n,) per joint, an upper bound on how far [m] any collision geometry moves per unit
+        of that joint: ||dx|| <= sum_j lever_arms[j] |dq_j|. Motion checks step by this
+        Cartesian bound, so a thin wall cannot slip between two checked instants."""
+        n = self.dof
+        rng = np.random.default_rng(0)
+        Q = np.vstack([np.zeros(n), (self.lower + self.upper) / 2, rng.uniform(self.lower, self.upper, (512, n))])
+        P = self.fk(Q)  # (S, L, 4, 4)
+        L = len(self.link_names)
+        reach = np.zeros(n)
+        centres, radii, links = [], [], []
+        for sh in self.shapes:
+            centres.append(sh.origin[:3, 3])
+            radii.append(_bounding_radius(sh))
+            links.append(sh.link)
+        if not links:
+            return np.ones(n)
+        C = np.array(centres)
+        PL = P[:, links]  # (S, G, 4, 4)
+        pts = (PL[..., :3, :3] @ C[None, :, :, None])[..., 0] + PL[..., :3, 3]  # (S, G, 3)
+        descends = np.zeros((L, L), bool)  # descends[a, b]: link b is a or below a
+        for b in range(L):
+            a = b
+            while a >= 0:
+                descends[a, b] = True
+                a = self.parent[a]
+        for l in range(1, L):
+            j = self.joint_source[l]
+            if j < 0:
+                continue
+            mult = abs(self.joint_multiplier[l])
+            below = np.array([descends[l, g] for g in links])
+            if not below.any():
+                continue
+            if self.joint_type[l] == _PRISMATIC:
+                reach[j] += mult
+                continue
+            d = np.linalg.norm(pts[:, below] - P[:, l][:, None, :3, 3], axis=2) + np.array(radii)[below]
+            reach[j] += mult * float(d.max())
+        return reach * 1.05
+
+    @cached_property
     def _local_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per link: joint origin rotation A, A K and A K^2 (K: skew matrix of the axis)."""
         A = self.joint_origin[:, :3, :3].copy()
@@ -429,3 +471,14 @@ def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) 
             if bi == bj or (bi, bj) in body_pairs or (bj, bi) in body_pairs:
                 out.add((i, j))
     return out
+
+
+def _bounding_radius(shape: CollisionShape) -> float:
+    """Radius of a sphere about the shape origin that contains the shape [m]."""
+    if shape.kind == "box":
+        return float(np.linalg.norm(shape.size) / 2)
+    if shape.kind == "cylinder":
+        return float(np.hypot(shape.size[0], shape.size[1] / 2))
+    if shape.kind == "sphere":
+        return float(shape.size[0])
+    return float(np.linalg.norm(shape.vertices, axis=1).max())

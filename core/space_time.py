@@ -13,9 +13,9 @@ import numpy as np
 from .collision import CollisionChecker, WorldBatch
 from .plan import Plan
 
-DEFAULT_RESOLUTION_RAD = 0.02
-"""Largest joint step, of the planned arm or of any moving obstacle arm, between two
-checked instants of a motion."""
+DEFAULT_RESOLUTION_M = 0.01
+"""Largest distance any point of the planned arm, or of a moving obstacle arm, travels
+between two checked instants of a motion (bounded through `RobotModel.lever_arms`)."""
 
 
 class SpaceTimeChecker(Protocol):
@@ -41,7 +41,7 @@ class PlanWorld:
     """`SpaceTimeChecker` for arm `arm` against everything else in `plan`."""
 
     def __init__(self, checker: CollisionChecker, plan: Plan, arm: int, *,
-                 carry: tuple[int, np.ndarray] | None = None, resolution_rad: float = DEFAULT_RESOLUTION_RAD):
+                 carry: tuple[int, np.ndarray] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M):
         """
         Args:
             carry: (object index, (4, 4) object pose in the TCP frame) while the arm holds it.
@@ -50,7 +50,8 @@ class PlanWorld:
         self.plan = plan
         self.arm = arm
         self.carry = carry
-        self.resolution_rad = resolution_rad
+        self.resolution_m = resolution_m
+        self.lever = checker.scene.arms[arm].model.lever_arms
         self._breaks, self._speed = plan.motion_speed_profile(exclude=arm)
         self.horizon = float(max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0))
         self.checks = 0
@@ -76,9 +77,9 @@ class PlanWorld:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
         E = len(qa)
-        own = np.abs(qb - qa).max(axis=1)
+        own = np.abs(qb - qa) @ self.lever
         other = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
-        steps = np.maximum(1, np.ceil(np.maximum(own, other * np.abs(tb - ta)) / self.resolution_rad)).astype(int)
+        steps = np.maximum(1, np.ceil(np.maximum(own, other * np.abs(tb - ta)) / self.resolution_m)).astype(int)
         edge = np.repeat(np.arange(E), steps)
         first = np.cumsum(steps) - steps
         s = ((np.arange(len(edge)) - first[edge]) + 1) / steps[edge]
@@ -96,7 +97,7 @@ class PlanWorld:
 
     # ------------------------------------------------------------------ helpers
     def obstacle_speed(self, t0: float, t1: float) -> float:
-        """Fastest joint speed of any other arm within [t0, t1] [rad/s]."""
+        """Bound on the speed of any point of any other arm within [t0, t1] [m/s]."""
         br = self._breaks
         i0 = max(int(np.searchsorted(br, t0, side="right")) - 1, 0)
         i1 = int(np.searchsorted(br, t1, side="left"))
@@ -113,6 +114,6 @@ class PlanWorld:
         edges = np.concatenate([[t0], inner, [t1]])
         parts = [np.array([t0])]
         for a, b in zip(edges[:-1], edges[1:]):
-            n = max(1, int(np.ceil(self.obstacle_speed(a, b) * (b - a) / self.resolution_rad)))
+            n = max(1, int(np.ceil(self.obstacle_speed(a, b) * (b - a) / self.resolution_m)))
             parts.append(a + (b - a) * np.arange(1, n + 1) / n)
         return np.concatenate(parts)

@@ -21,7 +21,7 @@ class StaticSettings:
     step_rad: float = 0.4
     """Longest tree edge, largest joint change [rad]."""
     goal_bias: float = 0.05
-    shortcut_iterations: int = 60
+    shortcut_iterations: int = 10
 
 
 def plan_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q_goal: np.ndarray,
@@ -84,6 +84,15 @@ def _chain(tree, i):
 
 
 def _simplify(path, free_edges, rng, iterations):
+    """Greedy: from each kept waypoint jump to the farthest one in direct sight (all
+    candidates in one batched check); then a few random shortcuts."""
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        js = np.arange(len(path) - 1, i, -1)
+        free = free_edges(np.broadcast_to(path[i], (len(js), path.shape[1])), path[js])
+        i = int(js[int(np.argmax(free))]) if free.any() else i + 1
+        out.append(path[i])
+    path = np.array(out)
     for _ in range(iterations):
         if len(path) < 3:
             break

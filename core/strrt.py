@@ -55,6 +55,9 @@ class SpaceTimeQuery:
     """The goal must stay free for this long after arrival (a dwell)."""
     hold_forever: bool = False
     """The goal must stay free from arrival on (an escape to the rest pose)."""
+    guides: tuple[np.ndarray, ...] = ()
+    """(K, n) paths from q_start to q_goal that are free of the static scene, if known: the
+    first things tried, at full speed after the shortest wait that works."""
 
 
 @dataclass(frozen=True)
@@ -252,37 +255,50 @@ class STRRTStar:
             found = self._direct_to(qs, qg, t1)
             if found is not None:
                 return found
-        return self._wait_then_go(qs, qg)
+        for path in list(self.q.guides) + [np.vstack([qs, qg])]:
+            found = self._wait_then_go(path)
+            if found is not None:
+                return found
+        return None
 
-    def _wait_then_go(self, qs, qg, candidates: int = 12):
-        """Wait at the start, then go straight at full speed: the earliest of a few departure
-        times spread over the window in which the start stays free, in one batched check."""
+    def _wait_then_go(self, path: np.ndarray, candidates: int = 12):
+        """Wait at the start, then follow `path` (K, n) at full speed: the earliest of a few
+        departure times spread over the window in which the start stays free, all candidates
+        in one batched check."""
         t0 = self.q.t_start
-        d = float(self._space(qs, qg))
-        end = max(self.world.horizon, self.t_lo - d)
-        if end <= t0 + 1e-6:
+        dur = np.max(np.abs(np.diff(path, axis=0)) / self.v, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(dur)])
+        D = float(cum[-1])
+        earliest = max(t0, self.t_lo - D)
+        end = max(self.world.horizon, earliest)
+        if end > t0 + 1e-6:
+            blocked = self.world.blocked_times(path[0], t0, end)
+            last = float(blocked.min()) if len(blocked) else end
+        else:
+            blocked, last = np.zeros(0), end
+        if earliest > last + 1e-9 or (len(blocked) and earliest >= last):
             return None
-        blocked = self.world.blocked_times(qs, t0, end)
-        last = float(blocked.min()) if len(blocked) else end
-        deps = t0 + (last - t0) * np.arange(1, candidates + 1) / candidates
-        deps = deps[deps + d >= self.t_lo - 1e-9]
-        if len(deps) == 0:
-            return None
+        deps = earliest + (last - earliest) * np.arange(candidates) / max(candidates - 1, 1)
         if len(blocked):
             deps = deps[deps < last - 1e-6]
-        arrive = deps + d
-        valid = np.array([self.goal_valid(float(t)) for t in arrive], bool)
-        deps, arrive = deps[valid], arrive[valid]
+        deps = np.unique(deps)
+        valid = np.array([self.goal_valid(float(t + D)) for t in deps], bool)
+        deps = deps[valid]
         if len(deps) == 0:
             return None
-        n = len(qs)
-        free = self.world.motions_free(np.broadcast_to(qs, (len(deps), n)), deps,
-                                       np.broadcast_to(qg, (len(deps), n)), arrive)
+        C, K = len(deps), len(path)
+        T = deps[:, None] + cum[None, :]  # (C, K)
+        qa = np.broadcast_to(path[:-1], (C, K - 1, path.shape[1])).reshape(-1, path.shape[1])
+        qb = np.broadcast_to(path[1:], (C, K - 1, path.shape[1])).reshape(-1, path.shape[1])
+        free = self.world.motions_free(qa, T[:, :-1].ravel(), qb, T[:, 1:].ravel()).reshape(C, K - 1).all(axis=1)
         hits = np.flatnonzero(free)
         if len(hits) == 0:
             return None
         k = int(hits[0])
-        return np.array([t0, deps[k], arrive[k]]), np.vstack([qs, qs, qg])
+        t = np.concatenate([[t0], T[k]])
+        q = np.vstack([path[:1], path])
+        keep = np.concatenate([[True], np.diff(t) > _EPS])
+        return t[keep], q[keep]
 
     def _direct_to(self, qs, qg, t1):
         t0 = self.q.t_start

@@ -9,7 +9,7 @@ there until every other arm has parked, then move along static collision-free pa
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,7 +18,8 @@ from .errors import CoreError
 from .ik import TaskGoal
 from .plan import Carry, Plan, TaskRecord
 from .shortcut import shortcut
-from .space_time import DEFAULT_RESOLUTION_RAD, PlanWorld
+from .space_time import DEFAULT_RESOLUTION_M, PlanWorld
+from .static_paths import StaticPaths
 from .static_planner import StaticSettings, plan_static, time_at_full_speed
 from .strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
 from .tasks import PickPlace, Task
@@ -39,7 +40,7 @@ class PlannerSettings:
     strrt: STRRTSettings = field(default_factory=STRRTSettings)
     static: StaticSettings = field(default_factory=StaticSettings)
     shortcut_iterations: int = 30
-    resolution_rad: float = DEFAULT_RESOLUTION_RAD
+    resolution_m: float = DEFAULT_RESOLUTION_M
     fallback: bool = True
     """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
 
@@ -78,19 +79,23 @@ class _Failed(Exception):
 
 
 def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal, arm: int, *,
-              rng: np.random.Generator, t_min: float = 0.0,
+              rng: np.random.Generator, t_min: float = 0.0, paths: StaticPaths | None = None,
               settings: PlannerSettings = PlannerSettings()) -> TaskOutcome:
-    """Add (task, arm) to `plan`; the task must finish no earlier than `t_min`."""
+    """Add (task, arm) to `plan`; the task must finish no earlier than `t_min`.
+
+    Args:
+        paths: cache of static paths to try first (shared across the tasks of a search).
+    """
     clock = time.perf_counter()
     segs, obj, grasp = _segments(checker, task, goal, arm)
-    stats = {"iterations": 0, "direct": 0, "motions": 0, "timed_out": False}
+    stats = {"iterations": 0, "direct": 0, "motions": 0, "timed_out": False, "paths": paths}
     try:
         new_plan, record = _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats)
         fb, why = False, ""
     except _Failed as e:
         if not settings.fallback:
             raise PlanningError(task.name, checker.scene.arms[arm].name, str(e)) from None
-        new_plan, record = _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings)
+        new_plan, record = _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, paths)
         fb, why = True, str(e)
     return TaskOutcome(new_plan, record, TaskStats(time.perf_counter() - clock, stats["iterations"], stats["direct"],
                                                    stats["motions"], fb, why, stats["timed_out"]))
@@ -115,10 +120,14 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
     events, t_pick = [], None
     for k, seg in enumerate(segs):
         carry = (obj, grasp) if seg.carried else None
-        world = PlanWorld(checker, work, arm, carry=carry, resolution_rad=settings.resolution_rad)
+        world = PlanWorld(checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
         last = k == len(segs) - 1
-        t, q = _solve(world, a, q_cur, t_cur, seg.q, t_min if last else 0.0, seg.hold_s, False, rng, settings, stats,
-                      f"the motion to the {seg.kind} pose")
+        what = f"the motion to the {seg.kind} pose"
+        args = (seg.q, t_min if last else 0.0, seg.hold_s, False, rng, settings, stats, what, carry)
+        found = _solve(world, arm, q_cur, t_cur, *args, tree=False) if k == 0 else None
+        if found is None and k == 0:
+            found = _via_rest(plan, world, arm, t_start, args)
+        t, q = found if found is not None else _solve(world, arm, q_cur, t_cur, *args)
         events.append((seg.kind, float(t[-1])))
         if seg.hold_s > 0:
             t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
@@ -129,26 +138,64 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
     finish = t_cur
     carries = _carries(a, arm, obj, grasp, t_pick, finish, segs)
     work = work.with_arm(arm, traj, carries=carries)
-    world = PlanWorld(checker, work, arm, resolution_rad=settings.resolution_rad)
-    t, q = _solve(world, a, q_cur, finish, a.rest, 0.0, 0.0, True, rng, settings, stats, "the escape to the rest pose")
+    world = PlanWorld(checker, work, arm, resolution_m=settings.resolution_m)
+    t, q = _solve(world, arm, q_cur, finish, a.rest, 0.0, 0.0, True, rng, settings, stats, "the escape to the rest pose")
     full = traj.then(Trajectory.through(t, q))
     record = TaskRecord(task.name, a.name, t_start, finish, tuple(events))
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
 
 
-def _solve(world, a, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what):
+def _via_rest(plan, world, arm, t_start, args):
+    """Keep the old escape path to the rest pose (the others have avoided it, and the rest
+    pose after it) and leave from rest by a direct motion, after the shortest wait."""
+    old = plan.trajectories[arm]
+    if plan.escape_from[arm] is None or old.end_time <= t_start + 1e-9:
+        return None
+    found = _solve(world, arm, old.end, old.end_time, *args, tree=False)
+    if found is None:
+        return None
+    keep = old.times > t_start + 1e-9
+    t = np.concatenate([[t_start], old.times[keep], found[0][1:]])
+    q = np.vstack([old.at(t_start)[None], old.positions[keep], found[1][1:]])
+    return t, q
+
+
+def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry=None, *, tree=True):
+    """Space-time motion (times, positions), shortcut; with tree=False only the direct
+    motions are tried and None is returned when they fail."""
+    a = world.checker.scene.arms[arm]
+    paths = stats["paths"]
+    guides = []
+    if paths is not None:  # objects resting now, and where they rest once the others are done
+        for t in dict.fromkeys([t0, max(t0, world.horizon)]):
+            g = paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry))
+            if g is not None and not any(len(g) == len(h) and np.array_equal(g, h) for h in guides):
+                guides.append(g)
     query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
-                           hold_forever=forever)
-    planner = STRRTStar(world, settings.strrt)
+                           hold_forever=forever, guides=tuple(guides))
+    planner = STRRTStar(world, settings.strrt if tree else replace(settings.strrt, max_iterations=0))
     res = planner.solve(query, rng)
     stats["iterations"] += res.iterations
+    stats["timed_out"] |= res.timed_out
+    if not res.ok and not tree:
+        return None
     stats["motions"] += 1
     stats["direct"] += int(res.direct)
-    stats["timed_out"] |= res.timed_out
     if not res.ok:
         raise _Failed(f"{what}: {res.reason}")
+    if res.direct:  # a straight or static-guide motion after a wait: nothing left to cut
+        return res.times, res.positions
     return shortcut(world, res.times, res.positions, a.velocity_limits, rng=rng,
                     iterations=settings.shortcut_iterations, t_min=t_min, goal_valid=planner.goal_valid)
+
+
+def _layout(plan: Plan, t: float, carry) -> tuple[np.ndarray | None, ...] | None:
+    """Where each object rests at time t (None: in some arm's hand, or the one `carry`ed)."""
+    if not plan.objects:
+        return None
+    poses, holder = plan.objects_at(np.array([t]))
+    return tuple(None if (holder[0, m] >= 0 or (carry is not None and m == carry[0])) else poses[0, m]
+                 for m in range(len(plan.objects)))
 
 
 def _carries(a, arm, obj, grasp, t_pick, t_place, segs):
@@ -158,7 +205,7 @@ def _carries(a, arm, obj, grasp, t_pick, t_place, segs):
     return {obj: Carry(arm, float(t_pick), float(t_place), grasp, place_pose)}
 
 
-def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings):
+def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, paths):
     """Old escape path to rest, wait until everything is parked, then static paths."""
     a = checker.scene.arms[arm]
     traj = plan.trajectories[arm]
@@ -170,11 +217,17 @@ def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setti
     carries: dict = {}
     for k, (q_to, seg) in enumerate(legs):
         carry = (obj, grasp) if seg is not None and seg.carried else None
-        world = PlanWorld(checker, work, arm, carry=carry, resolution_rad=settings.resolution_rad)
+        world = PlanWorld(checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
         if not world.states_free(q_to[None], np.array([t_cur]))[0]:
             what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
             raise PlanningError(task.name, a.name, f"{what} is in collision even with every other arm parked")
-        path = plan_static(world, t_cur, q_cur, q_to, a.model.lower, a.model.upper, rng, settings.static)
+        path = paths.path(arm, q_cur, q_to, carry, _layout(work, t_cur, carry)) if paths is not None else None
+        if path is not None:
+            n = len(path) - 1
+            if not world.motions_free(path[:-1], np.full(n, t_cur), path[1:], np.full(n, t_cur)).all():
+                path = None
+        if path is None:
+            path = plan_static(world, t_cur, q_cur, q_to, a.model.lower, a.model.upper, rng, settings.static)
         if path is None:
             what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
             raise PlanningError(task.name, a.name, f"no collision-free path to {what} even with every other arm parked")

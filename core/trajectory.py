@@ -127,14 +127,17 @@ class Trajectory:
             return np.abs(self.velocities).max(axis=0)
         return (np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]).max(axis=0)
 
-    def segment_speeds(self) -> np.ndarray:
-        """(K-1,) largest |joint velocity| inside each knot interval (any joint) [rad/s]."""
+    def segment_speeds(self, weights: np.ndarray | None = None) -> np.ndarray:
+        """(K-1,) speed bound inside each knot interval: the fastest |joint velocity| [rad/s],
+        or with `weights` (n,) (lever arms [m]) the bound sum_j w_j |v_j| [m/s]."""
         if len(self.times) == 1:
             return np.zeros(0)
         if self.velocities is not None:
             a = np.abs(self.velocities)
-            return np.maximum(a[:-1], a[1:]).max(axis=1)
-        return (np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]).max(axis=1)
+            a = np.maximum(a[:-1], a[1:])
+        else:
+            a = np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]
+        return a @ weights if weights is not None else a.max(axis=1)
 
     def path_length(self) -> float:
         """Sum over knot intervals of the joint-space Euclidean step [rad] (linear view)."""
