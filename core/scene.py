@@ -10,6 +10,23 @@ from .errors import CoreError
 from .robot_model import RobotModel
 
 
+PANDA_ACCELERATION_LIMITS = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+"""Franka Panda joint acceleration limits [rad/s^2] (datasheet); URDFs carry none."""
+DEFAULT_ACCELERATION = 10.0
+"""Acceleration limit [rad/s^2] for joints of arms other than 7-joint Panda-like ones."""
+
+
+def rest_to_rest_duration(dq: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None) -> np.ndarray:
+    """Shortest time [s] to move each joint by |dq| (..., n) from rest to rest under the
+    velocity (and, if given, acceleration) limits, for the slowest joint: (...,)."""
+    d = np.abs(dq)
+    if a_max is None:
+        return np.max(d / v_max, axis=-1)
+    ramp = v_max**2 / a_max
+    t = np.where(d >= ramp, d / v_max + v_max / a_max, 2.0 * np.sqrt(d / a_max))
+    return np.max(t, axis=-1)
+
+
 @dataclass(frozen=True)
 class Box:
     """An oriented box: a static obstacle (table, bin wall) or a movable object (cube)."""
@@ -42,6 +59,13 @@ class Arm:
     def velocity_limits(self) -> np.ndarray:
         """(n,) usable joint speed [rad/s]."""
         return self.model.velocity * self.velocity_scale
+
+    @property
+    def acceleration_limits(self) -> np.ndarray:
+        """(n,) usable joint acceleration [rad/s^2] (scaled like the velocities)."""
+        n = self.model.dof
+        base = PANDA_ACCELERATION_LIMITS if n == 7 else np.full(n, DEFAULT_ACCELERATION)
+        return base * self.velocity_scale
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """(..., L, 4, 4) world link poses."""

@@ -11,15 +11,19 @@ from typing import Callable
 
 import numpy as np
 
+from .scene import rest_to_rest_duration
 from .space_time import SpaceTimeChecker
 
 
 def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, v_max: np.ndarray, *,
              rng: np.random.Generator, iterations: int = 30, t_min: float = 0.0,
-             goal_valid: Callable[[float], bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
+             goal_valid: Callable[[float], bool] | None = None,
+             a_max: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Shorter (never later) version of the path (times (K,), positions (K, n)).
 
     Args:
+        a_max: acceleration limits; a new straight stretch then gets at least the time of a
+            rest-to-rest motion, so that smoothing can follow it.
         goal_valid: whether arriving at the goal at a given time is allowed (dwell / parking);
             None disables the earlier-arrival move.
     """
@@ -30,24 +34,26 @@ def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, 
         if K < 3 and goal_valid is None:
             break
         if goal_valid is not None and it % 2 == 1:
-            t, q = _arrive_earlier(world, t, q, v_max, rng, t_min, goal_valid)
+            t, q = _arrive_earlier(world, t, q, v_max, a_max, rng, t_min, goal_valid)
             continue
         if K < 3:
             continue
         i = int(rng.integers(0, K - 2))
         j = int(rng.integers(i + 2, K))
+        if a_max is not None and t[j] - t[i] < rest_to_rest_duration(q[j] - q[i], v_max, a_max) - 1e-9:
+            continue
         if world.motions_free(q[i][None], t[i:i + 1], q[j][None], t[j:j + 1])[0]:
             t = np.concatenate([t[: i + 1], t[j:]])
             q = np.vstack([q[: i + 1], q[j:]])
     return t, q
 
 
-def _arrive_earlier(world, t, q, v_max, rng, t_min, goal_valid):
+def _arrive_earlier(world, t, q, v_max, a_max, rng, t_min, goal_valid):
     K = len(t)
     if K < 2:
         return t, q
     i = int(rng.integers(0, K - 1))
-    d = float(np.max(np.abs(q[-1] - q[i]) / v_max))
+    d = float(rest_to_rest_duration(q[-1] - q[i], v_max, a_max))
     arrive = max(t[i] + d, t_min)
     if arrive >= t[-1] - 1e-6 or not goal_valid(arrive):
         return t, q

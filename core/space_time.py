@@ -57,6 +57,10 @@ class PlanWorld:
         self.checks = 0
         """States checked so far (a cost counter for benchmarks)."""
 
+    def refined(self, resolution_m: float) -> "PlanWorld":
+        """The same world checked at another motion resolution."""
+        return PlanWorld(self.checker, self.plan, self.arm, carry=self.carry, resolution_m=resolution_m)
+
     # ------------------------------------------------------------------ protocol
     def states_free(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:
         q = np.atleast_2d(np.asarray(q, float))

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .scene import rest_to_rest_duration
 from .space_time import SpaceTimeChecker
 
 
@@ -103,7 +104,8 @@ def _simplify(path, free_edges, rng, iterations):
     return path
 
 
-def time_at_full_speed(path: np.ndarray, v_max: np.ndarray, t0: float) -> np.ndarray:
-    """(K,) knot times moving each segment at the speed limit of its slowest joint."""
-    dur = np.max(np.abs(np.diff(path, axis=0)) / v_max, axis=1)
+def time_path(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None, t0: float) -> np.ndarray:
+    """(K,) knot times giving each segment the time of a rest-to-rest motion (at full speed
+    for the slowest joint when no acceleration limits are given)."""
+    dur = rest_to_rest_duration(np.diff(path, axis=0), v_max, a_max)
     return t0 + np.concatenate([[0.0], np.cumsum(dur)])

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .scene import rest_to_rest_duration
 from .space_time import SpaceTimeChecker
 
 _EPS = 1e-9
@@ -55,6 +56,9 @@ class SpaceTimeQuery:
     """The goal must stay free for this long after arrival (a dwell)."""
     hold_forever: bool = False
     """The goal must stay free from arrival on (an escape to the rest pose)."""
+    a_max: np.ndarray | None = None
+    """(n,) joint acceleration limits [rad/s^2]: direct motions then take the time a
+    rest-to-rest motion needs (so smoothing can meet them), not just distance / speed."""
     guides: tuple[np.ndarray, ...] = ()
     """(K, n) paths from q_start to q_goal that are free of the static scene, if known: the
     first things tried, at full speed after the shortest wait that works."""
@@ -190,6 +194,10 @@ class STRRTStar:
         d[bad] = np.inf
         return d
 
+    def _duration(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+        """Time of a direct rest-to-rest motion (acceleration-aware when limits are given)."""
+        return rest_to_rest_duration(qb - qa, self.v, self.q.a_max)
+
     # ------------------------------------------------------------------ main entry
     def solve(self, query: SpaceTimeQuery, rng: np.random.Generator) -> SpaceTimeResult:
         clock = time.perf_counter()
@@ -200,7 +208,7 @@ class STRRTStar:
         qs, qg = np.asarray(query.q_start, float), np.asarray(query.q_goal, float)
         if not self.world.states_free(qs[None], np.array([query.t_start]))[0]:
             return SpaceTimeResult("invalid-start", reason="the start configuration is in collision at the start time")
-        self.t_lo = max(query.t_start + float(self._space(qs, qg)), query.t_min)
+        self.t_lo = max(query.t_start + float(self._duration(qs, qg)), query.t_min)
         t_static = max(self.world.horizon, self.t_lo)
         if not self.world.states_free(qg[None], np.array([t_static]))[0]:
             return SpaceTimeResult("invalid-goal", reason="the goal configuration collides with the scene "
@@ -266,7 +274,7 @@ class STRRTStar:
         departure times spread over the window in which the start stays free, all candidates
         in one batched check."""
         t0 = self.q.t_start
-        dur = np.max(np.abs(np.diff(path, axis=0)) / self.v, axis=1)
+        dur = self._duration(path[:-1], path[1:])
         cum = np.concatenate([[0.0], np.cumsum(dur)])
         D = float(cum[-1])
         earliest = max(t0, self.t_lo - D)
@@ -302,7 +310,7 @@ class STRRTStar:
 
     def _direct_to(self, qs, qg, t1):
         t0 = self.q.t_start
-        d = float(self._space(qs, qg))
+        d = float(self._duration(qs, qg))
         if not self.goal_valid(t1):
             return None
         cands = [(np.array([t0, t1]), np.vstack([qs, qg]))]

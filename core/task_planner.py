@@ -20,7 +20,7 @@ from .plan import Carry, Plan, TaskRecord
 from .shortcut import shortcut
 from .space_time import DEFAULT_RESOLUTION_M, PlanWorld
 from .static_paths import StaticPaths
-from .static_planner import StaticSettings, plan_static, time_at_full_speed
+from .static_planner import StaticSettings, plan_static, time_path
 from .strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
 from .tasks import PickPlace, Task
 from .trajectory import Trajectory
@@ -41,6 +41,15 @@ class PlannerSettings:
     static: StaticSettings = field(default_factory=StaticSettings)
     shortcut_iterations: int = 30
     resolution_m: float = DEFAULT_RESOLUTION_M
+    """Motion-check step of the search [m]."""
+    final_resolution_m: float = 0.004
+    """Step of the final check of every returned motion [m] (finer than the verifier's)."""
+    acceleration_aware: bool = True
+    """Give direct motions the time a rest-to-rest motion needs under the arm's acceleration
+    limits (slower by about v/a per motion, but smoothing can then follow the plan)."""
+    acceleration_margin: float = 0.8
+    """Direct motions are timed with this fraction of the acceleration limits, leaving the
+    smoother room on its time grid."""
     fallback: bool = True
     """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
 
@@ -57,6 +66,8 @@ class TaskStats:
     fallback_reason: str = ""
     timed_out: bool = False
     """Some motion hit the wall-clock cap (then the result depends on machine speed)."""
+    refined: int = 0
+    """Motions planned again at the final resolution after a grazing contact."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +99,7 @@ def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
     """
     clock = time.perf_counter()
     segs, obj, grasp = _segments(checker, task, goal, arm)
-    stats = {"iterations": 0, "direct": 0, "motions": 0, "timed_out": False, "paths": paths}
+    stats = {"iterations": 0, "direct": 0, "motions": 0, "refined": 0, "timed_out": False, "paths": paths}
     try:
         new_plan, record = _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats)
         fb, why = False, ""
@@ -98,7 +109,7 @@ def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
         new_plan, record = _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, paths)
         fb, why = True, str(e)
     return TaskOutcome(new_plan, record, TaskStats(time.perf_counter() - clock, stats["iterations"], stats["direct"],
-                                                   stats["motions"], fb, why, stats["timed_out"]))
+                                                   stats["motions"], fb, why, stats["timed_out"], stats["refined"]))
 
 
 def _segments(checker, task, goal, arm):
@@ -162,7 +173,30 @@ def _via_rest(plan, world, arm, t_start, args):
 
 def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry=None, *, tree=True):
     """Space-time motion (times, positions), shortcut; with tree=False only the direct
-    motions are tried and None is returned when they fail."""
+    motions are tried and None is returned when they fail.
+
+    The search checks motions at `settings.resolution_m`; the motion it returns is checked
+    again at the finer `settings.final_resolution_m` (below the verifier's step), and planned
+    again at that resolution in the rare case a grazing contact slipped through."""
+    args = (arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree)
+    found = _attempt(world, *args)
+    if found is None:
+        return None
+    fine = world.refined(settings.final_resolution_m)
+    if _motion_ok(fine, *found, hold_s, forever):
+        return found
+    stats["refined"] += 1
+    return _attempt(fine, *args)
+
+
+def _motion_ok(world, t, q, hold_s, forever) -> bool:
+    if not world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all():
+        return False
+    end = max(world.horizon, t[-1]) if forever else t[-1] + hold_s
+    return end <= t[-1] or len(world.blocked_times(q[-1], t[-1], end)) == 0
+
+
+def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree):
     a = world.checker.scene.arms[arm]
     paths = stats["paths"]
     guides = []
@@ -172,7 +206,7 @@ def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats,
             if g is not None and not any(len(g) == len(h) and np.array_equal(g, h) for h in guides):
                 guides.append(g)
     query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
-                           hold_forever=forever, guides=tuple(guides))
+                           hold_forever=forever, a_max=_a_max(a, settings), guides=tuple(guides))
     planner = STRRTStar(world, settings.strrt if tree else replace(settings.strrt, max_iterations=0))
     res = planner.solve(query, rng)
     stats["iterations"] += res.iterations
@@ -186,7 +220,12 @@ def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats,
     if res.direct:  # a straight or static-guide motion after a wait: nothing left to cut
         return res.times, res.positions
     return shortcut(world, res.times, res.positions, a.velocity_limits, rng=rng,
-                    iterations=settings.shortcut_iterations, t_min=t_min, goal_valid=planner.goal_valid)
+                    iterations=settings.shortcut_iterations, t_min=t_min, goal_valid=planner.goal_valid,
+                    a_max=_a_max(a, settings))
+
+
+def _a_max(arm, settings):
+    return arm.acceleration_limits * settings.acceleration_margin if settings.acceleration_aware else None
 
 
 def _layout(plan: Plan, t: float, carry) -> tuple[np.ndarray | None, ...] | None:
@@ -221,6 +260,7 @@ def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setti
         if not world.states_free(q_to[None], np.array([t_cur]))[0]:
             what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
             raise PlanningError(task.name, a.name, f"{what} is in collision even with every other arm parked")
+        world = world.refined(settings.final_resolution_m)
         path = paths.path(arm, q_cur, q_to, carry, _layout(work, t_cur, carry)) if paths is not None else None
         if path is not None:
             n = len(path) - 1
@@ -231,7 +271,7 @@ def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setti
         if path is None:
             what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
             raise PlanningError(task.name, a.name, f"no collision-free path to {what} even with every other arm parked")
-        times = time_at_full_speed(path, a.velocity_limits, t_cur)
+        times = time_path(path, a.velocity_limits, _a_max(a, settings), t_cur)
         if seg is not None and k == len(segs) - 1 and times[-1] < t_min:
             times = times + (t_min - times[-1])
         if seg is not None:

@@ -5,6 +5,7 @@ one, so a plan can be sampled anywhere without special cases. Between knots the 
 linear (what the planner produces), or, when knot velocities are given, the piecewise
 quadratic with those velocities (what the smoother produces: velocity is linear inside a
 segment, so the knot velocities bound it everywhere and acceleration is piecewise constant).
+A smoothed trajectory may keep some intervals linear (`linear` mask) where smoothing failed.
 """
 from __future__ import annotations
 
@@ -27,7 +28,10 @@ class Trajectory:
     """(K, n) joint positions at the knots [rad]."""
     velocities: np.ndarray | None = None
     """(K, n) joint velocities at the knots [rad/s]; None means linear interpolation.
-    Must satisfy q[k+1] = q[k] + dt * (v[k] + v[k+1]) / 2 (checked)."""
+    Must satisfy q[k+1] = q[k] + dt * (v[k] + v[k+1]) / 2 (checked) on quadratic intervals."""
+    linear: np.ndarray | None = None
+    """(K-1,) bool, with velocities: True for intervals that stay linear (knot velocities
+    are ignored there); None: none."""
 
     def __post_init__(self):
         t = np.asarray(self.times, float)
@@ -42,10 +46,15 @@ class Trajectory:
             v = np.asarray(self.velocities, float)
             if v.shape != q.shape:
                 raise CoreError(f"velocities {v.shape} do not match positions {q.shape}")
+            lin = np.zeros(len(t) - 1, bool) if self.linear is None else np.asarray(self.linear, bool)
+            if lin.shape != (len(t) - 1,):
+                raise CoreError(f"linear mask needs {len(t) - 1} entries, got {lin.shape}")
             dt = np.diff(t)[:, None]
-            if len(t) > 1 and not np.allclose(q[1:], q[:-1] + dt * (v[1:] + v[:-1]) / 2, atol=1e-6):
+            err = np.abs(q[1:] - (q[:-1] + dt * (v[1:] + v[:-1]) / 2)).max(axis=1) if len(t) > 1 else np.zeros(0)
+            if np.any(err[~lin] > 1e-6):
                 raise CoreError("knot velocities are inconsistent with knot positions")
             object.__setattr__(self, "velocities", v)
+            object.__setattr__(self, "linear", lin)
 
     # ------------------------------------------------------------------ constructors
     @staticmethod
@@ -94,11 +103,11 @@ class Trajectory:
         k = np.clip(np.searchsorted(times, tc, side="right") - 1, 0, len(times) - 2)
         dt = times[k + 1] - times[k]
         tau = (tc - times[k])[:, None]
-        if self.velocities is None:
-            out = q[k] + (q[k + 1] - q[k]) * (tau / dt[:, None])
-        else:
+        out = q[k] + (q[k + 1] - q[k]) * (tau / dt[:, None])
+        if self.velocities is not None:
             v = self.velocities
-            out = q[k] + v[k] * tau + (v[k + 1] - v[k]) * tau**2 / (2 * dt[:, None])
+            quad = ~self.linear[k]
+            out[quad] = (q[k] + v[k] * tau + (v[k + 1] - v[k]) * tau**2 / (2 * dt[:, None]))[quad]
         return out[0] if scalar else out
 
     def velocity_at(self, t: float | np.ndarray) -> np.ndarray:
@@ -112,31 +121,34 @@ class Trajectory:
             ti = tt[inside]
             k = np.clip(np.searchsorted(times, ti, side="right") - 1, 0, len(times) - 2)
             dt = (times[k + 1] - times[k])[:, None]
-            if self.velocities is None:
-                out[inside] = (q[k + 1] - q[k]) / dt
-            else:
+            vel = (q[k + 1] - q[k]) / dt
+            if self.velocities is not None:
                 v = self.velocities
-                out[inside] = v[k] + (v[k + 1] - v[k]) * (ti - times[k])[:, None] / dt
+                quad = ~self.linear[k]
+                vel[quad] = (v[k] + (v[k + 1] - v[k]) * (ti - times[k])[:, None] / dt)[quad]
+            out[inside] = vel
         return out[0] if scalar else out
 
     def peak_speed(self) -> np.ndarray:
         """(n,) largest |joint velocity| over the whole trajectory [rad/s]."""
         if len(self.times) == 1:
             return np.zeros(self.dof)
-        if self.velocities is not None:
-            return np.abs(self.velocities).max(axis=0)
-        return (np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]).max(axis=0)
+        return self.interval_speeds().max(axis=0)
+
+    def interval_speeds(self) -> np.ndarray:
+        """(K-1, n) largest |velocity| of each joint inside each knot interval."""
+        lin = np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]
+        if self.velocities is None:
+            return lin
+        a = np.abs(self.velocities)
+        return np.where(self.linear[:, None], lin, np.maximum(a[:-1], a[1:]))
 
     def segment_speeds(self, weights: np.ndarray | None = None) -> np.ndarray:
         """(K-1,) speed bound inside each knot interval: the fastest |joint velocity| [rad/s],
         or with `weights` (n,) (lever arms [m]) the bound sum_j w_j |v_j| [m/s]."""
         if len(self.times) == 1:
             return np.zeros(0)
-        if self.velocities is not None:
-            a = np.abs(self.velocities)
-            a = np.maximum(a[:-1], a[1:])
-        else:
-            a = np.abs(np.diff(self.positions, axis=0)) / np.diff(self.times)[:, None]
+        a = self.interval_speeds()
         return a @ weights if weights is not None else a.max(axis=1)
 
     def path_length(self) -> float:

@@ -125,11 +125,7 @@ def _limits(plan, q, times, out):
                                      f"[{m.lower[j]:.4f}, {m.upper[j]:.4f}]"))
         vmax = arm.velocity_limits * (1 + 1e-6) + 1e-9
         if len(tr.times) > 1:
-            if tr.velocities is not None:
-                v, t_at = np.abs(tr.velocities), tr.times
-            else:
-                v = np.abs(np.diff(tr.positions, axis=0)) / np.diff(tr.times)[:, None]
-                t_at = tr.times[:-1]
+            v, t_at = tr.interval_speeds(), tr.times[:-1]
             bad = v > vmax
             for j in np.flatnonzero(bad.any(axis=0)):
                 k = int(np.argmax(bad[:, j]))

@@ -1,0 +1,44 @@
+import numpy as np
+
+from core.static_paths import StaticPaths
+from core.static_planner import plan_static, time_path
+
+from .toy_world import ToyWorld
+
+GAP = [(4.5, 5.5, -1.0, 8.0, 0.0, 1e9), (4.5, 5.5, 9.0, 11.0, 0.0, 1e9)]
+
+
+def test_rrt_connect_goes_through_the_gap():
+    w = ToyWorld(GAP, horizon=0.0)
+    p = plan_static(w, 0.0, np.array([1.0, 5.0]), np.array([9.0, 5.0]), np.zeros(2), np.full(2, 10.0),
+                    np.random.default_rng(0))
+    assert p is not None
+    np.testing.assert_allclose(p[0], [1, 5])
+    np.testing.assert_allclose(p[-1], [9, 5])
+    assert w.motions_free(p[:-1], np.zeros(len(p) - 1), p[1:], np.zeros(len(p) - 1)).all()
+    t = time_path(p, np.ones(2), None, 2.0)
+    assert t[0] == 2.0 and np.all(np.diff(t) > 0)
+    t_acc = time_path(p, np.ones(2), np.full(2, 2.0), 2.0)
+    assert t_acc[-1] > t[-1]  # ramps take time
+
+
+def test_walled_in_returns_none():
+    w = ToyWorld([(4.5, 5.5, -1.0, 11.0, 0.0, 1e9)], horizon=0.0)
+    s = plan_static(w, 0.0, np.array([1.0, 5.0]), np.array([9.0, 5.0]), np.zeros(2), np.full(2, 10.0),
+                    np.random.default_rng(0), __import__("core.static_planner").static_planner.StaticSettings(
+                        max_iterations=200))
+    assert s is None
+
+
+def test_cached_paths_do_not_depend_on_call_order(bin2):
+    from core.ik import TaskSolver
+
+    solver = TaskSolver(bin2.scene, seed=0)
+    a = bin2.scene.arms[0]
+    goals = [solver.solve(bin2.tasks[i], 0, i).configurations[0] for i in (0, 1)]
+    one, two = StaticPaths(bin2.scene, seed=4), StaticPaths(bin2.scene, seed=4)
+    p1 = [one.path(0, a.rest, g) for g in goals]
+    p2 = [two.path(0, a.rest, g) for g in reversed(goals)][::-1]
+    for x, y in zip(p1, p2):
+        np.testing.assert_array_equal(x, y)
+    assert one.path(0, a.rest, goals[0]) is p1[0] and one.hits == 1

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+
+from core.collision import CollisionChecker
+from core.ik import TaskSolver
+from core.plan import Plan
+from core.static_paths import StaticPaths
+from core.strrt import STRRTSettings
+from core.task_planner import PlannerSettings, PlanningError, plan_task
+from core.trajectory import Trajectory
+from core.verify import verify
+
+
+@pytest.fixture(scope="module")
+def g2(grid2):
+    return grid2, CollisionChecker(grid2.scene), TaskSolver(grid2.scene, seed=0)
+
+
+def _occupy(scene, arm, q_goal, t_arrive_hold):
+    """arm goes from rest to q_goal at full speed, holds until t_arrive_hold, goes back."""
+    a = scene.arms[arm]
+    d = float(np.max(np.abs(q_goal - a.rest) / a.velocity_limits))
+    t = [0.0, d, t_arrive_hold, t_arrive_hold + d]
+    return Trajectory(np.array(t), np.vstack([a.rest, q_goal, q_goal, a.rest]))
+
+
+def test_arm_waits_while_the_other_occupies_its_dot(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    plan = Plan.initial(sc.scene).with_arm(1, other)
+    out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0),
+                    paths=StaticPaths(sc.scene, seed=0))
+    (touch,) = [t for k, t in out.record.events if k == "touch"]
+    assert touch > 3.0  # the dot is only free once the other arm has left
+    rep = verify(out.plan, [task])
+    assert rep.ok, rep.summary()
+    assert not out.stats.fallback
+
+
+def test_tree_search_alone_plans_the_wait(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 2.0)
+    plan = Plan.initial(sc.scene).with_arm(1, other)
+    settings = PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=3000, improve_iterations=30,
+                                                   time_limit_s=60.0), fallback=False)
+    out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(3), settings=settings)
+    assert out.stats.direct == 0 and out.stats.iterations > 0
+    assert out.record.events[0][1] > 2.0
+    rep = verify(out.plan, [task])
+    assert rep.ok, rep.summary()
+
+
+def test_four_tasks_alternating_drop_escape_paths_and_verify(g2):
+    sc, chk, solver = g2
+    plan = Plan.initial(sc.scene)
+    rng = np.random.default_rng(0)
+    paths = StaticPaths(sc.scene, seed=0)
+    t_lb = 0.0
+    tasks = [sc.tasks[i] for i in (0, 15, 3, 12)]
+    for k, task in enumerate(tasks):
+        i = sc.tasks.index(task)
+        out = plan_task(plan, chk, task, solver.solve(task, k % 2, i), k % 2, rng=rng, t_min=t_lb, paths=paths)
+        assert out.record.finish_s >= t_lb
+        assert out.record.start_s == pytest.approx(plan.escape_from[k % 2] or 0.0)
+        plan, t_lb = out.plan, out.record.finish_s
+    rep = verify(plan, tasks)
+    assert rep.ok, rep.summary()
+    for r, arm in enumerate(sc.scene.arms):
+        np.testing.assert_allclose(plan.trajectories[r].end, arm.rest)  # parked at the end
+    assert plan.makespan == pytest.approx(t_lb)
+
+
+def test_same_seed_same_plan(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    plans = []
+    for _ in range(2):
+        plan = Plan.initial(sc.scene).with_arm(1, other)
+        out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(7),
+                        paths=StaticPaths(sc.scene, seed=7))
+        plans.append(out.plan.trajectories[0])
+    np.testing.assert_array_equal(plans[0].times, plans[1].times)
+    np.testing.assert_array_equal(plans[0].positions, plans[1].positions)
+
+
+def test_fallback_parks_waits_and_verifies(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    plan = Plan.initial(sc.scene).with_arm(1, other)
+    hopeless = PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=0))
+    out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0), settings=hopeless)
+    assert out.stats.fallback and out.record.fallback and "motion" in out.stats.fallback_reason
+    assert out.record.events[0][1] > other.end_time  # moved only once the other arm had parked
+    rep = verify(out.plan, [task])
+    assert rep.ok, rep.summary()
+    with pytest.raises(PlanningError) as e:
+        plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0),
+                  settings=PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=0), fallback=False))
+    assert e.value.task == task.name and e.value.robot == "left"
+
+
+def test_goal_blocked_by_a_parked_arm_is_a_clear_error(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    a1 = sc.scene.arms[1]
+    q1 = solver.solve(task, 1, 5).configurations[0]
+    parked_on_dot = Trajectory(np.array([0.0, 1.0]), np.vstack([a1.rest, q1]))  # never leaves
+    plan = Plan.initial(sc.scene).with_arm(1, parked_on_dot)
+    with pytest.raises(PlanningError) as e:
+        plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0))
+    assert "parked" in e.value.reason and e.value.task == task.name
+
+
+def test_pick_and_place_carries_the_object_to_its_goal(bin2):
+    chk = CollisionChecker(bin2.scene)
+    solver = TaskSolver(bin2.scene, seed=0)
+    task = bin2.tasks[0]
+    plan = Plan.initial(bin2.scene)
+    out = plan_task(plan, chk, task, solver.solve(task, 0, 0), 0, rng=np.random.default_rng(0),
+                    paths=StaticPaths(bin2.scene, seed=0))
+    assert [k for k, _ in out.record.events] == ["pick", "place"]
+    m = bin2.scene.object_index(task.object)
+    (carry,) = out.plan.objects[m].carries
+    np.testing.assert_allclose(carry.place_pose[:3, 3], task.goal[:3, 3], atol=1e-3)
+    poses, holder = out.plan.objects_at(np.array([0.0, (carry.t_pick + carry.t_place) / 2, carry.t_place + 1]))
+    assert list(holder[:, m]) == [-1, 0, -1]
+    rep = verify(out.plan, [task])
+    assert rep.ok, rep.summary()

@@ -1,0 +1,45 @@
+"""A point robot in the plane among walls that appear and vanish in time: a
+`SpaceTimeChecker` small enough to reason about exactly in planner tests."""
+import numpy as np
+
+
+class ToyWorld:
+    def __init__(self, walls, horizon=20.0, resolution=0.01):
+        """walls: (x0, x1, y0, y1, t0, t1) boxes present for t0 <= t < t1."""
+        self.walls = np.array(walls, float).reshape(-1, 6)
+        self.horizon = horizon
+        self.resolution = resolution
+        self.checks = 0
+
+    def states_free(self, q, t):
+        q = np.atleast_2d(q)
+        t = np.broadcast_to(np.asarray(t, float), (len(q),))
+        self.checks += len(q)
+        hit = np.zeros(len(q), bool)
+        for x0, x1, y0, y1, t0, t1 in self.walls:
+            hit |= (q[:, 0] >= x0) & (q[:, 0] <= x1) & (q[:, 1] >= y0) & (q[:, 1] <= y1) & (t >= t0) & (t < t1)
+        return ~hit
+
+    def motions_free(self, qa, ta, qb, tb):
+        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
+        ta, tb = np.atleast_1d(ta).astype(float), np.atleast_1d(tb).astype(float)
+        out = np.ones(len(qa), bool)
+        for e in range(len(qa)):
+            n = int(max(1, np.ceil(max(np.abs(qb[e] - qa[e]).max(), abs(tb[e] - ta[e])) / self.resolution)))
+            s = np.arange(1, n + 1) / n
+            out[e] = self.states_free(qa[e] + s[:, None] * (qb[e] - qa[e]), ta[e] + s * (tb[e] - ta[e])).all()
+        return out
+
+    def blocked_times(self, q, t0, t1):
+        t = np.linspace(t0, t1, max(2, int((t1 - t0) / self.resolution) + 1))
+        return t[~self.states_free(np.broadcast_to(q, (len(t), len(q))), t)]
+
+
+def path_ok(world, times, positions, v_max):
+    """Independent check of a planned toy path: times increase, speed limit, collisions."""
+    t, q = np.asarray(times), np.asarray(positions)
+    if np.any(np.diff(t) <= 0):
+        return False
+    if np.any(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] > v_max + 1e-7):
+        return False
+    return bool(world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all())
