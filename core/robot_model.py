@@ -328,6 +328,15 @@ class RobotModel:
         return out
 
     @cached_property
+    def link_radii(self) -> np.ndarray:
+        """(L,) radius [m] of a sphere about each link origin containing the link's collision
+        geometry (0 for links without any)."""
+        r = np.zeros(len(self.link_names))
+        for sh in self.shapes:
+            r[sh.link] = max(r[sh.link], float(np.linalg.norm(sh.origin[:3, 3])) + _bounding_radius(sh))
+        return r
+
+    @cached_property
     def lever_arms(self) -> np.ndarray:
         """(n,) per joint, an upper bound on how far [m] any collision geometry moves per unit
         of that joint: ||dx|| <= sum_j lever_arms[j] |dq_j|. Motion checks step by this

@@ -13,6 +13,8 @@ import numpy as np
 from .collision import CollisionChecker, WorldBatch
 from .plan import Plan
 
+COARSE_FACTOR = 4.0
+"""Coarse motion samples are this many resolutions apart under the lever-arm bound."""
 DEFAULT_RESOLUTION_M = 0.01
 """Largest distance any point of the planned arm, or of a moving obstacle arm, travels
 between two checked instants of a motion (bounded through `RobotModel.lever_arms`)."""
@@ -51,7 +53,9 @@ class PlanWorld:
         self.arm = arm
         self.carry = carry
         self.resolution_m = resolution_m
-        self.lever = checker.scene.arms[arm].model.lever_arms
+        a = checker.scene.arms[arm]
+        self.lever, self._radii = carried_reach(a, checker.scene.objects[carry[0]] if carry else None,
+                                                carry[1] if carry else None)
         self._breaks, self._speed = plan.motion_speed_profile(exclude=arm)
         self.horizon = float(max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0))
         self.checks = 0
@@ -81,18 +85,28 @@ class PlanWorld:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
         E = len(qa)
-        own = np.abs(qb - qa) @ self.lever
-        other = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
-        steps = np.maximum(1, np.ceil(np.maximum(own, other * np.abs(tb - ta)) / self.resolution_m)).astype(int)
-        edge = np.repeat(np.arange(E), steps)
-        first = np.cumsum(steps) - steps
-        s = ((np.arange(len(edge)) - first[edge]) + 1) / steps[edge]
+        edge, s = self.sample_fractions(qa, ta, qb, tb)
         q = qa[edge] + s[:, None] * (qb - qa)[edge]
         t = ta[edge] + s * (tb - ta)[edge]
         free = self.states_free(q, t)
         ok = np.ones(E, dtype=bool)
         np.logical_and.at(ok, edge, free)
         return ok
+
+    def sample_fractions(self, qa, ta, qb, tb) -> tuple[np.ndarray, np.ndarray]:
+        """Edge index and motion fraction in (0, 1] of every instant to check."""
+        speed = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
+        others_moved = None
+        if np.any(speed > 0):
+            def others_moved(edge_c, s_c):
+                t_c = ta[edge_c] + s_c * (tb - ta)[edge_c]
+                d = np.zeros(len(t_c) - 1)
+                for r, a in enumerate(self.checker.scene.arms):
+                    if r != self.arm:
+                        d = np.maximum(d, moved(a.fk(self.plan.trajectories[r].at(t_c)), a.model.link_radii))
+                return d
+        return motion_fractions(self.checker.scene.arms[self.arm].fk, self.lever, self._radii, qa, qb,
+                                self.resolution_m, speed * np.abs(tb - ta), others_moved)
 
     def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
         t = self.time_grid(t0, t1)
@@ -121,3 +135,59 @@ class PlanWorld:
             n = max(1, int(np.ceil(self.obstacle_speed(a, b) * (b - a) / self.resolution_m)))
             parts.append(a + (b - a) * np.arange(1, n + 1) / n)
         return np.concatenate(parts)
+
+
+def carried_reach(arm, obj=None, grasp=None) -> tuple[np.ndarray, np.ndarray]:
+    """Lever arms (n,) and link radii (L,) of an arm, grown to cover an object it carries
+    (the object moves with the TCP link)."""
+    lever, radii = arm.model.lever_arms, arm.model.link_radii.copy()
+    if obj is not None:
+        reach = float(np.linalg.norm(grasp[:3, 3]) + np.linalg.norm(obj.size) / 2)
+        radii[arm.tcp_link] = max(radii[arm.tcp_link], reach)
+        lever = lever + reach * 1.05
+    return lever, radii
+
+
+def motion_fractions(fk, lever, radii, qa, qb, resolution_m, other_bound=None, others_moved=None):
+    """Edge index and motion fraction in (0, 1] of every instant to check along E straight
+    motions qa -> qb (E, n).
+
+    A coarse grid (from the lever-arm bound, `COARSE_FACTOR` resolutions apart) is refined
+    per interval by how far the geometry actually moves there, measured with FK (link
+    origin shift plus link radius times rotation angle): about a third of the samples the
+    lever-arm bound alone would ask for.
+
+    Args:
+        fk: configurations (C, n) -> link poses (C, L, 4, 4) of the moving arm.
+        other_bound: (E,) lever-arm bound on how far moving obstacles travel per edge [m].
+        others_moved: (edge of each coarse point, fraction) -> (C-1,) how far the obstacles
+            move between consecutive coarse points [m].
+    """
+    E = len(qa)
+    bound = np.abs(qb - qa) @ lever
+    if other_bound is not None:
+        bound = np.maximum(bound, other_bound)
+    coarse = np.maximum(1, np.ceil(bound / (COARSE_FACTOR * resolution_m))).astype(int)
+    edge_c = np.repeat(np.arange(E), coarse + 1)  # coarse points per edge, both ends included
+    first = np.cumsum(coarse + 1) - (coarse + 1)
+    s_c = (np.arange(len(edge_c)) - first[edge_c]) / coarse[edge_c]
+    d = moved(fk(qa[edge_c] + s_c[:, None] * (qb - qa)[edge_c]), radii)
+    if others_moved is not None:
+        d = np.maximum(d, others_moved(edge_c, s_c))
+    inside = np.ones(len(edge_c), bool)
+    inside[first] = False
+    inside = inside[1:]  # interval (p, p + 1) lies within one edge
+    d, lo, hi, e = d[inside], s_c[:-1][inside], s_c[1:][inside], edge_c[1:][inside]
+    m = np.maximum(1, np.ceil(d / resolution_m)).astype(int)
+    rep = np.repeat(np.arange(len(m)), m)
+    k = np.arange(len(rep)) - (np.cumsum(m) - m)[rep] + 1
+    return e[rep], lo[rep] + (hi - lo)[rep] * k / m[rep]
+
+
+def moved(P: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(C-1,) bound on how far any geometry point moves between consecutive link-pose sets
+    P (C, L, 4, 4): origin shift plus radius times rotation angle, worst link [m]."""
+    shift = np.linalg.norm(np.diff(P[:, :, :3, 3], axis=0), axis=2)
+    tr = np.einsum("clij,clij->cl", P[:-1, :, :3, :3], P[1:, :, :3, :3])
+    ang = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+    return (shift + radii[None, :] * ang).max(axis=1)

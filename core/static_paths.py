@@ -14,7 +14,7 @@ import numpy as np
 
 from .collision import CollisionChecker, WorldBatch
 from .scene import Scene
-from .space_time import DEFAULT_RESOLUTION_M
+from .space_time import DEFAULT_RESOLUTION_M, carried_reach, motion_fractions
 from .static_planner import StaticSettings, plan_static
 
 
@@ -40,6 +40,8 @@ class SoloWorld:
         self.grasp = carry[1] if carry is not None else None
         self.poses = np.stack([np.eye(4) if m == (carry[0] if carry else -1) else layout[m] for m in keep]) if keep else None
         self.resolution_m = resolution_m
+        self.lever, self.radii = carried_reach(self.arm, scene.objects[carry[0]] if carry else None,
+                                               carry[1] if carry else None)
 
     def states_free(self, q, t=None) -> np.ndarray:
         q = np.atleast_2d(q)
@@ -54,10 +56,7 @@ class SoloWorld:
 
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
-        steps = np.maximum(1, np.ceil((np.abs(qb - qa) @ self.arm.model.lever_arms) / self.resolution_m)).astype(int)
-        edge = np.repeat(np.arange(len(qa)), steps)
-        first = np.cumsum(steps) - steps
-        s = ((np.arange(len(edge)) - first[edge]) + 1) / steps[edge]
+        edge, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
         free = self.states_free(qa[edge] + s[:, None] * (qb - qa)[edge])
         ok = np.ones(len(qa), bool)
         np.logical_and.at(ok, edge, free)

@@ -263,13 +263,14 @@ class STRRTStar:
             found = self._direct_to(qs, qg, t1)
             if found is not None:
                 return found
-        for path in list(self.q.guides) + [np.vstack([qs, qg])]:
+        for path in self.q.guides:
             found = self._wait_then_go(path)
             if found is not None:
                 return found
-        return None
+        # the straight line leaving at once was tried above
+        return self._wait_then_go(np.vstack([qs, qg]), skip_first=True)
 
-    def _wait_then_go(self, path: np.ndarray, candidates: int = 12):
+    def _wait_then_go(self, path: np.ndarray, candidates: int = 12, skip_first: bool = False):
         """Wait at the start, then follow `path` (K, n) at full speed: the earliest of a few
         departure times spread over the window in which the start stays free, all candidates
         in one batched check."""
@@ -294,15 +295,27 @@ class STRRTStar:
         deps = deps[valid]
         if len(deps) == 0:
             return None
-        C, K = len(deps), len(path)
-        T = deps[:, None] + cum[None, :]  # (C, K)
-        qa = np.broadcast_to(path[:-1], (C, K - 1, path.shape[1])).reshape(-1, path.shape[1])
-        qb = np.broadcast_to(path[1:], (C, K - 1, path.shape[1])).reshape(-1, path.shape[1])
-        free = self.world.motions_free(qa, T[:, :-1].ravel(), qb, T[:, 1:].ravel()).reshape(C, K - 1).all(axis=1)
-        hits = np.flatnonzero(free)
-        if len(hits) == 0:
+        if skip_first:
+            deps = deps[1:]
+        if len(deps) == 0:
             return None
-        k = int(hits[0])
+        K, n = len(path), path.shape[1]
+        T = deps[:, None] + cum[None, :]  # (C, K)
+        k = None
+        # the earliest departure alone first (it usually works), then the rest in one batch
+        for group in (np.arange(1), np.arange(1, len(deps))):
+            if len(group) == 0:
+                continue
+            C = len(group)
+            qa = np.broadcast_to(path[:-1], (C, K - 1, n)).reshape(-1, n)
+            qb = np.broadcast_to(path[1:], (C, K - 1, n)).reshape(-1, n)
+            Tg = T[group]
+            free = self.world.motions_free(qa, Tg[:, :-1].ravel(), qb, Tg[:, 1:].ravel()).reshape(C, K - 1).all(axis=1)
+            if free.any():
+                k = int(group[int(np.argmax(free))])
+                break
+        if k is None:
+            return None
         t = np.concatenate([[t0], T[k]])
         q = np.vstack([path[:1], path])
         keep = np.concatenate([[True], np.diff(t) > _EPS])
