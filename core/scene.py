@@ -27,6 +27,22 @@ def rest_to_rest_duration(dq: np.ndarray, v_max: np.ndarray, a_max: np.ndarray |
     return np.max(t, axis=-1)
 
 
+def path_durations(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None) -> np.ndarray:
+    """(K-1,) segment durations [s] for following a joint path (K, n) without stopping at
+    its waypoints: full speed for the slowest joint, plus, with acceleration limits, one
+    speed-up at the start and one slow-down at the end (exact for a single segment)."""
+    dur = np.max(np.abs(np.diff(path, axis=0)) / v_max, axis=1)
+    if a_max is None:
+        return dur
+    if len(dur) == 1:
+        return np.atleast_1d(rest_to_rest_duration(path[1] - path[0], v_max, a_max))
+    ramp = float(np.max(v_max / a_max))
+    dur = dur.copy()
+    dur[0] += ramp / 2
+    dur[-1] += ramp / 2
+    return dur
+
+
 @dataclass(frozen=True)
 class Box:
     """An oriented box: a static obstacle (table, bin wall) or a movable object (cube)."""

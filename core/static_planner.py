@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import rest_to_rest_duration
+from .scene import path_durations
 from .space_time import SpaceTimeChecker
 
 
@@ -105,7 +105,6 @@ def _simplify(path, free_edges, rng, iterations):
 
 
 def time_path(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None, t0: float) -> np.ndarray:
-    """(K,) knot times giving each segment the time of a rest-to-rest motion (at full speed
-    for the slowest joint when no acceleration limits are given)."""
-    dur = rest_to_rest_duration(np.diff(path, axis=0), v_max, a_max)
+    """(K,) knot times following the path without stops (see `scene.path_durations`)."""
+    dur = path_durations(path, v_max, a_max)
     return t0 + np.concatenate([[0.0], np.cumsum(dur)])

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import rest_to_rest_duration
+from .scene import path_durations, rest_to_rest_duration
 from .space_time import SpaceTimeChecker
 
 _EPS = 1e-9
@@ -275,7 +275,7 @@ class STRRTStar:
         departure times spread over the window in which the start stays free, all candidates
         in one batched check."""
         t0 = self.q.t_start
-        dur = self._duration(path[:-1], path[1:])
+        dur = path_durations(path, self.v, self.q.a_max)
         cum = np.concatenate([[0.0], np.cumsum(dur)])
         D = float(cum[-1])
         earliest = max(t0, self.t_lo - D)

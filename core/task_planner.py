@@ -47,7 +47,7 @@ class PlannerSettings:
     acceleration_aware: bool = True
     """Give direct motions the time a rest-to-rest motion needs under the arm's acceleration
     limits (slower by about v/a per motion, but smoothing can then follow the plan)."""
-    acceleration_margin: float = 0.8
+    acceleration_margin: float = 0.9
     """Direct motions are timed with this fraction of the acceleration limits, leaving the
     smoother room on its time grid."""
     fallback: bool = True
