@@ -66,11 +66,11 @@ class SpaceTimeQuery:
 
 @dataclass(frozen=True)
 class STRRTSettings:
-    max_iterations: int = 3000
+    max_iterations: int = 1500
     """Give up after this many iterations without a solution (deterministic budget)."""
-    improve_iterations: int = 150
+    improve_iterations: int = 100
     """Iterations spent improving after the first solution."""
-    time_limit_s: float = 5.0
+    time_limit_s: float = 10.0
     """Wall-clock safety cap (a run cut by it is not reproducible; it is reported)."""
     range: float = 1.0
     """Longest motion added to a tree, in distance units (seconds)."""

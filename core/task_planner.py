@@ -42,7 +42,7 @@ class PlannerSettings:
     shortcut_iterations: int = 30
     resolution_m: float = DEFAULT_RESOLUTION_M
     """Motion-check step of the search [m]."""
-    final_resolution_m: float = 0.004
+    final_resolution_m: float = 0.0025
     """Step of the final check of every returned motion [m] (finer than the verifier's)."""
     acceleration_aware: bool = True
     """Give direct motions the time a rest-to-rest motion needs under the arm's acceleration

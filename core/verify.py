@@ -101,10 +101,21 @@ def verify(plan: Plan, tasks: Sequence[Task], *, resolution_s: float = DEFAULT_R
 
 
 def _refine(plan, times, max_step_m):
+    """Extra samples where any arm's geometry moves more than `max_step_m` between two
+    samples (measured with FK: link origin shift plus link radius times rotation angle)."""
     q = plan.configurations_at(times)
     step = np.zeros(len(times) - 1)
     for r, arm in enumerate(plan.scene.arms):
-        step = np.maximum(step, np.abs(np.diff(q[r], axis=0)) @ arm.model.lever_arms)
+        radii = arm.model.link_radii.copy()
+        for m, track in enumerate(plan.objects):  # a carried object moves with the TCP link
+            for c in track.carries:
+                if c.arm == r:
+                    reach = np.linalg.norm(c.grasp_in_tcp[:3, 3]) + np.linalg.norm(plan.scene.objects[m].size) / 2
+                    radii[arm.tcp_link] = max(radii[arm.tcp_link], reach)
+        P = arm.fk(q[r])
+        shift = np.linalg.norm(np.diff(P[:, :, :3, 3], axis=0), axis=2)
+        cos = (np.einsum("tlij,tlij->tl", P[:-1, :, :3, :3], P[1:, :, :3, :3]) - 1.0) / 2.0
+        step = np.maximum(step, (shift + radii * np.arccos(np.clip(cos, -1, 1))).max(axis=1))
     n = np.maximum(1, np.ceil(step / max_step_m)).astype(int)
     extra = [times[k] + (times[k + 1] - times[k]) * np.arange(1, n[k]) / n[k] for k in np.flatnonzero(n > 1)]
     return np.unique(np.concatenate([times] + extra)) if extra else times

@@ -1,0 +1,40 @@
+"""Every built-in scenario: a few tasks planned in a round-robin sequence, each arm's
+motions smoothed where possible, and the result checked by the independent verifier."""
+import numpy as np
+import pytest
+
+from core.collision import CollisionChecker
+from core.plan import Plan
+from core.reachability import analyse
+from core.scenario import builtin_names, load
+from core.smoothing import smooth_plan
+from core.static_paths import StaticPaths
+from core.strrt import STRRTSettings
+from core.task_planner import PlannerSettings, plan_task
+from core.verify import verify
+
+# iteration budgets only: a wall-clock cap hit on a loaded CI machine would change the plan
+SETTINGS = PlannerSettings(strrt=STRRTSettings(time_limit_s=600.0))
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_round_robin_prefix_plans_smooths_and_verifies(name):
+    sc = load(name)
+    reach = analyse(sc, seed=0)
+    chk = CollisionChecker(sc.scene)
+    paths = StaticPaths(sc.scene, seed=0)
+    plan, rng, t_lb, done = Plan.initial(sc.scene), np.random.default_rng(0), 0.0, []
+    R = len(sc.scene.arms)
+    for k in range(4):
+        i = (k * 5) % len(sc.tasks)
+        arms = reach.arms_for(i)
+        a = arms[k % len(arms)] if (k % R) not in arms else k % R
+        out = plan_task(plan, chk, sc.tasks[i], reach.goals[(i, a)], a, rng=rng, t_min=t_lb, paths=paths,
+                        settings=SETTINGS)
+        plan, t_lb = out.plan, out.record.finish_s
+        done.append(sc.tasks[i])
+    rep = verify(plan, done)
+    assert rep.ok, rep.summary()
+    smoothed, report = smooth_plan(plan, done, checker=chk)
+    assert verify(smoothed, done).ok
+    assert smoothed.makespan == pytest.approx(plan.makespan)
