@@ -47,6 +47,59 @@ def _cmd_check(args) -> int:
     return status
 
 
+class _ProgressBar:
+    """One self-rewriting line on stderr: elapsed / budget, evaluations, best makespan."""
+
+    def __init__(self, budget_s: float, greedy: float | None = None):
+        self.budget = budget_s
+        self.greedy = greedy
+
+    def __call__(self, p) -> None:
+        frac = min(1.0, p.wall_s / self.budget) if self.budget > 0 else 1.0
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        best = f"{p.best:.2f} s" if p.best < float("inf") else "-"
+        print(f"\r[{bar}] {p.wall_s:5.1f}/{self.budget:.0f} s  {p.evaluation} sequences  best {best}  "
+              f"cache {p.cache_hit_rate:.0%}  pruned {p.pruned}", end="", file=sys.stderr, flush=True)
+
+
+def _cmd_solve(args) -> int:
+    from . import scenario as S
+    from .solve import solve, write
+
+    sc = S.load(args.scenario)
+    print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
+          f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}")
+    bar = _ProgressBar(args.time_limit) if args.method == "descent" and not args.quiet else None
+    result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
+                   baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
+                   max_evaluations=args.max_evaluations)
+    if bar is not None:
+        print(file=sys.stderr)
+    files = write(result, args.out, png=not args.no_png)
+    fmt = (lambda e: f"{e.makespan:.2f} s" if e is not None and e.ok else "n/a")
+    print(f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s; greedy {fmt(result.greedy)}; "
+          f"single arm {fmt(result.single_arm)}); {result.evaluations} sequences in {result.seconds:.1f} s")
+    if result.smoothing:
+        print(result.smoothing)
+    for n in result.notes:
+        print(f"note: {n}")
+    ok = result.report is not None and result.report.ok and result.plan is not None
+    print(("verified" if ok else "NOT verified: " + (result.report.summary() if result.report else "no plan")))
+    print(f"wrote {', '.join(files)} to {args.out}")
+    return 0 if ok else 1
+
+
+def _cmd_verify(args) -> int:
+    from .export import read_result
+    from .verify import verify
+
+    sc, plan, summary = read_result(args.dir)
+    rep = verify(plan, sc.tasks, resolution_s=args.resolution)
+    print(f"{args.dir}: scenario {sc.name}, makespan {plan.makespan:.3f} s (summary says {summary.get('makespan')})")
+    print(rep.summary(limit=50))
+    return 0 if rep.ok else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m core", description="Multi-arm task allocation and space-time planning.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -56,6 +109,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the IK restarts")
     p.add_argument("-v", "--verbose", action="store_true", help="also print why each unreachable pair is unreachable")
     p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("solve", help="find a low-makespan plan and write it to a directory")
+    p.add_argument("scenario", help="a built-in scenario name or the path of a scenario file")
+    p.add_argument("--method", choices=["descent", "greedy", "single-arm"], default="descent")
+    p.add_argument("--time-limit", type=float, default=60.0, help="search budget in seconds (descent)")
+    p.add_argument("--max-evaluations", type=int, default=None, help="evaluation budget (reproducible)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="processes evaluating sequences in parallel")
+    p.add_argument("--out", default="result", help="output directory (default: ./result)")
+    p.add_argument("--no-baselines", action="store_true", help="skip the greedy and single-arm baselines")
+    p.add_argument("--no-smooth", action="store_true", help="keep the planned (piecewise linear) trajectories")
+    p.add_argument("--no-png", action="store_true", help="write makespan.html only")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_solve)
+    p = sub.add_parser("verify", help="re-run the independent verifier on a directory written by solve")
+    p.add_argument("dir")
+    p.add_argument("--resolution", type=float, default=0.005, help="time step of the check [s]")
+    p.set_defaults(func=_cmd_verify)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,0 +1,187 @@
+"""Writing a solved problem to a directory, and reading it back for re-verification.
+
+Files: `summary.json` (the figures, the best sequence, and a scene description any other
+tool can replay), `plan.json` (the plan itself, exactly), `trajectories.csv` (one row per
+time sample, one column per `<robot>/<joint>`), `tasks.csv` (robot, task, start, finish),
+`progress.csv` (the anytime log), `makespan.html` / `makespan.png` (the search against
+computation time), and a copy of the scenario file.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from typing import Sequence
+
+import numpy as np
+
+from .errors import CoreError
+from .plan import Carry, ObjectTrack, Plan, TaskRecord
+from .scene import Scene
+from .trajectory import Trajectory
+
+
+def _num(x):
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
+
+
+def scene_description(scene: Scene) -> dict:
+    return {
+        "robots": [{"name": a.name, "urdf": os.path.abspath(a.model.urdf_path), "base_pose": np.asarray(a.base).tolist(),
+                    "joint_names": list(a.model.joint_names), "rest": np.asarray(a.rest).tolist(),
+                    "velocity_limits": np.asarray(a.velocity_limits).tolist()} for a in scene.arms],
+        "obstacles": [{"name": b.name, "size": np.asarray(b.size).tolist(), "pose": np.asarray(b.pose).tolist()}
+                      for b in scene.obstacles],
+        "objects": [{"name": o.name, "size": np.asarray(o.size).tolist(), "pose": np.asarray(o.pose).tolist()}
+                    for o in scene.objects],
+    }
+
+
+def plan_to_dict(plan: Plan) -> dict:
+    def traj(tr: Trajectory):
+        d = {"times": tr.times.tolist(), "positions": tr.positions.tolist()}
+        if tr.velocities is not None:
+            d["velocities"] = tr.velocities.tolist()
+            d["linear"] = tr.linear.tolist()
+        return d
+
+    return {
+        "trajectories": [traj(tr) for tr in plan.trajectories],
+        "objects": [{"initial_pose": t.initial_pose.tolist(),
+                     "carries": [{"arm": c.arm, "t_pick": c.t_pick, "t_place": c.t_place,
+                                  "grasp_in_tcp": c.grasp_in_tcp.tolist(), "place_pose": c.place_pose.tolist()}
+                                 for c in t.carries]} for t in plan.objects],
+        "tasks": [{"task": r.task, "robot": r.robot, "start_s": r.start_s, "finish_s": r.finish_s,
+                   "events": [[k, t] for k, t in r.events], "fallback": r.fallback} for r in plan.tasks],
+        "escape_from": list(plan.escape_from),
+    }
+
+
+def plan_from_dict(scene: Scene, d: dict) -> Plan:
+    try:
+        trajs = []
+        for t in d["trajectories"]:
+            v = np.array(t["velocities"]) if "velocities" in t else None
+            lin = np.array(t["linear"], bool) if "linear" in t else None
+            trajs.append(Trajectory(np.array(t["times"], float), np.array(t["positions"], float), v, lin))
+        objs = tuple(ObjectTrack(np.array(o["initial_pose"]), tuple(
+            Carry(int(c["arm"]), float(c["t_pick"]), float(c["t_place"]), np.array(c["grasp_in_tcp"]),
+                  np.array(c["place_pose"])) for c in o["carries"])) for o in d["objects"])
+        tasks = tuple(TaskRecord(r["task"], r["robot"], float(r["start_s"]), float(r["finish_s"]),
+                                 tuple((k, float(t)) for k, t in r["events"]), bool(r.get("fallback", False)))
+                      for r in d["tasks"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CoreError(f"plan.json is not a plan written by this tool: {exc}") from exc
+    if len(trajs) != len(scene.arms) or len(objs) != len(scene.objects):
+        raise CoreError("plan.json does not match the scenario (different robot or object count)")
+    return Plan(scene, tuple(trajs), objs, tasks, tuple(d.get("escape_from", [None] * len(trajs))))
+
+
+def write_trajectories_csv(path: str, plan: Plan, dt_s: float = 0.01) -> None:
+    """One row per time sample: `time`, then `<robot>/<joint>` for every joint."""
+    times = np.unique(np.concatenate([np.arange(0.0, plan.end_time, dt_s), [plan.end_time]]))
+    q = plan.configurations_at(times)
+    header = ["time"] + [f"{a.name}/{j}" for a in plan.scene.arms for j in a.model.joint_names]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for k, t in enumerate(times):
+            w.writerow([f"{t:.4f}"] + [f"{x:.6f}" for r in range(len(q)) for x in q[r][k]])
+
+
+def write_tasks_csv(path: str, plan: Plan) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["robot", "task", "start", "finish", "fallback"])
+        for r in sorted(plan.tasks, key=lambda r: r.finish_s):
+            w.writerow([r.robot, r.task, f"{r.start_s:.4f}", f"{r.finish_s:.4f}", int(r.fallback)])
+
+
+def write_progress_csv(path: str, log: Sequence) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["wall_s", "evaluation", "restart", "current_makespan", "best_makespan", "status", "makespan",
+                    "cache_hit_rate", "pruned", "seconds"])
+        for p in log:
+            w.writerow([f"{p.wall_s:.3f}", p.evaluation, p.restart, _fmt(p.current), _fmt(p.best), p.status,
+                        _fmt(p.makespan), f"{p.cache_hit_rate:.3f}", p.pruned, f"{p.seconds:.3f}"])
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4f}" if math.isfinite(x) else ""
+
+
+def makespan_figure(log: Sequence, *, greedy: float | None, single_arm: float | None, lower_bound: float | None,
+                    title: str = ""):
+    """Plotly figure: current (dashed) and best (solid) makespan against computation time,
+    baselines and the lower bound as horizontal lines."""
+    import plotly.graph_objects as go
+
+    t = [p.wall_s for p in log]
+    cur = [p.current if math.isfinite(p.current) else None for p in log]
+    best = [p.best if math.isfinite(p.best) else None for p in log]
+    fig = go.Figure()
+    fig.add_trace(go.Scatter(x=t, y=cur, name="current sequence", mode="lines", line=dict(dash="dash", shape="hv")))
+    fig.add_trace(go.Scatter(x=t, y=best, name="best so far", mode="lines", line=dict(width=3, shape="hv")))
+    for value, name, color in ((greedy, "greedy", "#d62728"), (single_arm, "single arm", "#9467bd"),
+                               (lower_bound, "lower bound", "#7f7f7f")):
+        if value is not None and math.isfinite(value):
+            fig.add_hline(y=value, line=dict(color=color, dash="dot"), annotation_text=f"{name} {value:.2f} s",
+                          annotation_position="top right")
+    fig.update_layout(title=title, xaxis_title="computation time [s]", yaxis_title="makespan [s]",
+                      template="plotly_white", legend=dict(orientation="h", y=-0.2))
+    return fig
+
+
+def write_figure(fig, html_path: str, png_path: str | None) -> str:
+    """Write the HTML (always) and the PNG (needs kaleido and a Chrome/Chromium); returns ''
+    or why the PNG was not written."""
+    fig.write_html(html_path, include_plotlyjs="cdn")
+    if png_path is None:
+        return ""
+    try:
+        fig.write_image(png_path, width=900, height=500)
+        return ""
+    except Exception as exc:  # kaleido missing or no browser: the HTML is still there
+        return f"makespan.png not written ({type(exc).__name__}: {str(exc).splitlines()[0][:160]})"
+
+
+def copy_scenario(source: str, out_dir: str) -> str:
+    """Copy the scenario file into the result, with relative URDF/SRDF paths made absolute
+    (the copy lives elsewhere)."""
+    import yaml
+
+    with open(source) as f:
+        data = json.load(f) if source.endswith(".json") else yaml.safe_load(f)
+    base = os.path.dirname(os.path.abspath(source))
+    for r in data.get("robots", []) if isinstance(data, dict) else []:
+        for key in ("urdf", "srdf"):
+            v = r.get(key) if isinstance(r, dict) else None
+            if isinstance(v, str) and not v.startswith("builtin:") and not os.path.isabs(v):
+                r[key] = os.path.join(base, v)
+    dest = os.path.join(out_dir, "scenario.yaml")
+    with open(dest, "w") as f:
+        yaml.safe_dump(data, f, sort_keys=False)
+    return dest
+
+
+def read_result(out_dir: str):
+    """(scenario, plan, summary) of a directory written by `solve`."""
+    from .scenario import load
+
+    summary_path = os.path.join(out_dir, "summary.json")
+    if not os.path.isfile(summary_path):
+        raise CoreError(f"{out_dir}: no summary.json (not a directory written by `solve`)")
+    with open(summary_path) as f:
+        summary = json.load(f)
+    scen = [os.path.join(out_dir, n) for n in os.listdir(out_dir) if n.startswith("scenario.")]
+    if not scen:
+        raise CoreError(f"{out_dir}: the scenario file copy is missing")
+    sc = load(scen[0])
+    plan_path = os.path.join(out_dir, "plan.json")
+    if not os.path.isfile(plan_path):
+        raise CoreError(f"{out_dir}: plan.json is missing")
+    with open(plan_path) as f:
+        plan = plan_from_dict(sc.scene, json.load(f))
+    return sc, plan, summary

@@ -1,0 +1,277 @@
+"""Greedy descent with random restarts over serialized sequences, anytime.
+
+Start from a random round-robin feasible sequence; propose neighbours (SwapRobot,
+SwapTwoElements, ReverseSubtour with equal probability, rejected and redrawn when they
+break feasibility or the user's precedence); accept a better one; restart from a new random
+sequence when `patience` neighbours in a row brought nothing. Neighbours are proposed in
+batches of `batch` from the one seeded random stream and evaluated (serially or on
+`workers` processes) against the current makespan as the pruning bound; the best improving
+one of a batch is taken. Nothing depends on timing or on the number of workers except how
+far the search gets, so with an evaluation budget the result is identical for any workers.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
+
+MOVES = ("swap-robot", "swap-two", "reverse-subtour")
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    time_limit_s: float = 60.0
+    max_evaluations: int | None = None
+    """Evaluation budget (the reproducible one); None: only the time limit."""
+    patience: int = 24
+    """Neighbours in a row without improvement before a restart."""
+    batch: int = 4
+    """Neighbours proposed and evaluated together (fixed, so workers do not change results)."""
+    workers: int = 1
+    max_restarts: int | None = None
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One line of the anytime log, after each evaluation."""
+
+    wall_s: float
+    evaluation: int
+    restart: int
+    current: float
+    """Makespan of the current sequence of the descent [s]."""
+    best: float
+    """Best makespan so far [s]."""
+    status: str
+    """Of this evaluation: 'complete' | 'pruned' | 'failed'."""
+    makespan: float
+    """Of this evaluation (inf unless complete)."""
+    cache_hit_rate: float
+    pruned: int
+    """Evaluations stopped early so far."""
+    seconds: float
+    """Time this evaluation took."""
+
+
+@dataclass
+class SearchResult:
+    best: Evaluation | None
+    log: list[Progress] = field(default_factory=list)
+    evaluations: int = 0
+    restarts: int = 0
+    stopped: str = ""
+    """Why the search ended: 'time limit' | 'evaluation budget' | 'stopped' | 'restarts'."""
+    complete: list[Evaluation] = field(default_factory=list)
+    """The best few complete evaluations, best first (a fallback if the best fails verification)."""
+
+    @property
+    def seconds_per_sequence(self) -> list[float]:
+        return [p.seconds for p in self.log]
+
+
+def random_round_robin(problem: Problem, rng: np.random.Generator) -> tuple[Pair, ...]:
+    """Robots in turn, each taking a random remaining task it can reach (precedence kept by
+    rejection: redraw until the order respects it)."""
+    for _ in range(1000):
+        remaining = set(range(problem.n_tasks))
+        seq: list[Pair] = []
+        r = int(rng.integers(problem.n_robots))
+        idle = 0
+        while remaining:
+            options = sorted(t for t in remaining if r in problem.robots_for(t))
+            if options:
+                t = int(options[int(rng.integers(len(options)))])
+                seq.append((t, r))
+                remaining.discard(t)
+                idle = 0
+            else:
+                idle += 1
+            r = (r + 1) % problem.n_robots
+            if idle > problem.n_robots:
+                break
+        if not remaining and problem.feasible(tuple(seq)):
+            return tuple(seq)
+    raise RuntimeError("no feasible round-robin sequence found (precedence constraints contradict?)")
+
+
+def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator) -> tuple[tuple[Pair, ...], str]:
+    """A feasible neighbour and the move that made it."""
+    n = len(seq)
+    for _ in range(200):
+        move = MOVES[int(rng.integers(3))]
+        s = list(seq)
+        if move == "swap-robot":
+            k = int(rng.integers(n))
+            t, r = s[k]
+            others = [x for x in problem.robots_for(t) if x != r]
+            if not others:
+                continue
+            s[k] = (t, int(others[int(rng.integers(len(others)))]))
+        elif n >= 2:
+            i, j = sorted(int(x) for x in rng.choice(n, 2, replace=False))
+            if move == "swap-two":
+                s[i], s[j] = s[j], s[i]
+            else:
+                s[i : j + 1] = s[i : j + 1][::-1]
+        else:
+            continue
+        cand = tuple(s)
+        if cand != seq and problem.feasible(cand):
+            return cand, move
+    return seq, "none"
+
+
+# ---------------------------------------------------------------------- parallel evaluation
+_WORKER: dict = {}
+
+
+def _init_worker(problem: Problem) -> None:
+    _WORKER["problem"] = problem
+    _WORKER["cache"] = PrefixCache()
+
+
+def _evaluate_in_worker(args):
+    seq, bound = args
+    cache = _WORKER["cache"]
+    h, l = cache.hits, cache.lookups
+    ev = evaluate(_WORKER["problem"], seq, cache=cache, bound=bound)
+    return ev, cache.hits - h, cache.lookups - l
+
+
+class Search:
+    """Anytime greedy descent; `run()` blocks, `stop()` (from another thread) ends it after
+    the evaluation under way, keeping the best plan."""
+
+    def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
+                 callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = ()):
+        """
+        Args:
+            starts: sequences the first descents start from (for instance the greedy one)
+                before the random round-robin restarts.
+        """
+        self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
+        self.problem = problem
+        self.settings = settings
+        self.seed = seed
+        self.callback = callback
+        self._stop = threading.Event()
+        self.cache = PrefixCache()
+        self._hits = 0
+        self._lookups = 0
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def run(self) -> SearchResult:
+        s = self.settings
+        rng = np.random.default_rng([self.seed, 7])
+        result = SearchResult(None)
+        clock = time.perf_counter()
+        pool = None
+        if s.workers > 1:
+            pool = mp.get_context("fork").Pool(s.workers, initializer=_init_worker, initargs=(self.problem,))
+        best_ms, pruned = math.inf, 0
+        try:
+            while True:
+                if s.max_restarts is not None and result.restarts > s.max_restarts:
+                    result.stopped = "restarts"
+                    break
+                why = self._should_stop(result, clock)
+                if why:
+                    result.stopped = why
+                    break
+                current = (self.starts[result.restarts] if result.restarts < len(self.starts)
+                           else random_round_robin(self.problem, rng))
+                (ev,) = self._evaluate([current], math.inf, pool)
+                best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
+                if not ev.ok:
+                    result.restarts += 1
+                    continue
+                current_ms = ev.makespan
+                self._log(result, ev, clock, current_ms, best_ms, pruned)
+                stall = 0
+                while stall < s.patience:
+                    why = self._should_stop(result, clock)
+                    if why:
+                        break
+                    cands = []
+                    for _ in range(s.batch):
+                        cand, _ = neighbour(self.problem, current, rng)
+                        cands.append(cand)
+                    budget_left = (s.max_evaluations - result.evaluations) if s.max_evaluations else len(cands)
+                    cands = cands[: max(budget_left, 0)]
+                    evs = self._evaluate(cands, current_ms, pool)
+                    better = None
+                    for e in evs:
+                        best_ms, pruned = self._record(result, e, clock, current_ms, best_ms, pruned)
+                        if e.ok and e.makespan < current_ms and (better is None or e.makespan < better.makespan):
+                            better = e
+                    if better is not None:
+                        current, current_ms, stall = better.sequence, better.makespan, 0
+                        self._log(result, better, clock, current_ms, best_ms, pruned)
+                    else:
+                        stall += len(cands)
+                result.restarts += 1
+        finally:
+            if pool is not None:
+                pool.terminate()
+        return result
+
+    # ------------------------------------------------------------------ helpers
+    def _should_stop(self, result: SearchResult, clock: float) -> str:
+        s = self.settings
+        if self._stop.is_set():
+            return "stopped"
+        if s.max_evaluations is not None and result.evaluations >= s.max_evaluations:
+            return "evaluation budget"
+        if time.perf_counter() - clock >= s.time_limit_s:
+            return "time limit"
+        return ""
+
+    def _evaluate(self, seqs, bound, pool) -> list[Evaluation]:
+        if pool is None:
+            out = []
+            for q in seqs:
+                out.append(evaluate(self.problem, q, cache=self.cache, bound=bound))
+                if self._stop.is_set():
+                    break
+            self._hits, self._lookups = self.cache.hits, self.cache.lookups
+            return out
+        res = pool.map(_evaluate_in_worker, [(q, bound) for q in seqs])
+        for _, h, l in res:
+            self._hits += h
+            self._lookups += l
+        return [r[0] for r in res]
+
+    def _record(self, result, ev, clock, current_ms, best_ms, pruned):
+        result.evaluations += 1
+        if ev.status == "pruned":
+            pruned += 1
+        if ev.ok:
+            result.complete.append(ev)
+            result.complete.sort(key=lambda e: e.makespan)
+            del result.complete[5:]
+            if ev.makespan < best_ms:
+                best_ms = ev.makespan
+                result.best = ev
+        cur = ev.makespan if math.isinf(current_ms) else current_ms
+        p = Progress(time.perf_counter() - clock, result.evaluations, result.restarts, cur, best_ms, ev.status,
+                     ev.makespan, self._hits / self._lookups if self._lookups else 0.0, pruned, ev.seconds)
+        result.log.append(p)
+        if self.callback is not None:
+            self.callback(p)
+        return best_ms, pruned
+
+    def _log(self, result, ev, clock, current_ms, best_ms, pruned):
+        """Mark the current makespan change in the last log line."""
+        if result.log:
+            last = result.log[-1]
+            result.log[-1] = Progress(last.wall_s, last.evaluation, last.restart, current_ms, best_ms, last.status,
+                                      last.makespan, last.cache_hit_rate, last.pruned, last.seconds)

@@ -1,0 +1,167 @@
+"""The product's main job: find a low-makespan plan for a scenario and write it out.
+
+`solve` computes the baselines and the lower bound alongside the chosen method, keeps the
+best plan that passes the independent verifier (trying the next best ones if needed),
+smooths it where that keeps it verified, and writes the result directory.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import statistics
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .baselines import greedy_sequence, lower_bound, single_arm_sequences
+from .errors import CoreError
+from .export import (copy_scenario, makespan_figure, plan_to_dict, scene_description, write_figure,
+                     write_progress_csv, write_tasks_csv, write_trajectories_csv)
+from .plan import Plan
+from .scenario import Scenario
+from .search import Progress, Search, SearchSettings
+from .sequence import Evaluation, Problem, evaluate
+from .verify import VerificationReport, verify
+
+METHODS = ("descent", "greedy", "single-arm")
+
+
+@dataclass
+class SolveResult:
+    scenario: Scenario
+    method: str
+    seed: int
+    plan: Plan | None
+    evaluation: Evaluation | None
+    report: VerificationReport | None
+    lower_bound: float
+    greedy: Evaluation | None
+    single_arm: Evaluation | None
+    log: list[Progress] = field(default_factory=list)
+    evaluations: int = 0
+    cache_hit_rate: float = 0.0
+    seconds: float = 0.0
+    smoothing: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def makespan(self) -> float:
+        return self.plan.makespan if self.plan is not None else math.inf
+
+
+def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
+          baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
+          callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None
+          ) -> SolveResult:
+    if method not in METHODS:
+        raise CoreError(f"unknown method '{method}'; choose one of: {', '.join(METHODS)}")
+    clock = time.perf_counter()
+    problem = Problem.build(scenario, seed=seed)
+    lb = lower_bound(problem)
+    greedy = single = None
+    greedy_seq = greedy_sequence(problem)
+    if baselines or method == "greedy":
+        greedy = evaluate(problem, greedy_seq) if greedy_seq else None
+    if baselines or method == "single-arm":
+        evs = [evaluate(problem, s) for s in single_arm_sequences(problem)]
+        evs = [e for e in evs if e.ok]
+        single = min(evs, key=lambda e: e.makespan) if evs else None
+    log, evaluations, hit_rate = [], 0, 0.0
+    if method == "descent":
+        # the first descent starts from the greedy sequence, the restarts from random round-robin ones
+        search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
+                                                max_evaluations=max_evaluations), seed=seed, callback=callback,
+                        starts=(greedy_seq,) if greedy_seq else ())
+        if search_hook is not None:
+            search_hook(search)
+        res = search.run()
+        log, evaluations = res.log, res.evaluations
+        hit_rate = log[-1].cache_hit_rate if log else 0.0
+        candidates = list(res.complete)
+    elif method == "greedy":
+        candidates = [greedy] if greedy else []
+    else:
+        candidates = [single] if single else []
+    notes = []
+    if method == "descent":  # the baselines are sequences too: never return worse than them
+        candidates += [e for e in (greedy, single) if e is not None and e.ok]
+    candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
+    chosen, report = None, None
+    for ev in candidates:
+        rep = verify(ev.plan, scenario.tasks)
+        if rep.ok:
+            chosen, report = ev, rep
+            break
+        notes.append(f"a plan of makespan {ev.makespan:.2f} s failed verification ({rep.violations[0]}); "
+                     "taking the next best")
+        if report is None:
+            report = rep
+    plan = chosen.plan if chosen is not None else None
+    smoothing = ""
+    if plan is not None and smooth:
+        from .smoothing import smooth_plan
+
+        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker)
+        smoothing = srep.message()
+        report = verify(plan, scenario.tasks)
+    if chosen is None:
+        notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
+    return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
+                       time.perf_counter() - clock, smoothing, notes)
+
+
+def write(result: SolveResult, out_dir: str, *, csv_dt_s: float = 0.01, png: bool = True) -> list[str]:
+    """Write the result directory; returns the files written."""
+    os.makedirs(out_dir, exist_ok=True)
+    sc = result.scenario
+    ev = result.evaluation
+    secs = [p.seconds for p in result.log if p.status == "complete"] or ([ev.seconds] if ev else [])
+    fig = makespan_figure(result.log, greedy=_ms(result.greedy), single_arm=_ms(result.single_arm),
+                          lower_bound=result.lower_bound, title=f"{sc.name}: {result.method}")
+    png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
+                            os.path.join(out_dir, "makespan.png") if png else None)
+    notes = list(result.notes) + ([png_note] if png_note else [])
+    problem_names = [(t.name) for t in sc.tasks]
+    summary = {
+        "scenario": sc.name,
+        "method": result.method,
+        "seed": result.seed,
+        "makespan": _num(result.makespan),
+        "lower_bound": _num(result.lower_bound),
+        "greedy_makespan": _ms(result.greedy),
+        "single_arm_makespan": _ms(result.single_arm),
+        "sequences_evaluated": result.evaluations if result.method == "descent" else 1,
+        "mean_seconds_per_sequence": _num(statistics.fmean(secs)) if secs else None,
+        "median_seconds_per_sequence": _num(statistics.median(secs)) if secs else None,
+        "cache_hit_rate": result.cache_hit_rate,
+        "verified": bool(result.report is not None and result.report.ok and result.plan is not None),
+        "violations": [str(v) for v in result.report.violations] if result.report is not None else [],
+        "sequence": [{"task": problem_names[t], "robot": sc.scene.arms[r].name} for t, r in ev.sequence] if ev else [],
+        "scene": scene_description(sc.scene),
+        "seconds": result.seconds,
+        "smoothing": result.smoothing,
+        "notes": notes,
+    }
+    files = []
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    files.append("summary.json")
+    files.append(os.path.basename(copy_scenario(sc.source, out_dir)))
+    if result.plan is not None:
+        with open(os.path.join(out_dir, "plan.json"), "w") as f:
+            json.dump(plan_to_dict(result.plan), f)
+        write_trajectories_csv(os.path.join(out_dir, "trajectories.csv"), result.plan, csv_dt_s)
+        write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        files += ["plan.json", "trajectories.csv", "tasks.csv"]
+    write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
+    files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not png_note else [])
+    return files
+
+
+def _ms(ev: Evaluation | None) -> float | None:
+    return _num(ev.makespan) if ev is not None and ev.ok else None
+
+
+def _num(x):
+    return None if x is None or not math.isfinite(x) else float(x)

@@ -1,0 +1,117 @@
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from core.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.errors import CoreError
+from core.plan import Plan
+from core.scenario import load, resolve
+from core.search import MOVES, Search, SearchSettings, neighbour, random_round_robin
+from core.sequence import PrefixCache, Problem, evaluate, optimistic_makespan
+
+
+@pytest.fixture(scope="module")
+def five_dots(tmp_path_factory):
+    """grid-2 with five dots: small enough to evaluate many sequences in a test."""
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data["name"] = "five-dots"
+    data["tasks"] = [t for t in data["tasks"] if t["name"] in ("dot-00", "dot-03", "dot-05", "dot-10", "dot-15")]
+    path = tmp_path_factory.mktemp("scen") / "five.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return Problem.build(load(str(path)), seed=0)
+
+
+def test_round_robin_and_neighbours_stay_feasible(five_dots):
+    pb = five_dots
+    rng = np.random.default_rng(0)
+    seq = random_round_robin(pb, rng)
+    assert pb.feasible(seq)
+    robots = [r for _, r in seq]
+    assert robots[:2] in ([0, 1], [1, 0])  # robots take turns
+    seen = set()
+    for _ in range(300):
+        cand, move = neighbour(pb, seq, rng)
+        assert pb.feasible(cand) and cand != seq
+        seen.add(move)
+        if move == "swap-robot":
+            assert [t for t, _ in cand] == [t for t, _ in seq] and sum(a != b for a, b in zip(cand, seq)) == 1
+        elif move == "swap-two":
+            assert sorted(cand) == sorted(seq) and sum(a != b for a, b in zip(cand, seq)) == 2
+        else:
+            assert sorted(cand) == sorted(seq)
+    assert seen == set(MOVES)
+
+
+def test_precedence_is_honoured(five_dots):
+    pb = Problem(five_dots.scenario, five_dots.reach, five_dots.checker, five_dots.paths, 0, five_dots.settings,
+                 precedence=((4, 0),))  # dot-15 before dot-00
+    rng = np.random.default_rng(1)
+    seq = random_round_robin(pb, rng)
+    for _ in range(100):
+        seq, _ = neighbour(pb, seq, rng)
+        order = [t for t, _ in seq]
+        assert order.index(4) < order.index(0)
+    with pytest.raises(CoreError):
+        evaluate(pb, tuple((t, 0) for t in range(5)))  # dot-00 first breaks the precedence
+
+
+def test_cached_evaluation_equals_fresh_one(five_dots):
+    pb = five_dots
+    a = ((0, 0), (1, 1), (2, 0), (3, 1), (4, 0))
+    b = a[:3] + ((4, 1), (3, 0))
+    cache = PrefixCache()
+    evaluate(pb, a, cache=cache)
+    cached = evaluate(pb, b, cache=cache)
+    assert cached.reused == 3 and cached.planned == 2 and cache.hits == 3
+    fresh = evaluate(pb, b)
+    assert cached.makespan == fresh.makespan
+    for x, y in zip(cached.plan.trajectories, fresh.plan.trajectories):
+        np.testing.assert_array_equal(x.times, y.times)
+        np.testing.assert_array_equal(x.positions, y.positions)
+
+
+def test_optimistic_bound_never_exceeds_the_real_makespan(five_dots):
+    pb = five_dots
+    rng = np.random.default_rng(3)
+    seq = random_round_robin(pb, rng)
+    for _ in range(6):
+        ev = evaluate(pb, seq)
+        assert ev.ok
+        assert optimistic_makespan(pb, Plan.initial(pb.scenario.scene), 0.0, seq) <= ev.makespan + 1e-9
+        # early stop against a bound the sequence beats never prunes it; against its own makespan it does
+        assert evaluate(pb, seq, bound=ev.makespan + 1e-6).ok
+        assert evaluate(pb, seq, bound=ev.makespan).status == "pruned"
+        seq, _ = neighbour(pb, seq, rng)
+
+
+def test_search_is_deterministic_and_parallel_equals_serial(five_dots):
+    s = SearchSettings(max_evaluations=12, time_limit_s=600, patience=8)
+    runs = [Search(five_dots, SearchSettings(**{**s.__dict__, "workers": w}), seed=4).run() for w in (1, 1, 2)]
+    seqs = [r.best.sequence for r in runs]
+    assert seqs[0] == seqs[1] == seqs[2]
+    assert [p.makespan for p in runs[0].log] == [p.makespan for p in runs[2].log]
+    assert runs[0].evaluations == 12 and runs[0].stopped == "evaluation budget"
+    assert all(p.best >= runs[0].best.makespan for p in runs[0].log)
+
+
+def test_stop_keeps_the_best(five_dots):
+    search = Search(five_dots, SearchSettings(time_limit_s=600), seed=0)
+    search.callback = lambda p: search.stop() if p.evaluation >= 3 else None
+    res = search.run()
+    assert res.stopped == "stopped" and res.best is not None and res.evaluations <= 7
+
+
+def test_baselines_and_lower_bound(five_dots):
+    pb = five_dots
+    g = greedy_sequence(pb)
+    assert pb.feasible(g)
+    singles = single_arm_sequences(pb)
+    assert singles and all(len({r for _, r in s}) == 1 for s in singles)
+    lb = lower_bound(pb)
+    for seq in [g] + singles:
+        ev = evaluate(pb, seq)
+        assert ev.ok and lb <= ev.makespan
+    assert lb > 0 and math.isfinite(lb)

@@ -1,0 +1,94 @@
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from core.scenario import resolve
+
+from .conftest import ROOT
+
+KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "greedy_makespan", "single_arm_makespan",
+        "sequences_evaluated", "mean_seconds_per_sequence", "median_seconds_per_sequence", "cache_hit_rate",
+        "verified", "violations", "sequence", "scene"}
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "core", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def four_dots(tmp_path_factory):
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data["name"] = "four-dots"
+    data["tasks"] = data["tasks"][:4]
+    path = tmp_path_factory.mktemp("scen") / "four.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def solved(four_dots, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "res"
+    r = run("solve", four_dots, "--max-evaluations", "6", "--time-limit", "120", "--out", str(out), "--no-png",
+            "-q", "--seed", "3")
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out, r
+
+
+def test_solve_writes_every_file_with_the_documented_keys(solved):
+    out, r = solved
+    assert "verified" in r.stdout
+    with open(out / "summary.json") as f:
+        s = json.load(f)
+    assert KEYS <= set(s)
+    assert s["verified"] is True and s["violations"] == []
+    assert s["method"] == "descent" and s["seed"] == 3 and s["sequences_evaluated"] == 6
+    assert s["lower_bound"] <= s["makespan"] <= s["greedy_makespan"] + 1e-9
+    assert len(s["sequence"]) == 4 and {"task", "robot"} <= set(s["sequence"][0])
+    rob = s["scene"]["robots"][0]
+    assert os.path.isabs(rob["urdf"]) and os.path.isfile(rob["urdf"]) and len(rob["base_pose"]) == 4
+    assert s["scene"]["obstacles"][0]["name"] == "table"
+    with open(out / "trajectories.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0][0] == "time" and "left/joint1" in rows[0] and len(rows[0]) == 15 and len(rows) > 50
+    with open(out / "tasks.csv") as f:
+        tasks = list(csv.DictReader(f))
+    assert {t["task"] for t in tasks} == {x["task"] for x in s["sequence"]}
+    with open(out / "progress.csv") as f:
+        prog = list(csv.DictReader(f))
+    assert len(prog) == 6 and "best_makespan" in prog[0]
+    assert (out / "makespan.html").stat().st_size > 1000
+
+
+def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path):
+    out, _ = solved
+    r = run("verify", str(out))
+    assert r.returncode == 0 and "verified" in r.stdout, r.stdout + r.stderr
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for name in os.listdir(out):
+        (bad / name).write_bytes((out / name).read_bytes())
+    plan = json.loads((bad / "plan.json").read_text())
+    tr = plan["trajectories"][0]
+    tr["times"] = [t * 0.5 for t in tr["times"]]  # twice as fast: beyond the speed limits
+    tr.pop("velocities", None), tr.pop("linear", None)
+    (bad / "plan.json").write_text(json.dumps(plan))
+    r = run("verify", str(bad))
+    assert r.returncode == 1 and "velocity-limit" in r.stdout
+
+
+def test_greedy_method_and_bad_input(four_dots, tmp_path):
+    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "g"), "--no-png", "--no-smooth")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "g" / "summary.json").read_text())
+    assert s["method"] == "greedy" and s["makespan"] == pytest.approx(s["greedy_makespan"])
+    r = run("solve", "no-such-scenario", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "error:" in r.stderr
+    r = run("verify", str(tmp_path / "nothing-here"))
+    assert r.returncode == 2 and "summary.json" in r.stderr
