@@ -106,6 +106,8 @@ def compare(name, sc, chk, queries):
     """Same frozen first-motion queries: our ST-RRT* tree search (direct motions off) vs
     OMPL's RRT in a SpaceTimeStateSpace."""
     ours, theirs = [], []
+    if not queries:
+        return
     for plan, a, q0, t0, qg in queries:
         arm = sc.scene.arms[a]
         world = PlanWorld(chk, plan.with_arm(a, plan.trajectories[a].until(t0)), a)

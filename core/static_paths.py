@@ -70,7 +70,8 @@ class StaticPaths:
     """Per arm (and carried object), static paths between configurations, planned once."""
 
     def __init__(self, scene: Scene, *, seed: int = 0, settings: StaticSettings = StaticSettings(),
-                 resolution_m: float = DEFAULT_RESOLUTION_M):
+                 resolution_m: float = DEFAULT_RESOLUTION_M, final_resolution_m: float = 0.0025):
+        self.final_resolution_m = final_resolution_m
         self.scene = scene
         self.seed = seed
         self.settings = settings
@@ -81,10 +82,11 @@ class StaticPaths:
         self.hits = 0
 
     def world(self, arm: int, carry: tuple[int, np.ndarray] | None = None,
-              layout: tuple[np.ndarray | None, ...] | None = None) -> SoloWorld:
-        key = (arm, _obj_key(carry), _layout_key(layout))
+              layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float | None = None) -> SoloWorld:
+        res = self.resolution_m if resolution_m is None else resolution_m
+        key = (arm, _obj_key(carry), _layout_key(layout), res)
         if key not in self._worlds:
-            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, self.resolution_m)
+            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res)
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
@@ -95,13 +97,23 @@ class StaticPaths:
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
+        world = self.world(arm, carry, layout)
         self.planned += 1
         a = self.scene.arms[arm]
         rng = np.random.default_rng([self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")])
-        p = plan_static(self.world(arm, carry, layout), 0.0, qa, qb, a.model.lower, a.model.upper, rng,
-                        self.settings)
+        p = plan_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
+        if p is not None and not self._fine_ok(arm, carry, layout, p):
+            # planned at the coarse step; a guide that grazes at the final step is planned again there
+            fine = self.world(arm, carry, layout, self.final_resolution_m)
+            p = plan_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
         self._cache[key] = p
         return p
+
+    def _fine_ok(self, arm, carry, layout, p) -> bool:
+        if self.final_resolution_m >= self.resolution_m:
+            return True
+        fine = self.world(arm, carry, layout, self.final_resolution_m)
+        return bool(fine.motions_free(p[:-1], None, p[1:], None).all())
 
 
 def _layout_key(layout):

@@ -59,9 +59,14 @@ class SpaceTimeQuery:
     a_max: np.ndarray | None = None
     """(n,) joint acceleration limits [rad/s^2]: direct motions then take the time a
     rest-to-rest motion needs (so smoothing can meet them), not just distance / speed."""
-    guides: tuple[np.ndarray, ...] = ()
+    detours: tuple = ()
+    """(K, n) static paths through a safe place to wait (the rest pose), tried as 'go
+    there, wait, go on' when nothing more direct works. Entries may be zero-argument
+    callables returning such a path or None (computed only when reached)."""
+    guides: tuple = ()
     """(K, n) paths from q_start to q_goal that are free of the static scene, if known: the
-    first things tried, at full speed after the shortest wait that works."""
+    first things tried, at full speed after the shortest wait that works (entries may be
+    callables, as for `detours`)."""
 
 
 @dataclass(frozen=True)
@@ -263,12 +268,67 @@ class STRRTStar:
             found = self._direct_to(qs, qg, t1)
             if found is not None:
                 return found
-        for path in self.q.guides:
+        guides = []
+        for g in self.q.guides:
+            path = g() if callable(g) else g
+            if path is None or any(len(path) == len(h) and np.array_equal(path, h) for h in guides):
+                continue
+            guides.append(path)
             found = self._wait_then_go(path)
             if found is not None:
                 return found
         # the straight line leaving at once was tried above
-        return self._wait_then_go(np.vstack([qs, qg]), skip_first=True)
+        found = self._wait_then_go(np.vstack([qs, qg]), skip_first=True)
+        if found is not None:
+            return found
+        for path in guides + [np.vstack([qs, (qs + qg) / 2, qg])] + list(self.q.detours):
+            path = path() if callable(path) else path
+            if path is None:
+                continue
+            found = self._wait_midway(path)
+            if found is not None:
+                return found
+        return None
+
+    def _wait_midway(self, path: np.ndarray, candidates: int = 12):
+        """Leave at once, stop at an interior waypoint of `path`, wait there, go on: the
+        earliest arrival over every waypoint and a few departure times from it."""
+        t0 = self.q.t_start
+        end = max(self.world.horizon, t0)
+        best = None
+        for k in range(1, len(path) - 1):
+            first, rest = path[: k + 1], path[k:]
+            c1 = np.concatenate([[0.0], np.cumsum(path_durations(first, self.v, self.q.a_max))])
+            c2 = np.concatenate([[0.0], np.cumsum(path_durations(rest, self.v, self.q.a_max))])
+            T1 = t0 + c1
+            arrive = float(T1[-1])
+            if not self.world.motions_free(first[:-1], T1[:-1], first[1:], T1[1:]).all():
+                continue
+            earliest = max(arrive, self.t_lo - float(c2[-1]))
+            blocked = self.world.blocked_times(path[k], arrive, max(end, earliest))
+            last = float(blocked.min()) if len(blocked) else max(end, earliest)
+            if len(blocked) and earliest >= last:
+                continue
+            deps = np.unique(earliest + (last - earliest) * np.arange(candidates) / max(candidates - 1, 1))
+            if len(blocked):
+                deps = deps[deps < last - 1e-6]
+            deps = np.array([d for d in deps if self.goal_valid(float(d + c2[-1]))])
+            if len(deps) == 0 or (best is not None and deps[0] + c2[-1] >= best[0][-1]):
+                continue
+            C, K2, n = len(deps), len(rest), path.shape[1]
+            T2 = deps[:, None] + c2[None, :]
+            qa = np.broadcast_to(rest[:-1], (C, K2 - 1, n)).reshape(-1, n)
+            qb = np.broadcast_to(rest[1:], (C, K2 - 1, n)).reshape(-1, n)
+            free = self.world.motions_free(qa, T2[:, :-1].ravel(), qb, T2[:, 1:].ravel()).reshape(C, K2 - 1).all(axis=1)
+            if not free.any():
+                continue
+            j = int(np.argmax(free))
+            t = np.concatenate([T1, T2[j]])
+            q = np.vstack([first, rest])
+            keep = np.concatenate([[True], np.diff(t) > _EPS])
+            if best is None or t[-1] < best[0][-1]:
+                best = (t[keep], q[keep])
+        return best
 
     def _wait_then_go(self, path: np.ndarray, candidates: int = 12, skip_first: bool = False):
         """Wait at the start, then follow `path` (K, n) at full speed: the earliest of a few

@@ -17,6 +17,7 @@ from .collision import CollisionChecker
 from .errors import CoreError
 from .ik import TaskGoal
 from .plan import Carry, Plan, TaskRecord
+from .scene import rest_to_rest_duration
 from .shortcut import shortcut
 from .space_time import DEFAULT_RESOLUTION_M, PlanWorld
 from .static_paths import StaticPaths
@@ -123,6 +124,27 @@ def _segments(checker, task, goal, arm):
 
 
 def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats):
+    """The task's motions in order, then the escape: first with direct motions only; when one
+    fails, again with the goal before it asked to stay free long enough for the failed motion
+    to get under way (the usual reason: another arm arrives right after); then with the
+    ST-RRT* tree search allowed."""
+    a = checker.scene.arms[arm]
+    extra = [0.0] * (len(segs) + 1)
+    failure = None
+    for tree in (False, False, True):
+        try:
+            return _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats, extra, tree)
+        except _Failed as exc:
+            failure = exc
+            k = exc.args[1] if len(exc.args) > 1 else 0
+            if k > 0 and extra[k - 1] == 0.0:
+                q_next = segs[k].q if k < len(segs) else a.rest
+                extra[k - 1] = float(rest_to_rest_duration(q_next - segs[k - 1].q, a.velocity_limits,
+                                                           _a_max(a, settings)))
+    raise _Failed(failure.args[0])
+
+
+def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats, extra, tree):
     a = checker.scene.arms[arm]
     t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
     traj = plan.trajectories[arm].until(t_start)
@@ -134,11 +156,16 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
         world = PlanWorld(checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
         last = k == len(segs) - 1
         what = f"the motion to the {seg.kind} pose"
-        args = (seg.q, t_min if last else 0.0, seg.hold_s, False, rng, settings, stats, what, carry)
-        found = _solve(world, arm, q_cur, t_cur, *args, tree=False) if k == 0 else None
+        args = (seg.q, t_min if last else 0.0, seg.hold_s + extra[k], False, rng, settings, stats, what, carry)
+        found = _solve(world, arm, q_cur, t_cur, *args, tree=False)
         if found is None and k == 0:
             found = _via_rest(plan, world, arm, t_start, args)
-        t, q = found if found is not None else _solve(world, arm, q_cur, t_cur, *args)
+        try:
+            if found is None and not tree:
+                raise _Failed(f"{what}: no direct motion", k)
+            t, q = found if found is not None else _solve(world, arm, q_cur, t_cur, *args)
+        except _Failed as exc:
+            raise _Failed(exc.args[0], k) from None
         events.append((seg.kind, float(t[-1])))
         if seg.hold_s > 0:
             t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
@@ -150,7 +177,14 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
     carries = _carries(a, arm, obj, grasp, t_pick, finish, segs)
     work = work.with_arm(arm, traj, carries=carries)
     world = PlanWorld(checker, work, arm, resolution_m=settings.resolution_m)
-    t, q = _solve(world, arm, q_cur, finish, a.rest, 0.0, 0.0, True, rng, settings, stats, "the escape to the rest pose")
+    try:
+        t_q = _solve(world, arm, q_cur, finish, a.rest, 0.0, 0.0, True, rng, settings, stats,
+                     "the escape to the rest pose", tree=tree)
+        if t_q is None:
+            raise _Failed("the escape to the rest pose: no direct motion", len(segs))
+        t, q = t_q
+    except _Failed as exc:
+        raise _Failed(exc.args[0], len(segs)) from None
     full = traj.then(Trajectory.through(t, q))
     record = TaskRecord(task.name, a.name, t_start, finish, tuple(events))
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
@@ -186,7 +220,9 @@ def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats,
     if _motion_ok(fine, *found, hold_s, forever):
         return found
     stats["refined"] += 1
-    return _attempt(fine, *args)
+    direct_only = args[:-1] + (False,)
+    again = _attempt(fine, *direct_only)
+    return again if again is not None or not tree else _attempt(fine, *args)
 
 
 def _motion_ok(world, t, q, hold_s, forever) -> bool:
@@ -199,14 +235,25 @@ def _motion_ok(world, t, q, hold_s, forever) -> bool:
 def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree):
     a = world.checker.scene.arms[arm]
     paths = stats["paths"]
-    guides = []
-    if paths is not None:  # objects resting now, and where they rest once the others are done
-        for t in dict.fromkeys([t0, max(t0, world.horizon)]):
-            g = paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry))
-            if g is not None and not any(len(g) == len(h) and np.array_equal(g, h) for h in guides):
-                guides.append(g)
+    guides, detours = [], []
+    if paths is not None:  # static paths, planned (once, cached) only when the planner gets to them
+        def guide(t):
+            return lambda: paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry))
+
+        def via_rest():
+            layout = _layout(world.plan, max(t0, world.horizon), carry)
+            g1 = paths.path(arm, q0, a.rest, carry, layout)
+            g2 = paths.path(arm, a.rest, q1, carry, layout) if g1 is not None else None
+            return np.vstack([g1, g2[1:]]) if g2 is not None else None
+
+        # objects resting now, and where they rest once the others are done
+        guides = [guide(t) for t in dict.fromkeys([t0, max(t0, world.horizon)])]
+        # through the rest pose, a place to wait that blocks nobody (carrying: with the object)
+        if not (np.allclose(q0, a.rest) or np.allclose(q1, a.rest)):
+            detours = [via_rest]
     query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
-                           hold_forever=forever, a_max=_a_max(a, settings), guides=tuple(guides))
+                           hold_forever=forever, a_max=_a_max(a, settings), guides=tuple(guides),
+                           detours=tuple(detours))
     planner = STRRTStar(world, settings.strrt if tree else replace(settings.strrt, max_iterations=0))
     res = planner.solve(query, rng)
     stats["iterations"] += res.iterations
