@@ -37,6 +37,8 @@ class Scenario:
     tasks: tuple[Task, ...]
     source: str
     """Path of the file it came from."""
+    precedence: tuple[tuple[int, int], ...] = ()
+    """(before, after) task indices: `before` must be finished first (stacking)."""
 
     def task_index(self, name: str) -> int:
         for i, t in enumerate(self.tasks):
@@ -78,7 +80,7 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     v = _Validator(source)
     if not isinstance(data, dict):
         v.fail("(top level)", f"expected a mapping, got {type(data).__name__}")
-    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks"})
+    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "precedence"})
     name = v.string(data, "name", "name")
     description = v.string(data, "description", "description", default="")
     base_dir = os.path.dirname(os.path.abspath(source)) if os.path.exists(source) else os.getcwd()
@@ -98,7 +100,20 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     for i, t in enumerate(v.list(data, "tasks", "tasks", min_len=1)):
         tasks.append(_task(v, t, f"tasks[{i}]", i, scene))
     _unique(v, [t.name for t in tasks], "tasks", "task")
-    return Scenario(name, description, scene, tuple(tasks), os.path.abspath(source) if os.path.exists(source) else source)
+    names = [t.name for t in tasks]
+    precedence = []
+    for i, pair in enumerate(v.list(data, "precedence", "precedence", default=[])):
+        field = f"precedence[{i}]"
+        if not (isinstance(pair, (list, tuple)) and len(pair) == 2 and all(isinstance(x, str) for x in pair)):
+            v.fail(field, "expected [task done first, task done after], two task names")
+        for x in pair:
+            if x not in names:
+                v.fail(field, f"no task named '{x}'; tasks: {', '.join(names)}")
+        if pair[0] == pair[1]:
+            v.fail(field, "a task cannot come before itself")
+        precedence.append((names.index(pair[0]), names.index(pair[1])))
+    return Scenario(name, description, scene, tuple(tasks), os.path.abspath(source) if os.path.exists(source) else source,
+                    tuple(precedence))
 
 
 # ---------------------------------------------------------------------- pieces

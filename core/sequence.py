@@ -58,7 +58,7 @@ class Problem:
             names = ", ".join(f"{scenario.tasks[i].name} ({_why(reach, i, scenario)})" for i in missing)
             raise CoreError(f"no robot can do: {names}")
         return Problem(scenario, reach, CollisionChecker(scenario.scene), StaticPaths(scenario.scene, seed=seed),
-                       seed, settings or PlannerSettings(), tuple(precedence))
+                       seed, settings or PlannerSettings(), tuple(precedence) + tuple(scenario.precedence))
 
     @property
     def n_tasks(self) -> int:

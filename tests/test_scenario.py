@@ -170,3 +170,19 @@ def test_cli_check_unreachable_task_exits_nonzero(tmp_path):
     r = _cli("check", _write(tmp_path, d))
     assert r.returncode == 1
     assert "task 'off-table' is reachable by no robot" in r.stdout
+
+
+def test_precedence_field_is_read_and_checked():
+    import yaml as _yaml
+
+    from core.errors import ScenarioError as _SE
+    from core.scenario import from_dict, resolve
+
+    with open(resolve("grid-2")) as f:
+        data = _yaml.safe_load(f)
+    data["precedence"] = [["dot-03", "dot-00"]]
+    sc = from_dict(data)
+    assert sc.precedence == ((3, 0),)
+    data["precedence"] = [["dot-03", "dot-99"]]
+    with pytest.raises(_SE, match=r"precedence\[0\].*dot-99"):
+        from_dict(data)

@@ -92,3 +92,13 @@ def test_greedy_method_and_bad_input(four_dots, tmp_path):
     assert r.returncode == 2 and "error:" in r.stderr
     r = run("verify", str(tmp_path / "nothing-here"))
     assert r.returncode == 2 and "summary.json" in r.stderr
+
+
+def test_reproduce_script_writes_its_table(four_dots, tmp_path):
+    out = tmp_path / "rep"
+    r = subprocess.run([sys.executable, "examples/reproduce.py", "--scenarios", four_dots, "--time-limit", "3",
+                        "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    table = (out / "table.md").read_text()
+    assert "| four-dots | 0 |" in table and "vs greedy" in table
+    assert list(out.glob("*.html"))
