@@ -56,8 +56,8 @@ def main() -> None:
                         f"{med:.2f} |")
             print(rows[-1], flush=True)
             fig = makespan_figure(r.log, greedy=g, single_arm=s, lower_bound=r.lower_bound,
-                                  title=f"{name}, seed {seed}: {args.time_limit:g} s budget")
-            write_figure(fig, os.path.join(args.out, f"{name}-seed{seed}.html"), None)
+                                  title=f"{sc.name}, seed {seed}: {args.time_limit:g} s budget")
+            write_figure(fig, os.path.join(args.out, f"{sc.name}-seed{seed}.html"), None)
     table = "\n".join(rows)
     header = (f"Budget {args.time_limit:g} s per scenario and seed, seeds {args.seeds}, {args.workers} worker(s).\n\n")
     with open(os.path.join(args.out, "table.md"), "w") as f:
