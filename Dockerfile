@@ -9,4 +9,4 @@ COPY assets ./assets
 COPY examples ./examples
 # The Streamlit app arrives with issue 5; until then the container runs the reachability check.
 EXPOSE 8501
-CMD ["python", "-m", "core", "check", "grid-2"]
+CMD ["python", "-m", "core", "solve", "grid-2", "--time-limit", "60", "--out", "/tmp/result"]

@@ -59,6 +59,9 @@ class SpaceTimeQuery:
     a_max: np.ndarray | None = None
     """(n,) joint acceleration limits [rad/s^2]: direct motions then take the time a
     rest-to-rest motion needs (so smoothing can meet them), not just distance / speed."""
+    wait_midway: bool = True
+    """Also try stopping at a waypoint of a direct path to wait there (dearer; off when the
+    caller has a better way to wait, such as its old escape path)."""
     detours: tuple = ()
     """(K, n) static paths through a safe place to wait (the rest pose), tried as 'go
     there, wait, go on' when nothing more direct works. Entries may be zero-argument
@@ -279,7 +282,7 @@ class STRRTStar:
                 return found
         # the straight line leaving at once was tried above
         found = self._wait_then_go(np.vstack([qs, qg]), skip_first=True)
-        if found is not None:
+        if found is not None or not self.q.wait_midway:
             return found
         for path in guides + [np.vstack([qs, (qs + qg) / 2, qg])] + list(self.q.detours):
             path = path() if callable(path) else path

@@ -157,7 +157,8 @@ def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settin
         last = k == len(segs) - 1
         what = f"the motion to the {seg.kind} pose"
         args = (seg.q, t_min if last else 0.0, seg.hold_s + extra[k], False, rng, settings, stats, what, carry)
-        found = _solve(world, arm, q_cur, t_cur, *args, tree=False)
+        has_escape = k == 0 and plan.escape_from[arm] is not None
+        found = _solve(world, arm, q_cur, t_cur, *args, tree=False, midway=not has_escape)
         if found is None and k == 0:
             found = _via_rest(plan, world, arm, t_start, args)
         try:
@@ -205,14 +206,15 @@ def _via_rest(plan, world, arm, t_start, args):
     return t, q
 
 
-def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry=None, *, tree=True):
+def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry=None, *, tree=True,
+           midway=True):
     """Space-time motion (times, positions), shortcut; with tree=False only the direct
     motions are tried and None is returned when they fail.
 
     The search checks motions at `settings.resolution_m`; the motion it returns is checked
     again at the finer `settings.final_resolution_m` (below the verifier's step), and planned
     again at that resolution in the rare case a grazing contact slipped through."""
-    args = (arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree)
+    args = (arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree, midway)
     found = _attempt(world, *args)
     if found is None:
         return None
@@ -220,7 +222,7 @@ def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats,
     if _motion_ok(fine, *found, hold_s, forever):
         return found
     stats["refined"] += 1
-    direct_only = args[:-1] + (False,)
+    direct_only = args[:-2] + (False, midway)
     again = _attempt(fine, *direct_only)
     return again if again is not None or not tree else _attempt(fine, *args)
 
@@ -232,7 +234,7 @@ def _motion_ok(world, t, q, hold_s, forever) -> bool:
     return end <= t[-1] or len(world.blocked_times(q[-1], t[-1], end)) == 0
 
 
-def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree):
+def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree, midway):
     a = world.checker.scene.arms[arm]
     paths = stats["paths"]
     guides, detours = [], []
@@ -253,7 +255,7 @@ def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stat
             detours = [via_rest]
     query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
                            hold_forever=forever, a_max=_a_max(a, settings), guides=tuple(guides),
-                           detours=tuple(detours))
+                           detours=tuple(detours), wait_midway=midway)
     planner = STRRTStar(world, settings.strrt if tree else replace(settings.strrt, max_iterations=0))
     res = planner.solve(query, rng)
     stats["iterations"] += res.iterations
