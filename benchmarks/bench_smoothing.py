@@ -39,7 +39,7 @@ def main():
         chk = CollisionChecker(sc.scene)
         reach = analyse(sc, seed=0)
         paths = StaticPaths(sc.scene, seed=0)
-        raw, cut, spans = [], [], []
+        raw, cut = [], []
         smoothed_frac, peak_before, peak_after, rms_before, rms_after, verified, sm_sec = [], [], [], [], [], 0, []
         makespan_acc, makespan_plain = [], []
         for seed in range(args.seeds):

@@ -96,17 +96,17 @@ class PlanWorld:
     def sample_fractions(self, qa, ta, qb, tb) -> tuple[np.ndarray, np.ndarray]:
         """Edge index and motion fraction in (0, 1] of every instant to check."""
         speed = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
-        others_moved = None
-        if np.any(speed > 0):
-            def others_moved(edge_c, s_c):
-                t_c = ta[edge_c] + s_c * (tb - ta)[edge_c]
-                d = np.zeros(len(t_c) - 1)
-                for r, a in enumerate(self.checker.scene.arms):
-                    if r != self.arm:
-                        d = np.maximum(d, moved(a.fk(self.plan.trajectories[r].at(t_c)), a.model.link_radii))
-                return d
+        def others_moved(edge_c, s_c):
+            t_c = ta[edge_c] + s_c * (tb - ta)[edge_c]
+            d = np.zeros(len(t_c) - 1)
+            for r, a in enumerate(self.checker.scene.arms):
+                if r != self.arm:
+                    d = np.maximum(d, moved(a.fk(self.plan.trajectories[r].at(t_c)), a.model.link_radii))
+            return d
+
         return motion_fractions(self.checker.scene.arms[self.arm].fk, self.lever, self._radii, qa, qb,
-                                self.resolution_m, speed * np.abs(tb - ta), others_moved)
+                                self.resolution_m, speed * np.abs(tb - ta),
+                                others_moved if np.any(speed > 0) else None)
 
     def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
         t = self.time_grid(t0, t1)

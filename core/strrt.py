@@ -402,7 +402,7 @@ class STRRTStar:
 
     # ------------------------------------------------------------------ the tree search
     def _search(self, qs, qg, clock) -> SpaceTimeResult:
-        s, w = self.s, self.world
+        s = self.s
         n = len(qs)
         self.start = _Tree(n)
         self.goal = _Tree(n)

@@ -84,7 +84,6 @@ def verify(plan: Plan, tasks: Sequence[Task], *, resolution_s: float = DEFAULT_R
         max_per_pair: collisions reported per pair of names (the first ones in time).
     """
     clock = time.perf_counter()
-    scene = plan.scene
     out: list[Violation] = []
     end = plan.end_time
     grid = np.arange(0.0, end + resolution_s, resolution_s)

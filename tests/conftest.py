@@ -1,7 +1,6 @@
 import os
 import sysconfig
 
-import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
