@@ -89,6 +89,8 @@ def main():
                 r, rep, plan, queries = run_sequence(sc, chk, reach, seq, seed, paths, settings)
                 rows += r
                 verified += rep.ok
+                if not rep.ok:
+                    print(f"  seed {seed} ({label}): {rep.summary(limit=3)}", flush=True)
                 makespans.append(plan.makespan)
                 sample_queries += queries[1::4]
             sec = np.array([x["seconds"] for x in rows if x["ok"]])
