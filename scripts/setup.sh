@@ -12,6 +12,13 @@ if [ "${1:-}" = "dev" ]; then
 else
   .venv/bin/python -m pip install --quiet -r requirements.txt
 fi
+# a headless browser for plotly's PNG export (and, later, the app's browser tests): Debian's
+# chromium, when this machine has apt and we may use it; without it everything else still works
+if ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+  if ! (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1; then
+    echo "note: could not install chromium; makespan.png will not be written" >&2
+  fi
+fi
 # the project itself, editable, so `import core` works from examples and notebooks anywhere
 log=$(mktemp)
 if ! .venv/bin/python -m pip install --quiet --no-deps -e . >"$log" 2>&1; then

@@ -1,6 +1,7 @@
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -102,3 +103,11 @@ def test_reproduce_script_writes_its_table(four_dots, tmp_path):
     table = (out / "table.md").read_text()
     assert "| four-dots | 0 |" in table and "vs greedy" in table
     assert list(out.glob("*.html"))
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="plotly's PNG export needs a Chromium")
+def test_makespan_png_is_written(four_dots, tmp_path):
+    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "p"), "--no-smooth")
+    assert r.returncode == 0, r.stderr
+    png = tmp_path / "p" / "makespan.png"
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
