@@ -15,7 +15,7 @@ import math
 import multiprocessing as mp
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -195,7 +195,6 @@ class Search:
                     result.restarts += 1
                     continue
                 current_ms = ev.makespan
-                self._log(result, ev, clock, current_ms, best_ms, pruned)
                 stall = 0
                 while stall < s.patience:
                     why = self._should_stop(result, clock)
@@ -215,7 +214,7 @@ class Search:
                             better = e
                     if better is not None:
                         current, current_ms, stall = better.sequence, better.makespan, 0
-                        self._log(result, better, clock, current_ms, best_ms, pruned)
+                        self._mark_current(result, current_ms)
                     else:
                         stall += len(cands)
                 result.restarts += 1
@@ -269,9 +268,9 @@ class Search:
             self.callback(p)
         return best_ms, pruned
 
-    def _log(self, result, ev, clock, current_ms, best_ms, pruned):
-        """Mark the current makespan change in the last log line."""
+    @staticmethod
+    def _mark_current(result, current_ms):
+        """A batch's accepted neighbour becomes the current sequence as of the batch's last
+        log line (the lines are written as the evaluations come back)."""
         if result.log:
-            last = result.log[-1]
-            result.log[-1] = Progress(last.wall_s, last.evaluation, last.restart, current_ms, best_ms, last.status,
-                                      last.makespan, last.cache_hit_rate, last.pruned, last.seconds)
+            result.log[-1] = replace(result.log[-1], current=current_ms)
