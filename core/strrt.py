@@ -213,6 +213,7 @@ class STRRTStar:
         self.v = np.asarray(query.v_max, float)
         self.rng = rng
         self._goal_blocked: dict[int, np.ndarray] = {}
+        self._start_blocked_cache = None
         qs, qg = np.asarray(query.q_start, float), np.asarray(query.q_goal, float)
         if not self.world.states_free(qs[None], np.array([query.t_start]))[0]:
             return SpaceTimeResult("invalid-start", reason="the start configuration is in collision at the start time")
@@ -293,6 +294,14 @@ class STRRTStar:
                 return found
         return None
 
+    def _start_blocked(self) -> np.ndarray:
+        """Instants at which waiting at the start collides, up to when every obstacle has
+        stopped (or the earliest arrival, if later): computed once per query."""
+        if self._start_blocked_cache is None:
+            t0 = self.q.t_start
+            self._start_blocked_cache = self.world.blocked_times(self.q.q_start, t0, max(self.world.horizon, self.t_lo, t0))
+        return self._start_blocked_cache
+
     def _wait_midway(self, path: np.ndarray, candidates: int = 12):
         """Leave at once, stop at an interior waypoint of `path`, wait there, go on: the
         earliest arrival over every waypoint and a few departure times from it."""
@@ -344,7 +353,8 @@ class STRRTStar:
         earliest = max(t0, self.t_lo - D)
         end = max(self.world.horizon, earliest)
         if end > t0 + 1e-6:
-            blocked = self.world.blocked_times(path[0], t0, end)
+            blocked = self._start_blocked()
+            blocked = blocked[blocked <= end]
             last = float(blocked.min()) if len(blocked) else end
         else:
             blocked, last = np.zeros(0), end
