@@ -101,7 +101,23 @@ def live():
         if not job.running:
             st.warning("The search ended without a result.")
         return
+    record(job, res)
     show_result(res)
+    history = state.get("history", [])
+    if len(history) > 1:
+        st.subheader("Runs in this session")
+        st.dataframe([{k: v for k, v in h.items() if k != "_id"} for h in history], hide_index=True)
+
+
+def record(job: Job, res) -> None:
+    """One row per finished run, for the comparison table."""
+    history = state.setdefault("history", [])
+    if any(h["_id"] == id(res) for h in history):
+        return
+    gap = f"{100 * (res.makespan / res.lower_bound - 1):.0f}%" if res.plan is not None and res.lower_bound > 0 else ""
+    history.append({"_id": id(res), "scenario": job.scenario.name, "method": job.method, "seed": job.seed,
+                    "makespan [s]": round(res.makespan, 2) if res.plan is not None else None,
+                    "gap to bound": gap, "sequences": res.evaluations, "time [s]": round(res.seconds, 1)})
 
 
 def show_result(res):
