@@ -130,8 +130,9 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
     ST-RRT* tree search allowed."""
     a = checker.scene.arms[arm]
     extra = [0.0] * (len(segs) + 1)
-    failure = None
-    for tree in (False, False, True):
+    passes = [False, False, True]
+    while passes:
+        tree = passes.pop(0)
         try:
             return _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settings, stats, extra, tree)
         except _Failed as exc:
@@ -141,6 +142,8 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
                 q_next = segs[k].q if k < len(segs) else a.rest
                 extra[k - 1] = float(rest_to_rest_duration(q_next - segs[k - 1].q, a.velocity_limits,
                                                            _a_max(a, settings)))
+            elif not tree and passes and not passes[0]:
+                passes.pop(0)  # nothing to ask of the motion before: the second direct pass would repeat the first
     raise _Failed(failure.args[0])
 
 
