@@ -36,6 +36,10 @@ class SearchSettings:
     """Neighbours proposed and evaluated together (fixed, so workers do not change results)."""
     workers: int = 1
     max_restarts: int | None = None
+    perturb_probability: float = 0.5
+    """Chance that a restart perturbs the best sequence (a few random moves) instead of
+    drawing a fresh random round-robin one (iterated local search)."""
+    perturb_moves: int = 4
 
 
 @dataclass(frozen=True)
@@ -187,8 +191,12 @@ class Search:
                 if why:
                     result.stopped = why
                     break
-                current = (self.starts[result.restarts] if result.restarts < len(self.starts)
-                           else random_round_robin(self.problem, rng))
+                if result.restarts < len(self.starts):
+                    current = self.starts[result.restarts]
+                elif result.best is not None and rng.random() < s.perturb_probability:
+                    current = self._perturbed(result.best.sequence, rng)
+                else:
+                    current = random_round_robin(self.problem, rng)
                 (ev,) = self._evaluate([current], math.inf, pool)
                 best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
                 if not ev.ok:
@@ -224,6 +232,11 @@ class Search:
         return result
 
     # ------------------------------------------------------------------ helpers
+    def _perturbed(self, seq, rng):
+        for _ in range(self.settings.perturb_moves):
+            seq, _ = neighbour(self.problem, seq, rng)
+        return seq
+
     def _should_stop(self, result: SearchResult, clock: float) -> str:
         s = self.settings
         if self._stop.is_set():
