@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from .space_time import SpaceTimeChecker
+from .space_time import SpaceTimeChecker, hold_free
 from .strrt import SpaceTimeQuery, SpaceTimeResult
 
 try:  # the bindings print reference-leak reports at exit and log to stdout by default
@@ -73,10 +73,7 @@ def plan_space_time_ompl(world: SpaceTimeChecker, query: SpaceTimeQuery, *, plan
     def goal_ok(t):
         if not world.states_free(qg[None], np.array([t]))[0]:
             return False
-        if not holds:
-            return True
-        end = max(world.horizon, t) if query.hold_forever else t + query.hold_s
-        return end <= t or len(world.blocked_times(qg, t, end)) == 0
+        return not holds or hold_free(world, qg, t, query.hold_s, query.hold_forever)
 
     class Goal(ob.GoalSampleableRegion):
         def distanceGoal(self, s):

@@ -16,7 +16,7 @@ from typing import Callable
 
 from .baselines import greedy_sequence, lower_bound, single_arm_sequences
 from .errors import CoreError
-from .export import (copy_scenario, makespan_figure, plan_to_dict, scene_description, write_figure,
+from .export import (_num, copy_scenario, makespan_figure, plan_to_dict, scene_description, write_figure,
                      write_progress_csv, write_tasks_csv, write_trajectories_csv)
 from .plan import Plan
 from .scenario import Scenario
@@ -161,7 +161,3 @@ def write(result: SolveResult, out_dir: str, *, csv_dt_s: float = 0.01, png: boo
 
 def _ms(ev: Evaluation | None) -> float | None:
     return _num(ev.makespan) if ev is not None and ev.ok else None
-
-
-def _num(x):
-    return None if x is None or not math.isfinite(x) else float(x)

@@ -137,6 +137,13 @@ class PlanWorld:
         return np.concatenate(parts)
 
 
+def hold_free(world: SpaceTimeChecker, q: np.ndarray, t: float, hold_s: float = 0.0, forever: bool = False) -> bool:
+    """Whether standing still at q stays free after arriving at t: for `hold_s` seconds, or
+    (forever) until the obstacles stop moving. The instant t itself is the caller's."""
+    end = max(world.horizon, t) if forever else t + hold_s
+    return end <= t or len(world.blocked_times(q, t, end)) == 0
+
+
 def carried_reach(arm, obj=None, grasp=None) -> tuple[np.ndarray, np.ndarray]:
     """Lever arms (n,) and link radii (L,) of an arm, grown to cover an object it carries
     (the object moves with the TCP link)."""

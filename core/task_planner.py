@@ -19,7 +19,7 @@ from .ik import TaskGoal
 from .plan import Carry, Plan, TaskRecord
 from .scene import rest_to_rest_duration
 from .shortcut import shortcut
-from .space_time import DEFAULT_RESOLUTION_M, PlanWorld
+from .space_time import DEFAULT_RESOLUTION_M, PlanWorld, hold_free
 from .static_paths import StaticPaths
 from .static_planner import StaticSettings, plan_static, time_path
 from .strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
@@ -233,8 +233,7 @@ def _solve(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats,
 def _motion_ok(world, t, q, hold_s, forever) -> bool:
     if not world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all():
         return False
-    end = max(world.horizon, t[-1]) if forever else t[-1] + hold_s
-    return end <= t[-1] or len(world.blocked_times(q[-1], t[-1], end)) == 0
+    return hold_free(world, q[-1], float(t[-1]), hold_s, forever)
 
 
 def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stats, what, carry, tree, midway):
