@@ -2,7 +2,7 @@
 
 Files: `summary.json` (the figures, the best sequence, and a scene description any other
 tool can replay), `plan.json` (the plan itself, exactly), `trajectories.csv` (one row per
-time sample, one column per `<robot>/<joint>`), `tasks.csv` (robot, task, start, finish),
+time sample, one column per `<robot>/<joint>`), `tasks.csv` (robot, task, start, finish), `animation.html` (the plan in 3D, see `animation`),
 `progress.csv` (the anytime log), `makespan.html` / `makespan.png` (the search against
 computation time), and a copy of the scenario file.
 """

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from .animation import animation_html
 from .baselines import greedy_sequence, lower_bound, single_arm_sequences
 from .errors import CoreError
 from .export import (_num, copy_scenario, makespan_figure, plan_to_dict, scene_description, write_figure,
@@ -153,7 +154,9 @@ def write(result: SolveResult, out_dir: str, *, csv_dt_s: float = 0.01, png: boo
             json.dump(plan_to_dict(result.plan), f)
         write_trajectories_csv(os.path.join(out_dir, "trajectories.csv"), result.plan, csv_dt_s)
         write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
-        files += ["plan.json", "trajectories.csv", "tasks.csv"]
+        with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
+            f.write(animation_html(result.plan, sc.tasks))
+        files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
     write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
     files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not png_note else [])
     return files

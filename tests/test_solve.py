@@ -65,6 +65,7 @@ def test_solve_writes_every_file_with_the_documented_keys(solved):
         prog = list(csv.DictReader(f))
     assert len(prog) == 6 and "best_makespan" in prog[0]
     assert (out / "makespan.html").stat().st_size > 1000
+    assert "MeshCat.Viewer" in (out / "animation.html").read_text()
 
 
 def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path):
