@@ -21,6 +21,7 @@ class Job:
     method: str
     time_limit_s: float
     seed: int
+    workers: int = 1
     log: list[Progress] = field(default_factory=list)
     result: SolveResult | None = None
     error: str = ""
@@ -42,7 +43,7 @@ class Job:
 
         try:
             self.result = solve(self.scenario, method=self.method, time_limit_s=self.time_limit_s, seed=self.seed,
-                                workers=1, callback=self.log.append, search_hook=hook)
+                                workers=self.workers, callback=self.log.append, search_hook=hook)
         except CoreError as exc:
             self.error = str(exc)
         except Exception as exc:  # the page shows a message, never a traceback

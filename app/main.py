@@ -1,153 +1,186 @@
-"""Streamlit app: pick a problem, run the search in the background, watch it, get the result.
+"""Streamlit app: set up a multi-arm problem, run the search in the background, watch it,
+see the arms in 3D, download the result.
 
     .venv/bin/streamlit run app/main.py
 
 State lives in `st.session_state`; planning lives in `core`; this file only wires widgets
-to them. (First version: built-in or uploaded scenarios, the live makespan plot, results and
-downloads. Drawing dots, bin layouts and the 3D animation come with issue 5.)
+to them (`editor.py` for the problem, `job.py` for the background search, `views.py` for plots).
 """
 from __future__ import annotations
 
-import json
 import os
 import sys
 import tempfile
 
 import streamlit as st
-import yaml
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from app import editor  # noqa: E402
 from app.job import Job  # noqa: E402
 from app.views import gantt, joints  # noqa: E402
+from core.animation import animation_html  # noqa: E402
 from core.errors import CoreError  # noqa: E402
 from core.export import makespan_figure  # noqa: E402
-from core.scenario import builtin_names, from_dict, load  # noqa: E402
-from core.solve import METHODS, write  # noqa: E402
+from core.solve import METHODS, SolveResult, write  # noqa: E402
 
-st.set_page_config(page_title="Multi-arm task planner", layout="wide")
+st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state
+METHOD_HELP = {"descent": "greedy descent over task sequences, with restarts (the search)",
+               "greedy": "each arm in turn takes the nearest task left",
+               "single-arm": "the best single arm does every task"}
 
 
-def load_problem():
-    """The scenario chosen in the sidebar (built-in or uploaded), or None with a message."""
-    source = st.sidebar.radio("Problem", ["built-in scenario", "upload a scenario file"], key="source")
-    if source == "built-in scenario":
-        names = builtin_names()
-        name = st.sidebar.selectbox("Scenario", names, index=names.index("grid-2"), key="scenario")
-        return load(name)
-    up = st.sidebar.file_uploader("Scenario file (YAML or JSON)", type=["yaml", "yml", "json"], key="upload")
-    if up is None:
-        st.info("Upload a scenario file (the schema is in assets/scenarios/README.md), or pick a built-in one.")
-        return None
-    try:
-        data = json.loads(up.getvalue()) if up.name.endswith(".json") else yaml.safe_load(up.getvalue())
-        path = os.path.join(tempfile.mkdtemp(), up.name)
-        with open(path, "wb") as f:
-            f.write(up.getvalue())
-        return from_dict(data, source=path)
-    except (CoreError, yaml.YAMLError, json.JSONDecodeError) as exc:
-        st.error(f"That file is not a usable scenario: {exc}")
-        return None
+def search_settings(scenario) -> None:
+    st.sidebar.header("Search")
+    method = st.sidebar.radio("Method", METHODS, key="method", horizontal=True, help="; ".join(
+        f"{k}: {v}" for k, v in METHOD_HELP.items()))
+    budget = st.sidebar.slider("Time budget [s]", 5, 600, 30, step=5, key="time_limit",
+                               help="wall-clock time for the search; the baselines are computed alongside")
+    seed = st.sidebar.number_input("Seed", 0, 10_000, 0, key="seed", help="same seed, same plan")
+    workers = st.sidebar.number_input("Workers", 1, max(1, os.cpu_count() or 1), 1, key="workers",
+                                      help="candidate sequences evaluated in parallel processes")
+    job: Job | None = state.get("job")
+    running = job is not None and job.running
+    c1, c2 = st.sidebar.columns(2)
+    if c1.button("Run", type="primary", disabled=running or scenario is None, key="run", width="stretch"):
+        state["job"] = Job(scenario, method, float(budget), int(seed), workers=int(workers)).start()
+        state.pop("result_view", None)
+        st.rerun()
+    if c2.button("Stop", disabled=not running, key="stop", width="stretch"):
+        job.stop()
 
 
-st.title("Multi-arm task planner")
-st.caption("Which arm does which task, in which order, on collision-free trajectories, so that the last arm "
-           "finishes as early as possible.")
-
-scenario = load_problem()
-st.sidebar.header("Search")
-method = st.sidebar.radio("Method", METHODS, key="method", horizontal=True)
-time_limit = st.sidebar.slider("Time budget [s]", 5, 600, 30, step=5, key="time_limit")
-seed = st.sidebar.number_input("Seed", 0, 10_000, 0, key="seed")
-job: Job | None = state.get("job")
-running = job is not None and job.running
-c1, c2 = st.sidebar.columns(2)
-if c1.button("Run", type="primary", disabled=running or scenario is None, key="run"):
-    state["job"] = job = Job(scenario, method, float(time_limit), int(seed)).start()
-    running = True
-if c2.button("Stop", disabled=not running, key="stop"):
-    job.stop()
-
-if scenario is not None:
-    kinds = sorted({type(t).__name__ for t in scenario.tasks})
-    st.write(f"**{scenario.name}**: {scenario.description}  \n{len(scenario.scene.arms)} arms "
-             f"({', '.join(a.name for a in scenario.scene.arms)}), {len(scenario.tasks)} tasks ({', '.join(kinds)})")
-
-
-@st.fragment(run_every=1.0)
-def live():
+def progress_panel() -> None:
+    """The search as it runs: progress bar and live makespan plot; a full rerun when it ends."""
     job: Job | None = state.get("job")
     if job is None:
-        st.info("Press **Run** to start the search.")
-        return
-    if job.error:
-        st.error(job.error)
+        st.info("Set up the problem above, then press **Run** in the sidebar.")
         return
     log = list(job.log)
     if job.running:
         elapsed = log[-1].wall_s if log else 0.0
         best = f"{log[-1].best:.2f} s" if log and log[-1].best < float("inf") else "-"
         st.progress(min(1.0, elapsed / max(job.time_limit_s, 1e-9)),
-                    text=f"searching {job.scenario.name}: {len(log)} sequences, best makespan {best}")
+                    text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequences, best makespan {best}")
+    elif state.get("shown") is not job:
+        state["shown"] = job
+        st.rerun(scope="app")  # draw the result outside this auto-refreshing fragment
+    if job.error:
+        st.error(job.error)
     res = job.result
-    greedy = res.greedy.makespan if res is not None and res.greedy is not None and res.greedy.ok else None
-    single = res.single_arm.makespan if res is not None and res.single_arm is not None and res.single_arm.ok else None
     if log:
-        st.plotly_chart(makespan_figure(log, greedy=greedy, single_arm=single,
+        st.plotly_chart(makespan_figure(log, greedy=_ms(res, "greedy"), single_arm=_ms(res, "single_arm"),
                                         lower_bound=res.lower_bound if res is not None else None,
                                         title="makespan against computation time"), key="makespan")
+
+
+def _ms(res: SolveResult | None, which: str) -> float | None:
+    ev = getattr(res, which, None) if res is not None else None
+    return ev.makespan if ev is not None and ev.ok else None
+
+
+def show_result(job: Job) -> None:
+    res = job.result
     if res is None:
-        if not job.running:
+        if not job.error:
             st.warning("The search ended without a result.")
         return
     record(job, res)
-    show_result(res)
-    history = state.get("history", [])
-    if len(history) > 1:
-        st.subheader("Runs in this session")
-        st.dataframe([{k: v for k, v in h.items() if k != "_id"} for h in history], hide_index=True)
+    if res.plan is None:
+        st.error("No plan: " + "; ".join(res.notes or ["no sequence could be planned"]))
+        return
+    ok = res.report is not None and res.report.ok
+    cols = st.columns(5)
+    cols[0].metric("makespan", f"{res.makespan:.2f} s")
+    for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single_arm")]):
+        ms = _ms(res, which)
+        col.metric(label, f"{ms:.2f} s" if ms is not None else "n/a",
+                   delta=f"{100 * (res.makespan / ms - 1):+.0f}%" if ms else None, delta_color="inverse")
+    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s")
+    cols[4].metric("sequences", f"{res.evaluations}", help=f"{res.seconds:.1f} s of search")
+    (st.success if ok else st.error)("verified: no collision, every joint and speed limit kept, every task done"
+                                      if ok else "NOT verified: " + res.report.summary())
+    view = result_view(job.scenario, res)
+    st.subheader("The arms in 3D")
+    st.caption("Drag to orbit, scroll to zoom; *Open Controls* → Animations to replay, pause or scrub.")
+    st.iframe(view["animation.html"], height=520)
+    c1, c2 = st.columns(2)
+    c1.plotly_chart(gantt(res.plan), key="gantt")
+    names = [a.name for a in res.plan.scene.arms]
+    arm = c2.selectbox("Joint plots of", names, key="joint_arm")
+    c2.plotly_chart(joints(res.plan, names.index(arm)), key="joints")
+    if res.smoothing:
+        st.caption(res.smoothing.replace("\n", "  \n"))
+    cols = st.columns(4)
+    for col, name in zip(cols, ("trajectories.csv", "tasks.csv", "summary.json", "animation.html")):
+        if name in view:
+            col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
 
 
-def record(job: Job, res) -> None:
+def result_view(scenario, res: SolveResult) -> dict[str, bytes | str]:
+    """The files of a result (written once per result, as `solve` writes them)."""
+    view = state.get("result_view")
+    if view is None or view.get("_for") is not res:
+        out = tempfile.mkdtemp(prefix="result-")
+        write(res, out, png=False)
+        view = {"_for": res}
+        for name in ("trajectories.csv", "tasks.csv", "summary.json"):
+            if os.path.exists(os.path.join(out, name)):
+                with open(os.path.join(out, name), "rb") as f:
+                    view[name] = f.read()
+        path = os.path.join(out, "animation.html")
+        if os.path.exists(path):
+            with open(path, encoding="utf-8") as f:
+                view["animation.html"] = f.read()
+        else:
+            view["animation.html"] = animation_html(res.plan, scenario.tasks)
+        state["result_view"] = view
+    return view
+
+
+def record(job: Job, res: SolveResult) -> None:
     """One row per finished run, for the comparison table."""
     history = state.setdefault("history", [])
     if any(h["_id"] == id(res) for h in history):
         return
     gap = f"{100 * (res.makespan / res.lower_bound - 1):.0f}%" if res.plan is not None and res.lower_bound > 0 else ""
-    history.append({"_id": id(res), "scenario": job.scenario.name, "method": job.method, "seed": job.seed,
+    history.append({"_id": id(res), "scenario": job.scenario.name, "tasks": len(job.scenario.tasks),
+                    "method": job.method, "seed": job.seed,
                     "makespan [s]": round(res.makespan, 2) if res.plan is not None else None,
-                    "gap to bound": gap, "sequences": res.evaluations, "time [s]": round(res.seconds, 1)})
+                    "gap to bound": gap, "verified": bool(res.report is not None and res.report.ok),
+                    "sequences": res.evaluations, "time [s]": round(res.seconds, 1)})
 
 
-def show_result(res):
-    if res.plan is None:
-        st.error("No plan: " + "; ".join(res.notes or ["no sequence could be planned"]))
-        return
-    ok = res.report is not None and res.report.ok
-    cols = st.columns(4)
-    cols[0].metric("makespan", f"{res.makespan:.2f} s")
-    cols[1].metric("greedy", f"{res.greedy.makespan:.2f} s" if res.greedy is not None and res.greedy.ok else "n/a")
-    cols[2].metric("single arm",
-                   f"{res.single_arm.makespan:.2f} s" if res.single_arm is not None and res.single_arm.ok else "n/a")
-    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s")
-    (st.success if ok else st.error)("verified: no collision, every limit kept, every task done" if ok
-                                      else "NOT verified: " + res.report.summary())
-    if res.smoothing:
-        st.caption(res.smoothing.replace("\n", "  \n"))
-    st.plotly_chart(gantt(res.plan), key="gantt")
-    names = [a.name for a in res.plan.scene.arms]
-    arm = st.selectbox("Joint plots of", names, key="joint_arm")
-    st.plotly_chart(joints(res.plan, names.index(arm)), key="joints")
-    if "files" not in state or state.get("files_for") is not res:
-        out = tempfile.mkdtemp()
-        write(res, out, png=False)
-        state["files"] = {n: open(os.path.join(out, n), "rb").read()
-                          for n in ("trajectories.csv", "tasks.csv", "summary.json") if os.path.exists(os.path.join(out, n))}
-        state["files_for"] = res
-    cols = st.columns(3)
-    for col, (name, data) in zip(cols, state["files"].items()):
-        col.download_button(f"Download {name}", data, file_name=name, key=f"dl-{name}")
+# ------------------------------------------------------------------ page
+st.title("Multi-arm task planner")
+st.caption("Which arm does which task, in which order, on collision-free trajectories, so that the last arm "
+           "finishes as early as possible.")
+editor.problem_source()
+try:
+    scenario = editor.current()
+except CoreError as exc:  # a problem that validated once but no longer loads (e.g. a URDF removed)
+    st.error(str(exc))
+    scenario = None
+search_settings(scenario)
 
+if scenario is not None:
+    kinds = sorted({"dots" if type(t).__name__ == "Stipple" else "objects to move" for t in scenario.tasks})
+    with st.expander(f"**1 · Problem: {scenario.name}**: {len(scenario.tasks)} {', '.join(kinds)}, "
+                     f"{len(scenario.scene.arms)} arms", expanded=True):
+        if scenario.description:
+            st.caption(scenario.description)
+        editor.editor(scenario)
+elif state.get("edit_error"):
+    st.error(state["edit_error"])
 
-live()
+st.subheader("2 · Search")
+job = state.get("job")
+st.fragment(run_every=1.0 if job is not None and job.running else None)(progress_panel)()
+if job is not None and not job.running:
+    st.subheader("3 · Result")
+    show_result(job)
+history = state.get("history", [])
+if history:
+    st.subheader("Runs in this session")
+    st.dataframe([{k: v for k, v in h.items() if k != "_id"} for h in history], hide_index=True)

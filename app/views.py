@@ -34,3 +34,110 @@ def joints(plan: Plan, robot: int, dt_s: float = 0.02) -> go.Figure:
     fig.update_layout(title=f"{arm.name}: joint positions (velocities in the legend)", xaxis_title="time [s]",
                       template="plotly_white", height=360, margin=dict(l=10, r=10, t=40, b=40))
     return fig
+
+
+GRID_M = 0.01
+"""Spacing of the click grid on the table top [m] (new dots snap to it)."""
+REACH_M = 0.855
+"""Drawn reach circle around each base (the Panda's reach; a hint, IK decides)."""
+
+
+def _hex(c: int) -> str:
+    return f"#{c:06x}"
+
+
+def _box_outline(size, pose) -> tuple[list[float], list[float]]:
+    hx, hy = size[0] / 2, size[1] / 2
+    corners = np.array([[-hx, -hy, 0, 1], [hx, -hy, 0, 1], [hx, hy, 0, 1], [-hx, hy, 0, 1], [-hx, -hy, 0, 1]])
+    w = corners @ np.asarray(pose).T
+    return w[:, 0].tolist(), w[:, 1].tolist()
+
+
+def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 480) -> go.Figure:
+    """Top view of the table: obstacles, arm bases with heading and reach, the tasks (dots,
+    or objects with their goals); tasks no arm reaches in red. With `clickable`, a faint
+    1 cm grid over the table turns clicks anywhere into selectable points.
+
+    `layout.meta` gives the trace numbers of the click grid ('grid') and the dots ('dots',
+    whose points carry the dot's number as customdata), to read a selection back."""
+    from core.animation import ARM_COLOURS, OBJECT_COLOUR
+    from core.tasks import PickPlace, Stipple
+
+    scene = scenario.scene
+    fig = go.Figure()
+    meta: dict[str, int] = {}
+    table = next((b for b in scene.obstacles if b.name == "table"), None)
+    for b in scene.obstacles:
+        x, y = _box_outline(b.size, b.pose)
+        fig.add_trace(go.Scatter(x=x, y=y, fill="toself", mode="lines", hoverinfo="skip", showlegend=False,
+                                 fillcolor="#f4f1ea" if b is table else "#9a9a9a",
+                                 line=dict(color="#d8d2c4" if b is table else "#777", width=1)))
+    if clickable:
+        if table is not None:
+            lo = table.pose[:2, 3] - table.size[:2] / 2
+            hi = table.pose[:2, 3] + table.size[:2] / 2
+        else:
+            lo, hi = np.array([-0.9, -0.2]), np.array([0.9, 0.8])
+        gx = np.arange(np.ceil(lo[0] / GRID_M), np.floor(hi[0] / GRID_M) + 1) * GRID_M
+        gy = np.arange(np.ceil(lo[1] / GRID_M), np.floor(hi[1] / GRID_M) + 1) * GRID_M
+        X, Y = np.meshgrid(gx, gy)
+        bases = np.array([a.base[:2, 3] for a in scene.arms])
+        near = np.min(np.linalg.norm(np.stack([X.ravel(), Y.ravel()], 1)[:, None] - bases[None], axis=-1),
+                      axis=1) <= REACH_M
+        X, Y = X.ravel()[near].round(3), Y.ravel()[near].round(3)
+        meta["grid"] = len(fig.data)
+        fig.add_trace(go.Scattergl(x=X, y=Y, mode="markers", name="click grid", showlegend=False,
+                                   marker=dict(size=5, color="rgba(60,60,60,0.012)"),
+                                   hovertemplate="(%{x:.2f}, %{y:.2f}) m<extra></extra>"))
+    t = np.linspace(0, 2 * np.pi, 73)
+    for r, arm in enumerate(scene.arms):
+        colour = _hex(ARM_COLOURS[r % len(ARM_COLOURS)])
+        p = arm.base[:2, 3]
+        fig.add_trace(go.Scatter(x=p[0] + REACH_M * np.cos(t), y=p[1] + REACH_M * np.sin(t), mode="lines",
+                                 line=dict(color=colour, width=1, dash="dot"), hoverinfo="skip", showlegend=False))
+        head = p + 0.12 * arm.base[:2, 0]
+        fig.add_trace(go.Scatter(x=[p[0], head[0]], y=[p[1], head[1]], mode="lines+markers+text", name=arm.name,
+                                 text=[arm.name, ""], textposition="bottom center",
+                                 marker=dict(size=[18, 6], color=colour), line=dict(color=colour, width=3),
+                                 hovertemplate=f"{arm.name} base (%{{x:.2f}}, %{{y:.2f}}) m<extra></extra>"))
+    n_arms = len(scene.arms)
+
+    def who(i):
+        if reach is None:
+            return ""
+        arms = reach.arms_for(i)
+        return ("reached by " + ", ".join(scene.arms[a].name for a in arms)) if arms else "NO ARM REACHES IT"
+
+    dots = [(i, tk) for i, tk in enumerate(scenario.tasks) if isinstance(tk, Stipple)]
+    if dots:
+        bad = [reach is not None and not reach.arms_for(i) for i, _ in dots]
+        meta["dots"] = len(fig.data)
+        fig.add_trace(go.Scatter(
+            x=[tk.point[0] for _, tk in dots], y=[tk.point[1] for _, tk in dots], mode="markers", name="dots",
+            marker=dict(size=[13 if b else 8 for b in bad], color=["#d62728" if b else "#111" for b in bad],
+                        symbol=["x" if b else "circle" for b in bad]),
+            customdata=list(range(len(dots))), text=[f"{tk.name}: {who(i)}" for i, tk in dots],
+            hovertemplate="%{text}<br>(%{x:.3f}, %{y:.3f}) m<extra></extra>", showlegend=False))
+    picks = [(i, tk) for i, tk in enumerate(scenario.tasks) if isinstance(tk, PickPlace)]
+    for i, tk in picks:
+        s, g = tk.start[:2, 3], tk.goal[:2, 3]
+        bad = reach is not None and not reach.arms_for(i)
+        colour = "#d62728" if bad else _hex(OBJECT_COLOUR)
+        fig.add_trace(go.Scatter(x=[s[0], g[0]], y=[s[1], g[1]], mode="lines", line=dict(color=colour, dash="dot"),
+                                 hoverinfo="skip", showlegend=False))
+        x, y = _box_outline(tk.size, tk.start)
+        fig.add_trace(go.Scatter(x=x, y=y, fill="toself", mode="lines", fillcolor=colour, line=dict(color="#7a5c00"),
+                                 text=f"{tk.object}: {who(i)}", hoverinfo="text", showlegend=False))
+        x, y = _box_outline(tk.size, tk.goal)
+        fig.add_trace(go.Scatter(x=x, y=y, mode="lines", line=dict(color=colour, width=2), hoverinfo="text",
+                                 text=f"goal of {tk.object}", showlegend=False))
+        fig.add_annotation(x=s[0], y=s[1], text=tk.object.replace("cube-", ""), showarrow=False, font=dict(size=10))
+    pts = np.array([a.base[:2, 3] for a in scene.arms])
+    if table is not None:
+        pts = np.vstack([pts, table.pose[:2, 3] - table.size[:2] / 2, table.pose[:2, 3] + table.size[:2] / 2])
+    lo, hi = pts.min(axis=0) - 0.12, pts.max(axis=0) + 0.12
+    fig.update_layout(meta=meta, template="plotly_white", height=height, margin=dict(l=10, r=10, t=30, b=10), showlegend=False,
+                      title=f"top view: {len(scenario.tasks)} tasks, {n_arms} arm{'s' if n_arms > 1 else ''}",
+                      xaxis=dict(title="x [m]", zeroline=False, range=[lo[0], hi[0]]), dragmode="zoom",
+                      yaxis=dict(title="y [m]", scaleanchor="x", scaleratio=1, zeroline=False, range=[lo[1], hi[1]]), clickmode="event+select")
+    return fig

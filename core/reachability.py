@@ -31,17 +31,35 @@ class Reachability:
         return [t for t in range(n_tasks) if not self.arms_for(t)]
 
 
-def analyse(scenario: Scenario, *, seed: int = 0) -> Reachability:
-    """Solve IK for every task on every arm and check the rest poses."""
+def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None) -> Reachability:
+    """Solve IK for every task on every arm and check the rest poses.
+
+    Args:
+        memo: a dict kept by the caller across calls (the app, while the user edits): an
+            (arm, task) pair already solved in an identical scene is not solved again. Its
+            goal may then come from another task index's IK seeds, so the search builds its
+            own (`sequence.Problem`) rather than reusing these.
+    """
     scene = scenario.scene
     solver = TaskSolver(scene, seed=seed)
+    statics = repr((seed, [(b.name, b.size.tolist(), b.pose.tolist()) for b in scene.obstacles + scene.objects]))
     goals, reasons = {}, {}
     for t, task in enumerate(scenario.tasks):
-        for a in range(len(scene.arms)):
-            try:
-                goals[(t, a)] = solver.solve(task, a, t)
-            except UnreachableError as exc:
-                reasons[(t, a)] = exc.reason
+        for a, arm in enumerate(scene.arms):
+            key = (statics, arm.model.urdf_path, arm.base.tobytes(), arm.rest.tobytes(), arm.tcp_link, repr(task))
+            if memo is None or key not in memo:
+                try:
+                    found: TaskGoal | str = solver.solve(task, a, t)
+                except UnreachableError as exc:
+                    found = exc.reason
+                if memo is not None:
+                    memo[key] = found
+            else:
+                found = memo[key]
+            if isinstance(found, str):
+                reasons[(t, a)] = found
+            else:
+                goals[(t, a)] = found
     return Reachability(goals, reasons, rest_conflicts(scenario, goals))
 
 

@@ -1,0 +1,279 @@
+"""The problem editor: where the scenario comes from, and drawing dots, objects and arms on it.
+
+The problem is a scenario dict in `st.session_state["problem"]` (the file schema), edited
+only through `core.authoring` and accepted only if `core.scenario.from_dict` validates it,
+so a bad edit shows a message and leaves the last good problem in place.
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+
+import numpy as np
+import streamlit as st
+import yaml
+from PIL import Image, UnidentifiedImageError
+
+from app.views import GRID_M, table_view
+from core import authoring as au
+from core.errors import CoreError
+from core.reachability import Reachability, analyse
+from core.scenario import Scenario, builtin_names, from_dict, resolve
+from core.stipple import darkness, fit, stipple, word_image
+
+state = st.session_state
+DEFAULT_SCENARIO = "grid-2"
+
+
+# ------------------------------------------------------------------ the problem in session state
+def set_problem(data: dict, folder: str | None = None) -> bool:
+    """Accept `data` as the problem if it is a valid scenario; otherwise say why and keep the old one."""
+    try:
+        scenario_of(data, folder or state.get("problem_dir"))
+    except (CoreError, ValueError, KeyError, TypeError) as exc:
+        state["edit_error"] = f"That change was not applied: {exc}"
+        return False
+    state["problem"] = data
+    if folder is not None:
+        state["problem_dir"] = folder
+    state["rev"] = state.get("rev", 0) + 1
+    state.pop("edit_error", None)
+    return True
+
+
+def scenario_of(data: dict, folder: str | None) -> Scenario:
+    """The validated scenario of a problem dict, written to a file so results can copy it.
+    Cached on the file's text: rebuilding arm models on every rerun would make the page slow."""
+    text = au.to_yaml(data)
+    cache = state.setdefault("_scenarios", {})
+    if text not in cache:
+        folder = folder or tempfile.mkdtemp(prefix="problem-")
+        path = os.path.join(folder, f"{_safe(str(data.get('name', 'problem')))}.yaml")
+        parsed = yaml.safe_load(text)
+        scenario = from_dict(parsed, source=path)  # validate before writing anything
+        with open(path, "w") as f:
+            f.write(text)
+        scenario = from_dict(parsed, source=path)
+        cache.clear()
+        cache[text] = scenario
+    return cache[text]
+
+
+def current() -> Scenario | None:
+    data = state.get("problem")
+    return None if data is None else scenario_of(data, state.get("problem_dir"))
+
+
+def reachability(scenario: Scenario) -> Reachability:
+    """IK for every task on every arm, cached per problem (grid-4 takes about 2 s)."""
+    key = au.to_yaml(state["problem"])
+    if state.get("_reach_key") != key:
+        with st.spinner("checking which arm reaches which task..."):
+            state["_reach"] = analyse(scenario, memo=state.setdefault("_ik_memo", {}))
+        state["_reach_key"] = key
+    return state["_reach"]
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "-" for c in name) or "problem"
+
+
+# ------------------------------------------------------------------ sidebar: where the problem comes from
+def problem_source() -> None:
+    st.sidebar.header("Problem")
+    source = st.sidebar.radio("Start from", ["built-in scenario", "my scenario file"], key="source", horizontal=True)
+    if source == "built-in scenario":
+        names = builtin_names()
+        name = st.sidebar.selectbox("Scenario", names, index=names.index(DEFAULT_SCENARIO), key="scenario")
+        if state.get("problem_from") != ("builtin", name):
+            with open(resolve(name)) as f:
+                set_problem(yaml.safe_load(f), tempfile.mkdtemp(prefix="problem-"))
+            state["problem_from"] = ("builtin", name)
+    else:
+        up = st.sidebar.file_uploader("Scenario file (YAML or JSON)", type=["yaml", "yml", "json"], key="upload")
+        if up is not None and state.get("problem_from") != ("upload", up.file_id):
+            state["problem_from"] = ("upload", up.file_id)
+            try:
+                data = json.loads(up.getvalue()) if up.name.endswith(".json") else yaml.safe_load(up.getvalue())
+            except (yaml.YAMLError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+                state["edit_error"] = f"{up.name} is not valid YAML or JSON: {exc}"
+            else:
+                if not set_problem(data, tempfile.mkdtemp(prefix="upload-")):
+                    state["edit_error"] = state["edit_error"].replace("That change was not applied",
+                                                                      f"{up.name} is not a usable scenario")
+        elif up is None and "problem" not in state:
+            st.info("Upload a scenario file (the schema is in assets/scenarios/README.md), or pick a built-in one.")
+    if "problem" in state:
+        st.sidebar.download_button("Download this problem (scenario.yaml)", au.to_yaml(state["problem"]),
+                                   file_name=f"{_safe(state['problem'].get('name', 'problem'))}.yaml",
+                                   key="dl-scenario")
+
+
+# ------------------------------------------------------------------ the editor
+def editor(scenario: Scenario) -> None:
+    """Top view with click-to-edit, and the tables and tools beside it."""
+    data = state["problem"]
+    rev = state.get("rev", 0)
+    reach = reachability(scenario)
+    stippling = any(t.get("type") == "stipple" for t in data["tasks"])
+    left, right = st.columns([3, 2])
+    with right:
+        if stippling:
+            mode = st.radio("A click on the table", ["adds a dot", "deletes dots (click, box or lasso)"],
+                            key="click_mode", horizontal=True)
+            targets: list[str] = []
+        else:
+            names = [r["object"] for r in au.object_rows(data)]
+            targets = [f"start of {n}" for n in names] + [f"goal of {n}" for n in names]
+            mode = st.selectbox("A click on the table places the", targets, key="click_target")
+    with left:
+        fig = table_view(scenario, reach, clickable=True)
+        event = st.plotly_chart(fig, key=f"canvas-{rev}", on_select="rerun",
+                                selection_mode=("points", "box", "lasso"), config={"displaylogo": False})
+        points = [dict(p) for p in (event.selection.points if event and event.selection else [])]
+        if points:
+            new = apply_selection(data, mode, points, fig.layout.meta)
+            if new is not None and set_problem(new):
+                st.rerun()
+        unreachable = reach.unreachable_tasks(len(scenario.tasks))
+        if unreachable:
+            st.warning("No arm can reach: " + "; ".join(
+                f"**{scenario.tasks[t].name}** ({_reasons(scenario, reach, t)})" for t in unreachable)
+                + ". Move or delete these before searching.")
+        for c in reach.rest_conflicts:
+            st.warning(c)
+    with right:
+        tabs = st.tabs(["Dots" if stippling else "Objects", "Arms", "Dots from a picture"])
+        with tabs[0]:
+            (_dots_table if stippling else _objects_table)(data, rev)
+        with tabs[1]:
+            _arms_table(data, rev)
+        with tabs[2]:
+            _from_picture(data, rev)
+    if state.get("edit_error"):
+        st.error(state["edit_error"])
+
+
+def apply_selection(data: dict, mode: str, points: list[dict], meta: dict) -> dict | None:
+    """A plotly selection on the top view -> the edited problem (None: nothing to do).
+
+    `meta` names the trace numbers of the click grid and the dots (`table_view`). Adding or
+    placing takes one clicked grid point; deleting takes every selected dot."""
+    grid = [p for p in points if p.get("curve_number") == meta.get("grid")]
+    picked = [p for p in points if p.get("curve_number") == meta.get("dots")]
+    dots = au.stipple_points(data)
+    one_click = len(points) == 1 and len(grid) == 1
+    if mode.startswith("adds"):
+        if not one_click:
+            return None
+        xy = np.array([[grid[0]["x"], grid[0]["y"]]])
+        if len(dots) and np.min(np.linalg.norm(dots - xy, axis=1)) < GRID_M / 2:
+            return None  # already a dot there
+        return au.with_dots(data, np.vstack([dots, xy]))
+    if mode.startswith("deletes"):
+        gone = {int(p.get("customdata", p.get("point_index"))) for p in picked}
+        if not gone or len(gone) >= len(dots):
+            return None  # a scenario needs at least one task
+        return au.with_dots(data, np.delete(dots, sorted(gone), axis=0))
+    if mode.startswith(("start of ", "goal of ")):
+        if not one_click:
+            return None
+        which, name = mode.split(" of ", 1)
+        rows = au.object_rows(data)
+        for r in rows:
+            if r["object"] == name:
+                keys = ("x", "y") if which == "start" else ("goal_x", "goal_y")
+                r[keys[0]], r[keys[1]] = round(float(grid[0]["x"]), 3), round(float(grid[0]["y"]), 3)
+        return au.with_objects(data, rows)
+    return None
+
+
+def _reasons(scenario: Scenario, reach: Reachability, t: int) -> str:
+    return "; ".join(f"{scenario.scene.arms[a].name}: {reach.reasons[(t, a)]}" for a in range(len(scenario.scene.arms))
+                     if (t, a) in reach.reasons)
+
+
+def _dots_table(data: dict, rev: int) -> None:
+    pts = au.stipple_points(data)
+    rows = [{"x [m]": float(x), "y [m]": float(y)} for x, y in pts]
+    edited = st.data_editor(rows, key=f"dots-{rev}", num_rows="dynamic", hide_index=False, height=260,
+                            column_config={"x [m]": st.column_config.NumberColumn(format="%.3f", step=0.005),
+                                           "y [m]": st.column_config.NumberColumn(format="%.3f", step=0.005)})
+    new = np.array([[r["x [m]"], r["y [m]"]] for r in edited if r.get("x [m]") is not None
+                    and r.get("y [m]") is not None], float).reshape(-1, 2)
+    st.caption(f"{len(pts)} dots. Edit a cell to move a dot, select rows and press delete to remove them, "
+               "or add rows at the bottom.")
+    if len(new) and (new.shape != pts.shape or not np.allclose(new, pts)):
+        if set_problem(au.with_dots(data, new)):
+            st.rerun()
+    if st.button("Clear all but the first dot", key=f"clear-{rev}") and len(pts) > 1:
+        if set_problem(au.with_dots(data, pts[:1])):
+            st.rerun()
+
+
+def _objects_table(data: dict, rev: int) -> None:
+    rows = au.object_rows(data)
+    n = st.number_input("Objects", 1, 16, len(rows), key=f"n-objects-{rev}")
+    if n != len(rows):
+        if set_problem(au.with_object_count(data, int(n))):
+            st.rerun()
+    edited = st.data_editor(rows, key=f"objects-{rev}", hide_index=True, disabled=["object"], height=260,
+                            column_config={k: st.column_config.NumberColumn(format="%.3f", step=0.01)
+                                           for k in ("x", "y", "goal_x", "goal_y", "size")})
+    st.caption("Positions in metres: where each cube starts and where it must end. Click the table to place one.")
+    if edited != rows:
+        if set_problem(au.with_objects(data, edited)):
+            st.rerun()
+
+
+def _arms_table(data: dict, rev: int) -> None:
+    rows = au.arm_rows(data)
+    n = st.number_input("Arms", 1, 4, len(rows), key=f"n-arms-{rev}")
+    if n != len(rows):
+        if set_problem(au.with_arm_count(data, int(n))):
+            st.rerun()
+    edited = st.data_editor(rows, key=f"arms-{rev}", hide_index=True, height=190,
+                            column_config={"x": st.column_config.NumberColumn("x [m]", format="%.3f", step=0.01),
+                                           "y": st.column_config.NumberColumn("y [m]", format="%.3f", step=0.01),
+                                           "yaw_deg": st.column_config.NumberColumn("yaw [deg]", step=5),
+                                           "velocity_scale": st.column_config.NumberColumn(
+                                               "velocity scale", min_value=0.05, max_value=1.0, step=0.05)})
+    st.caption("Base positions and headings on the table; the velocity scale multiplies the URDF joint speed limits. "
+               "Rest poses fold away from the table centre.")
+    if edited != rows:
+        if set_problem(au.with_arms(data, edited)):
+            st.rerun()
+
+
+def _from_picture(data: dict, rev: int) -> None:
+    kind = st.radio("Make dots from", ["a word", "an image"], horizontal=True, key="picture_kind")
+    if kind == "a word":
+        word = st.text_input("Word", "HI", key="picture_word")
+        image = None
+    else:
+        up = st.file_uploader("Image (PNG, JPEG)", type=["png", "jpg", "jpeg", "gif", "bmp", "webp"], key="picture")
+        word, image = None, up
+    pts = au.stipple_points(data)
+    centre, size = au.table_box(data)
+    default = pts.mean(axis=0) if len(pts) else centre
+    c1, c2, c3 = st.columns(3)
+    n = c1.number_input("Dots", 1, 300, 30, key="picture_n")
+    width = c2.number_input("Width [m]", 0.05, 1.5, 0.3, step=0.05, key="picture_width")
+    cx = c3.number_input("Centre x [m]", -2.0, 2.0, float(round(default[0], 2)), step=0.05, key="picture_cx")
+    cy = c3.number_input("Centre y [m]", -2.0, 2.0, float(round(default[1], 2)), step=0.05, key="picture_cy")
+    if st.button("Replace the tasks by these dots", key="picture_go"):
+        try:
+            img = word_image(word) if word is not None else Image.open(io.BytesIO(image.getvalue())) if image else None
+            if img is None:
+                raise ValueError("upload an image first")
+            dens = darkness(img)
+            unit = stipple(dens, int(n), seed=int(state.get("seed", 0)))
+            new = fit(unit, (cx, cy), float(width), dens.shape[1] / dens.shape[0])
+        except (ValueError, UnidentifiedImageError, OSError) as exc:
+            state["edit_error"] = f"No dots made: {exc}"
+            return
+        if set_problem(au.with_dots(data, new)):
+            st.rerun()
+    st.caption("Weighted Voronoi stippling: dark areas get more dots, spread evenly. Replaces every task.")
