@@ -69,6 +69,8 @@ def progress_panel() -> None:
     if job.error:
         st.error(job.error)
     res = job.result
+    if not log and not job.running and res is not None and res.plan is not None:
+        st.caption(f"{job.method}: one sequence planned in {res.seconds:.1f} s.")
     if log:
         st.plotly_chart(makespan_figure(log, greedy=_ms(res, "greedy"), single_arm=_ms(res, "single_arm"),
                                         lower_bound=res.lower_bound if res is not None else None,
@@ -93,12 +95,14 @@ def show_result(job: Job) -> None:
     ok = res.report is not None and res.report.ok
     cols = st.columns(5)
     cols[0].metric("makespan", f"{res.makespan:.2f} s")
-    for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single_arm")]):
-        ms = _ms(res, which)
+    for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single-arm")]):
+        ms = _ms(res, which.replace("-", "_"))
         col.metric(label, f"{ms:.2f} s" if ms is not None else "n/a",
-                   delta=f"{100 * (res.makespan / ms - 1):+.0f}%" if ms else None, delta_color="inverse")
-    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s")
-    cols[4].metric("sequences", f"{res.evaluations}", help=f"{res.seconds:.1f} s of search")
+                   delta=f"{100 * (res.makespan / ms - 1):+.0f}% for {job.method}" if ms and job.method != which else None,
+                   delta_color="inverse", help=None if ms is not None else
+                   ("no single arm reaches every task" if which == "single-arm" else "no greedy plan"))
+    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s", help="no plan can be faster (collisions ignored)")
+    cols[4].metric("sequences planned", f"{max(res.evaluations, 1)}", help=f"{res.seconds:.1f} s in all")
     (st.success if ok else st.error)("verified: no collision, every joint and speed limit kept, every task done"
                                       if ok else "NOT verified: " + res.report.summary())
     view = result_view(job.scenario, res)

@@ -1,0 +1,112 @@
+"""The app in a real headless browser (Debian's chromium driven by Playwright) against a
+running `streamlit run`: draw 10 dots on grid-2 with the mouse, run a short search, wait
+for the 3D animation, download the CSV, and save screenshots under test-output/browser/."""
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from .conftest import ROOT
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+OUTPUT = os.environ.get("TEST_OUTPUT", os.path.join(ROOT, "test-output", "browser"))
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (scripts/setup.sh installs it)")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server():
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "streamlit", "run", os.path.join(ROOT, "app", "main.py"),
+                             "--server.headless", "true", "--server.port", str(port),
+                             "--browser.gatherUsageStats", "false"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=1):
+                break
+        except OSError:
+            time.sleep(0.3)
+    else:
+        proc.kill()
+        pytest.fail("streamlit did not start: " + proc.stdout.read())
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def page(server):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM,
+                                    args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
+        pg = browser.new_page(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+        pg.set_default_timeout(90_000)
+        pg.goto(server)
+        yield pg
+        browser.close()
+
+
+def test_draw_ten_dots_run_watch_and_download(page, tmp_path):
+    os.makedirs(OUTPUT, exist_ok=True)
+    page.get_by_text("top view: 16 tasks").wait_for()
+    page.screenshot(path=os.path.join(OUTPUT, "01-problem.png"), full_page=True)
+
+    # draw 10 dots: a row of clicks on the table, above the grid of dots, each waiting for the rerun
+    area = page.locator(".js-plotly-plot .nsewdrag").first.bounding_box()
+    for k in range(10):
+        x, y = area["x"] + area["width"] * (0.28 + 0.045 * k), area["y"] + area["height"] * 0.3
+        page.mouse.move(x, y)
+        page.wait_for_timeout(300)
+        page.mouse.click(x, y)
+        page.get_by_text(f"top view: {17 + k} tasks").wait_for()
+        page.wait_for_timeout(500)
+        area = page.locator(".js-plotly-plot .nsewdrag").first.bounding_box()
+    assert page.get_by_text("No arm can reach").count() == 0
+
+    # a short search: descent, 5 s budget (the slider thumb moved with the keyboard)
+    thumb = page.get_by_test_id("stSidebar").get_by_role("slider").first
+    thumb.focus()
+    for _ in range(5):
+        thumb.press("ArrowLeft")
+    page.wait_for_timeout(500)
+    page.get_by_role("button", name="Run").click()
+    page.get_by_text("searching grid-2").wait_for()
+    page.locator(".js-plotly-plot").nth(1).wait_for()  # the live makespan plot
+    page.screenshot(path=os.path.join(OUTPUT, "02-searching.png"), full_page=True)
+
+    # the result: verified, and the meshcat animation has drawn its WebGL canvas
+    page.get_by_text("verified: no collision").wait_for(timeout=240_000)
+    frame = page.frame_locator("iframe").first
+    frame.locator("canvas").first.wait_for()
+    page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => "
+                           "f.contentDocument && f.contentDocument.body.dataset.ready === 'true')")
+    page.wait_for_timeout(3000)  # let the arms move a little
+    page.get_by_text("The arms in 3D").scroll_into_view_if_needed()
+    page.screenshot(path=os.path.join(OUTPUT, "03-result-3d.png"))
+    page.screenshot(path=os.path.join(OUTPUT, "04-result-page.png"), full_page=True)
+
+    with page.expect_download() as dl:
+        page.get_by_role("button", name="Download trajectories.csv").click()
+    path = tmp_path / "trajectories.csv"
+    dl.value.save_as(path)
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "left/joint1" in header and "right/joint7" in header
+    assert len(path.read_text().splitlines()) > 100
