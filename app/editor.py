@@ -95,20 +95,29 @@ def problem_source() -> None:
         up = st.sidebar.file_uploader("Scenario file (YAML or JSON)", type=["yaml", "yml", "json"], key="upload")
         if up is not None and state.get("problem_from") != ("upload", up.file_id):
             state["problem_from"] = ("upload", up.file_id)
-            try:
-                data = json.loads(up.getvalue()) if up.name.endswith(".json") else yaml.safe_load(up.getvalue())
-            except (yaml.YAMLError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-                state["edit_error"] = f"{up.name} is not valid YAML or JSON: {exc}"
-            else:
-                if not set_problem(data, tempfile.mkdtemp(prefix="upload-")):
-                    state["edit_error"] = state["edit_error"].replace("That change was not applied",
-                                                                      f"{up.name} is not a usable scenario")
+            data, error = parse_upload(up.name, up.getvalue())
+            if error:
+                state["edit_error"] = error
+            elif not set_problem(data, tempfile.mkdtemp(prefix="upload-")):
+                state["edit_error"] = state["edit_error"].replace("That change was not applied",
+                                                                  f"{up.name} is not a usable scenario")
         elif up is None and "problem" not in state:
             st.info("Upload a scenario file (the schema is in assets/scenarios/README.md), or pick a built-in one.")
     if "problem" in state:
         st.sidebar.download_button("Download this problem (scenario.yaml)", au.to_yaml(state["problem"]),
                                    file_name=f"{_safe(state['problem'].get('name', 'problem'))}.yaml",
                                    key="dl-scenario")
+
+
+def parse_upload(name: str, content: bytes) -> tuple[dict | None, str]:
+    """(scenario dict, '') or (None, a message naming the file and the problem)."""
+    try:
+        data = json.loads(content) if name.endswith(".json") else yaml.safe_load(content)
+    except (yaml.YAMLError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return None, f"{name} is not valid {'JSON' if name.endswith('.json') else 'YAML'}: {exc}"
+    if not isinstance(data, dict):
+        return None, f"{name} is not a usable scenario: expected a mapping at the top level"
+    return data, ""
 
 
 # ------------------------------------------------------------------ the editor

@@ -62,7 +62,8 @@ def progress_panel() -> None:
         elapsed = log[-1].wall_s if log else 0.0
         best = f"{log[-1].best:.2f} s" if log and log[-1].best < float("inf") else "-"
         st.progress(min(1.0, elapsed / max(job.time_limit_s, 1e-9)),
-                    text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequences, best makespan {best}")
+                    text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequence{'s' if len(log) != 1 else ''}"
+                         f" planned, best makespan {best}")
     elif state.get("shown") is not job:
         state["shown"] = job
         st.rerun(scope="app")  # draw the result outside this auto-refreshing fragment
@@ -98,7 +99,7 @@ def show_result(job: Job) -> None:
     for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single-arm")]):
         ms = _ms(res, which.replace("-", "_"))
         col.metric(label, f"{ms:.2f} s" if ms is not None else "n/a",
-                   delta=f"{100 * (res.makespan / ms - 1):+.0f}% for {job.method}" if ms and job.method != which else None,
+                   delta=f"{round(100 * (res.makespan / ms - 1)) or 0:+d}% for {job.method}" if ms and job.method != which else None,
                    delta_color="inverse", help=None if ms is not None else
                    ("no single arm reaches every task" if which == "single-arm" else "no greedy plan"))
     cols[3].metric("lower bound", f"{res.lower_bound:.2f} s", help="no plan can be faster (collisions ignored)")

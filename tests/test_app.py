@@ -1,24 +1,102 @@
-"""The Streamlit app driven with streamlit.testing: pick a scenario, run a short search, see
-the result and the downloads."""
+"""The Streamlit app driven with streamlit.testing: the default problem, editing it (clicks on
+the top view, arms, dots from a word), bad input kept off the problem, a short search with
+its result, animation and downloads. The real-browser test is test_browser.py."""
 import os
 
+import numpy as np
+import yaml
 from streamlit.testing.v1 import AppTest
+
+from app.editor import apply_selection, parse_upload
+from app.views import table_view
+from core import authoring as au
+from core.scenario import from_dict, resolve
 
 from .conftest import ROOT
 
 APP = os.path.join(ROOT, "app", "main.py")
 
 
-def test_app_loads_with_the_default_scenario():
-    at = AppTest.from_file(APP, default_timeout=60).run()
+def data_of(name):
+    with open(resolve(name)) as f:
+        return yaml.safe_load(f)
+
+
+def fresh() -> AppTest:
+    at = AppTest.from_file(APP, default_timeout=120).run()
     assert not at.exception
+    return at
+
+
+def test_app_loads_with_the_default_scenario():
+    at = fresh()
     assert at.title[0].value == "Multi-arm task planner"
     assert at.sidebar.selectbox(key="scenario").value == "grid-2"
-    assert any("grid-2" in m.value for m in at.markdown)
+    assert "grid-2" in at.expander[0].label and "16 dots, 2 arms" in at.expander[0].label
+    assert at.session_state["problem"]["name"] == "grid-2"
+    assert not at.warning  # every dot of grid-2 is reachable
+    at.sidebar.selectbox(key="scenario").set_value("bin-2").run()
+    assert "6 objects to move" in at.expander[0].label
+    assert at.selectbox(key="click_target").options[0] == "start of cube-0"
 
 
-def test_run_a_greedy_search_and_get_the_downloads():
-    at = AppTest.from_file(APP, default_timeout=120).run()
+def test_clicks_on_the_top_view_add_delete_and_place():
+    d = data_of("grid-2")
+    meta = table_view(from_dict(d), clickable=True).layout.meta
+    grid, dots = meta["grid"], meta["dots"]
+    added = apply_selection(d, "adds a dot", [{"curve_number": grid, "x": 0.3, "y": 0.6}], meta)
+    assert len(added["tasks"]) == 17 and added["tasks"][-1]["point"] == [0.3, 0.6]
+    # a click on an existing spot, or a box selection while adding, changes nothing
+    assert apply_selection(d, "adds a dot", [{"curve_number": grid, "x": -0.15, "y": 0.15}], meta) is None
+    assert apply_selection(d, "adds a dot", [{"curve_number": grid, "x": 0, "y": 0}] * 2, meta) is None
+    gone = apply_selection(d, "deletes dots", [{"curve_number": dots, "customdata": 0, "x": -0.15, "y": 0.15},
+                                               {"curve_number": dots, "customdata": 5, "x": -0.05, "y": 0.25}], meta)
+    assert len(gone["tasks"]) == 14 and [-0.15, 0.15] not in [t["point"] for t in gone["tasks"]]
+    b = data_of("bin-2")
+    bmeta = table_view(from_dict(b), clickable=True).layout.meta
+    moved = apply_selection(b, "goal of cube-2", [{"curve_number": bmeta["grid"], "x": 0.1, "y": 0.05}], bmeta)
+    assert au.object_rows(moved)[2]["goal_x"] == 0.1 and au.object_rows(moved)[2]["goal_y"] == 0.05
+
+
+def test_unreachable_dots_are_named_before_the_search():
+    at = fresh()
+    d = au.with_dots(at.session_state["problem"], np.array([[0.0, 0.3], [0.0, 1.5]]))
+    at.session_state["problem"] = d
+    at.session_state["rev"] += 1
+    at.run()
+    warning = " ".join(w.value for w in at.warning)
+    assert "No arm can reach" in warning and "dot-01" in warning and "dot-00" not in warning
+    assert "left:" in warning and "right:" in warning  # the reason, per arm
+
+
+def test_arms_and_dots_from_a_word():
+    at = fresh()
+    rev = at.session_state["rev"]
+    at.number_input(key=f"n-arms-{rev}").set_value(3).run()
+    assert not at.exception and "3 arms" in at.expander[0].label
+    assert len(from_dict(at.session_state["problem"]).scene.arms) == 3
+    at.text_input(key="picture_word").set_value("AB")
+    at.number_input(key="picture_n").set_value(24)
+    at.button(key="picture_go").click().run()
+    assert not at.exception and "24 dots" in at.expander[0].label
+
+
+def test_bad_uploads_give_a_message_and_lose_nothing():
+    data, err = parse_upload("x.yaml", b"robots: [unclosed")
+    assert data is None and "x.yaml is not valid YAML" in err
+    data, err = parse_upload("x.json", b"[1, 2]")
+    assert data is None and "expected a mapping" in err
+    at = fresh()
+    before = at.session_state["problem"]
+    at.text_input(key="picture_word").set_value("   ")
+    at.button(key="picture_go").click().run()
+    assert not at.exception
+    assert any("No dots made: type at least one letter" in e.value for e in at.error)
+    assert at.session_state["problem"] == before
+
+
+def test_run_a_greedy_search_and_get_the_result():
+    at = fresh()
     at.sidebar.radio(key="method").set_value("greedy")
     at.sidebar.slider(key="time_limit").set_value(5)
     at.sidebar.button(key="run").click().run()
@@ -29,4 +107,10 @@ def test_run_a_greedy_search_and_get_the_downloads():
     assert not at.exception
     assert any(s.value.startswith("verified") for s in at.success)
     labels = [b.label for b in at.get("download_button")]
-    assert "Download trajectories.csv" in labels and "Download summary.json" in labels
+    for name in ("trajectories.csv", "tasks.csv", "summary.json", "animation.html"):
+        assert f"Download {name}" in labels
+    html = at.session_state["result_view"]["animation.html"]
+    assert "MeshCat.Viewer" in html
+    frames = at.get("iframe")  # the animation is embedded as one self-contained page
+    assert len(frames) == 1 and frames[0].proto.srcdoc == html
+    assert at.dataframe[-1].value.iloc[0]["method"] == "greedy"  # the runs-of-this-session table
