@@ -10,6 +10,8 @@ COPY core ./core
 COPY app ./app
 COPY assets ./assets
 COPY examples ./examples
-# The Streamlit app arrives with issue 5; until then the container runs the search on grid-2.
+# The web app, as `bash scripts/run.sh` starts it:  docker run -p 8501:8501 IMAGE
+# (the solver instead:  docker run IMAGE python -m core solve grid-2 --out /tmp/result)
 EXPOSE 8501
-CMD ["python", "-m", "core", "solve", "grid-2", "--time-limit", "60", "--out", "/tmp/result"]
+CMD ["python", "-m", "streamlit", "run", "app/main.py", "--server.port", "8501", "--server.address", "0.0.0.0", \
+     "--server.headless", "true", "--browser.gatherUsageStats", "false"]

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Set up (if needed) and run the main job: search for a low-makespan plan of a scenario
-# (default grid-2) for 60 s and write the result to ./result. The Streamlit app (issue 5)
-# will take this command over.
+# Set up (if needed) and start the web app on http://localhost:${PORT:-8501}, with the
+# built-in grid-2 scenario loaded. The command-line solver is `.venv/bin/python -m core solve`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/python -m core solve "${1:-grid-2}" --time-limit "${TIME_LIMIT:-60}" --out "${OUT:-result}"
+echo "Starting the app: open http://localhost:${PORT:-8501} in a browser (Ctrl-C stops it)."
+exec .venv/bin/python -m streamlit run app/main.py --server.port "${PORT:-8501}" --server.headless true \
+  --browser.gatherUsageStats false "$@"
