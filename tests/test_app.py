@@ -114,3 +114,37 @@ def test_run_a_greedy_search_and_get_the_result():
     frames = at.get("iframe")  # the animation is embedded as one self-contained page
     assert len(frames) == 1 and frames[0].proto.srcdoc == html
     assert at.dataframe[-1].value.iloc[0]["method"] == "greedy"  # the runs-of-this-session table
+
+
+def test_a_failed_run_says_why_and_keeps_the_problem():
+    at = fresh()
+    d = au.with_dots(at.session_state["problem"], np.array([[0.0, 0.3], [0.0, 1.5]]))
+    at.session_state["problem"] = d
+    at.session_state["rev"] += 1
+    at.run()
+    at.sidebar.radio(key="method").set_value("greedy")
+    at.sidebar.button(key="run").click().run()
+    at.session_state["job"].wait(300)
+    at.run()
+    assert not at.exception
+    message = " ".join(e.value for e in at.error)
+    assert "dot-01" in message and "Traceback" not in message
+    assert at.session_state["problem"] == d  # what was set up survives
+
+
+def test_stop_ends_the_search_and_keeps_the_best():
+    at = fresh()
+    at.sidebar.slider(key="time_limit").set_value(300)
+    at.sidebar.button(key="run").click().run()
+    job = at.session_state["job"]
+    import time
+
+    deadline = time.time() + 240
+    while not job.log and time.time() < deadline:
+        time.sleep(0.5)
+    at.sidebar.button(key="stop").click().run()
+    job.wait(240)
+    assert not job.running and job.result is not None and job.result.plan is not None
+    assert job.result.seconds < 200
+    at.run()
+    assert any(s.value.startswith("verified") for s in at.success)
