@@ -125,11 +125,20 @@ class TaskSolver:
         self.n_seeds = n_seeds
         self._solo = [CollisionChecker(Scene((a,), scene.obstacles, scene.objects)) for a in scene.arms]
 
-    def solve(self, task: Task, arm_index: int, task_index: int = 0) -> TaskGoal:
-        """Joint goals of `task` for arm `arm_index`, or `UnreachableError` saying why."""
+    def solve(self, task: Task, arm_index: int, task_index: int = 0, *, posture: np.ndarray | None = None
+              ) -> TaskGoal:
+        """Joint goals of `task` for arm `arm_index`, or `UnreachableError` saying why.
+
+        Args:
+            posture: (n,) a working posture of the arm: the solution reached soonest from it
+                (and back) is kept, and IK starts from it first. Without it, the rest pose.
+        """
         arm = self.scene.arms[arm_index]
+        home = arm.rest if posture is None else np.asarray(posture, float)
         rng = np.random.default_rng([self.seed, arm_index, task_index])
-        seeds = np.vstack([arm.rest, rng.uniform(arm.model.lower, arm.model.upper, (self.n_seeds - 1, arm.model.dof))])
+        first = [arm.rest] if posture is None else [home, arm.rest]
+        seeds = np.vstack(first + [rng.uniform(arm.model.lower, arm.model.upper,
+                                               (self.n_seeds - len(first), arm.model.dof))])
         anchor, reach = reach_bound(arm)
         alternatives = task.targets()
         for poses in alternatives:
@@ -153,9 +162,9 @@ class TaskSolver:
                 sols.append(Q)
             if len(sols) != len(poses):
                 continue
-            # cheapest chain rest -> pose 1 -> ... -> rest, in the slowest joint's time
+            # cheapest chain home -> pose 1 -> ... -> home, in the slowest joint's time
             cost = np.zeros(1)
-            prev = arm.rest[None]
+            prev = home[None]
             choice = []
             for Q in sols:
                 step = np.max(np.abs(Q[None, :, :] - prev[:, None, :]) / vel, axis=2)  # (prev, new)
@@ -164,7 +173,7 @@ class TaskSolver:
                 choice.append(j)
                 cost = total[j, np.arange(len(Q))]
                 prev = Q
-            back = cost + np.max(np.abs(prev - arm.rest) / vel, axis=1)
+            back = cost + np.max(np.abs(prev - home) / vel, axis=1)
             k = int(np.argmin(back))
             if back[k] < best_cost:
                 path = [k]

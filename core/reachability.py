@@ -31,7 +31,7 @@ class Reachability:
         return [t for t in range(n_tasks) if not self.arms_for(t)]
 
 
-def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None) -> Reachability:
+def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, posture: bool = False) -> Reachability:
     """Solve IK for every task on every arm and check the rest poses.
 
     Args:
@@ -39,6 +39,8 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None) -> R
             (arm, task) pair already solved in an identical scene is not solved again. Its
             goal may then come from another task index's IK seeds, so the search builds its
             own (`sequence.Problem`) rather than reusing these.
+        posture: re-solve each arm's tasks near one working posture (`_consistent_goals`),
+            as the search does: far shorter motions between neighbouring tasks.
     """
     scene = scenario.scene
     solver = TaskSolver(scene, seed=seed)
@@ -60,7 +62,27 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None) -> R
                 reasons[(t, a)] = found
             else:
                 goals[(t, a)] = found
+    if posture:
+        goals = _consistent_goals(scenario, solver, goals)
     return Reachability(goals, reasons, rest_conflicts(scenario, goals))
+
+
+def _consistent_goals(scenario: Scenario, solver: TaskSolver, goals: dict) -> dict:
+    """Re-solve every task near one working posture per arm (the per-joint median of its
+    first goals), so that neighbouring tasks get neighbouring configurations: short hops
+    between them instead of changes of IK branch."""
+    out = dict(goals)
+    for a in range(len(scenario.scene.arms)):
+        mine = [(t, g) for (t, b), g in goals.items() if b == a]
+        if len(mine) < 2:
+            continue
+        posture = np.median(np.stack([g.configurations[0] for _, g in mine]), axis=0)
+        for t, g in mine:
+            try:
+                out[(t, a)] = solver.solve(scenario.tasks[t], a, t, posture=posture)
+            except UnreachableError:
+                pass  # keep the first goal
+    return out
 
 
 def rest_conflicts(scenario: Scenario, goals: dict[tuple[int, int], TaskGoal]) -> list[str]:

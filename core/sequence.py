@@ -52,7 +52,7 @@ class Problem:
     @staticmethod
     def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
               precedence: tuple[tuple[int, int], ...] = ()) -> "Problem":
-        reach = analyse(scenario, seed=seed)
+        reach = analyse(scenario, seed=seed, posture=True)
         missing = reach.unreachable_tasks(len(scenario.tasks))
         if missing:
             names = ", ".join(f"{scenario.tasks[i].name} ({_why(reach, i, scenario)})" for i in missing)
