@@ -4,15 +4,20 @@
   it is (straight joint motion at the speed limit), until every task is taken;
 * single arm: one robot does every task (nearest task next), for each robot that can;
 * lower bound: no plan can finish earlier. Ignoring every collision and the serial
-  precedence, the last task cannot be done before the slowest task's quickest robot can
-  reach it from rest, and the arms' total moving time is at least the sum, over tasks, of
-  the cheapest way into the task, shared by R arms at best.
+  precedence, and timing every motion as a straight joint motion at the speed limit
+  (nothing between two configurations is quicker): with one or two arms and up to
+  `EXACT_MAX_TASKS` tasks, the exact best min-max split and order (a subset DP over each
+  arm's open tour from rest); otherwise the slowest task's quickest reach from rest, and
+  the sum over tasks of the cheapest way in, shared by R arms at best.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .sequence import Pair, Problem
+
+EXACT_MAX_TASKS = 16
+"""Largest task count for the exact bound (2^16 subsets x 16 tasks per arm: about a second)."""
 
 
 def _nearest_order(problem: Problem, robot_order, tasks: set[int]) -> tuple[Pair, ...]:
@@ -57,6 +62,53 @@ def single_arm_sequences(problem: Problem) -> list[tuple[Pair, ...]]:
 
 def lower_bound(problem: Problem) -> float:
     """A makespan no plan can beat (see the module docstring)."""
+    simple = _sum_bound(problem)
+    if problem.n_robots <= 2 and problem.n_tasks <= EXACT_MAX_TASKS:
+        return max(simple, _exact_min_max(problem))
+    return simple
+
+
+def _tour_times(problem: Problem, r: int) -> np.ndarray:
+    """(2^N,) for every subset of tasks, the quickest open tour of arm r from rest through
+    all of them (inf where the arm cannot reach one)."""
+    n = problem.n_tasks
+    arm = problem.scenario.scene.arms[r]
+    inf = np.inf
+    first = np.full(n, inf)
+    step = np.full((n, n), inf)  # step[i, j]: end of task i -> task j done
+    for j in range(n):
+        if r in problem.robots_for(j):
+            first[j] = problem.motion_time(r, arm.rest, j)[0]
+            for i in range(n):
+                if i != j and r in problem.robots_for(i):
+                    step[i, j] = problem.motion_time(r, problem.reach.goals[(i, r)].configurations[-1], j)[0]
+    full = 1 << n
+    end = np.full((full, n), inf)  # end[S, j]: tour through S finishing with task j
+    for j in range(n):
+        end[1 << j, j] = first[j]
+    bits = 1 << np.arange(n)
+    for mask in range(1, full):
+        if mask & (mask - 1) == 0:
+            continue
+        inside = (mask & bits) != 0
+        js = np.flatnonzero(inside)
+        prev = end[mask ^ bits[js]]  # (|S|, n): tours of S without j, ending anywhere
+        end[mask, js] = np.min(prev + step[:, js].T, axis=1)
+    best = end.min(axis=1)
+    best[0] = 0.0
+    return best
+
+
+def _exact_min_max(problem: Problem) -> float:
+    tours = [_tour_times(problem, r) for r in range(problem.n_robots)]
+    if len(tours) == 1:
+        return float(tours[0][-1])
+    full = len(tours[0]) - 1
+    masks = np.arange(full + 1)
+    return float(np.min(np.maximum(tours[0][masks], tours[1][full ^ masks])))
+
+
+def _sum_bound(problem: Problem) -> float:
     scene = problem.scenario.scene
     n, R = problem.n_tasks, problem.n_robots
     latest_first = 0.0

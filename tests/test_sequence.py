@@ -115,3 +115,34 @@ def test_baselines_and_lower_bound(five_dots):
         ev = evaluate(pb, seq)
         assert ev.ok and lb <= ev.makespan
     assert lb > 0 and math.isfinite(lb)
+
+
+def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
+    """The subset DP equals brute force over every split of the tasks between the two arms
+    and every order (straight joint motions at the speed limit, no collisions)."""
+    import itertools
+
+    from core.baselines import _exact_min_max, _sum_bound
+
+    pb = five_dots
+    arms = pb.scenario.scene.arms
+
+    def tour(r, order):
+        t, q = 0.0, arms[r].rest
+        for task in order:
+            if r not in pb.robots_for(task):
+                return math.inf
+            d, q = pb.motion_time(r, q, task)
+            t += d
+        return t
+
+    best = math.inf
+    n = pb.n_tasks
+    for mask in range(1 << n):
+        mine = [t for t in range(n) if mask >> t & 1]
+        theirs = [t for t in range(n) if not mask >> t & 1]
+        a = min(tour(0, p) for p in itertools.permutations(mine))
+        b = min(tour(1, p) for p in itertools.permutations(theirs))
+        best = min(best, max(a, b))
+    assert _exact_min_max(pb) == pytest.approx(best, rel=1e-12)
+    assert lower_bound(pb) >= _sum_bound(pb)
