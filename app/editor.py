@@ -6,6 +6,7 @@ so a bad edit shows a message and leaves the last good problem in place.
 """
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -44,13 +45,15 @@ def set_problem(data: dict, folder: str | None = None) -> bool:
 
 
 def scenario_of(data: dict, folder: str | None) -> Scenario:
-    """The validated scenario of a problem dict, written to a file so results can copy it.
+    """The validated scenario of a problem dict, written to a file so results can copy it
+    (one file per content: a run's source never changes under it while the user edits).
     Cached on the file's text: rebuilding arm models on every rerun would make the page slow."""
     text = au.to_yaml(data)
     cache = state.setdefault("_scenarios", {})
     if text not in cache:
         folder = folder or tempfile.mkdtemp(prefix="problem-")
-        path = os.path.join(folder, f"{_safe(str(data.get('name', 'problem')))}.yaml")
+        digest = hashlib.sha1(text.encode()).hexdigest()[:10]
+        path = os.path.join(folder, f"{_safe(str(data.get('name', 'problem')))}-{digest}.yaml")
         parsed = yaml.safe_load(text)
         scenario = from_dict(parsed, source=path)  # validate before writing anything
         with open(path, "w") as f:
