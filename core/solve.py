@@ -70,10 +70,14 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         single = min(evs, key=lambda e: e.makespan) if evs else None
     log, evaluations, hit_rate = [], 0, 0.0
     if method == "descent":
-        # the first descent starts from the greedy sequence, the restarts from random round-robin ones
+        # the first descents start from the baselines' sequences, best first (a single arm is
+        # often far better than greedy, and handing its tasks out is what descent is for);
+        # the restarts from random round-robin ones or the perturbed best
+        known = sorted((e for e in (greedy, single) if e is not None and e.ok), key=lambda e: e.makespan)
+        starts = tuple(e.sequence for e in known) or ((greedy_seq,) if greedy_seq else ())
         search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
                                                 max_evaluations=max_evaluations), seed=seed, callback=callback,
-                        starts=(greedy_seq,) if greedy_seq else ())
+                        starts=starts)
         if search_hook is not None:
             search_hook(search)
         res = search.run()
