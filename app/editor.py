@@ -147,8 +147,8 @@ def editor(scenario: Scenario) -> None:
         points = [dict(p) for p in (event.selection.points if event and event.selection else [])]
         if points:
             new = apply_selection(data, mode, points, fig.layout.meta)
-            if new is not None and set_problem(new):
-                st.rerun()
+            if new is not None:
+                _apply(new)
         unreachable = reach.unreachable_tasks(len(scenario.tasks))
         if unreachable:
             st.warning("No arm can reach: " + "; ".join(
@@ -202,6 +202,12 @@ def apply_selection(data: dict, mode: str, points: list[dict], meta: dict) -> di
     return None
 
 
+def _apply(data: dict) -> None:
+    """Take an edit (if it validates) and redraw the page with it."""
+    if set_problem(data):
+        st.rerun()
+
+
 def _reasons(scenario: Scenario, reach: Reachability, t: int) -> str:
     return "; ".join(f"{scenario.scene.arms[a].name}: {reach.reasons[(t, a)]}" for a in range(len(scenario.scene.arms))
                      if (t, a) in reach.reasons)
@@ -218,34 +224,29 @@ def _dots_table(data: dict, rev: int) -> None:
     st.caption(f"{len(pts)} dots. Edit a cell to move a dot, select rows and press delete to remove them, "
                "or add rows at the bottom.")
     if len(new) and (new.shape != pts.shape or not np.allclose(new, pts)):
-        if set_problem(au.with_dots(data, new)):
-            st.rerun()
+        _apply(au.with_dots(data, new))
     if st.button("Clear all but the first dot", key=f"clear-{rev}") and len(pts) > 1:
-        if set_problem(au.with_dots(data, pts[:1])):
-            st.rerun()
+        _apply(au.with_dots(data, pts[:1]))
 
 
 def _objects_table(data: dict, rev: int) -> None:
     rows = au.object_rows(data)
     n = st.number_input("Objects", 1, 16, len(rows), key=f"n-objects-{rev}")
     if n != len(rows):
-        if set_problem(au.with_object_count(data, int(n))):
-            st.rerun()
+        _apply(au.with_object_count(data, int(n)))
     edited = st.data_editor(rows, key=f"objects-{rev}", hide_index=True, disabled=["object"], height=260,
                             column_config={k: st.column_config.NumberColumn(format="%.3f", step=0.01)
                                            for k in ("x", "y", "goal_x", "goal_y", "size")})
     st.caption("Positions in metres: where each cube starts and where it must end. Click the table to place one.")
     if edited != rows:
-        if set_problem(au.with_objects(data, edited)):
-            st.rerun()
+        _apply(au.with_objects(data, edited))
 
 
 def _arms_table(data: dict, rev: int) -> None:
     rows = au.arm_rows(data)
     n = st.number_input("Arms", 1, 4, len(rows), key=f"n-arms-{rev}")
     if n != len(rows):
-        if set_problem(au.with_arm_count(data, int(n))):
-            st.rerun()
+        _apply(au.with_arm_count(data, int(n)))
     edited = st.data_editor(rows, key=f"arms-{rev}", hide_index=True, height=190,
                             column_config={"x": st.column_config.NumberColumn("x [m]", format="%.3f", step=0.01),
                                            "y": st.column_config.NumberColumn("y [m]", format="%.3f", step=0.01),
@@ -255,8 +256,7 @@ def _arms_table(data: dict, rev: int) -> None:
     st.caption("Base positions and headings on the table; the velocity scale multiplies the URDF joint speed limits. "
                "Rest poses fold away from the table centre.")
     if edited != rows:
-        if set_problem(au.with_arms(data, edited)):
-            st.rerun()
+        _apply(au.with_arms(data, edited))
 
 
 def _from_picture(data: dict, rev: int) -> None:
@@ -286,6 +286,5 @@ def _from_picture(data: dict, rev: int) -> None:
         except (ValueError, UnidentifiedImageError, OSError) as exc:
             state["edit_error"] = f"No dots made: {exc}"
             return
-        if set_problem(au.with_dots(data, new)):
-            st.rerun()
+        _apply(au.with_dots(data, new))
     st.caption("Weighted Voronoi stippling: dark areas get more dots, spread evenly. Replaces every task.")

@@ -94,12 +94,8 @@ def with_arm_count(data: dict, n: int) -> dict:
     centre, size = table_box(data)
     slots = base_slots(n, centre, size)
     names = {r["name"] for r in rows}
-    k = 0
     while len(rows) < n:
-        while f"arm{k}" in names:
-            k += 1
-        names.add(f"arm{k}")
-        rows.append({"name": f"arm{k}", "x": 0.0, "y": 0.0, "yaw_deg": 0.0,
+        rows.append({"name": _fresh_name("arm", names), "x": 0.0, "y": 0.0, "yaw_deg": 0.0,
                      "velocity_scale": rows[0]["velocity_scale"] if rows else 1.0})
     if len(rows) != len(data.get("robots", [])):
         for row, (x, y, yaw) in zip(rows, slots):
@@ -173,17 +169,23 @@ def with_object_count(data: dict, n: int) -> dict:
         rows = [{"object": "cube-0", "x": float(centre[0]) - 0.15, "y": float(centre[1]),
                  "goal_x": float(centre[0]) + 0.15, "goal_y": float(centre[1]), "size": 0.06}]
     names = {r["object"] for r in rows}
-    k = 0
     while len(rows) < n:
-        while f"cube-{k}" in names:
-            k += 1
-        names.add(f"cube-{k}")
+        name = _fresh_name("cube-", names)
         taken = [(r["x"], r["y"]) for r in rows] + [(r["goal_x"], r["goal_y"]) for r in rows]
         start = _free_spot(np.array([(r["x"], r["y"]) for r in rows]), taken)
         goal = _free_spot(np.array([(r["goal_x"], r["goal_y"]) for r in rows]), taken + [start])
-        rows.append({"object": f"cube-{k}", "x": start[0], "y": start[1], "goal_x": goal[0], "goal_y": goal[1],
+        rows.append({"object": name, "x": start[0], "y": start[1], "goal_x": goal[0], "goal_y": goal[1],
                      "size": rows[0]["size"]})
     return with_objects(data, rows)
+
+
+def _fresh_name(prefix: str, names: set[str]) -> str:
+    """The first `<prefix><k>` not in `names` (which it joins)."""
+    k = 0
+    while f"{prefix}{k}" in names:
+        k += 1
+    names.add(f"{prefix}{k}")
+    return f"{prefix}{k}"
 
 
 def _free_spot(group: np.ndarray, taken: list[tuple[float, float]]) -> tuple[float, float]:
