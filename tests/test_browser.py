@@ -99,7 +99,8 @@ def test_draw_ten_dots_run_watch_and_download(page, tmp_path):
     page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => "
                            "f.contentDocument && f.contentDocument.body.dataset.ready === 'true')")
     page.wait_for_timeout(3000)  # let the arms move a little
-    page.get_by_text("The arms in 3D").scroll_into_view_if_needed()
+    page.get_by_text("The arms in 3D").evaluate("e => e.scrollIntoView({block: 'start'})")
+    page.wait_for_timeout(500)
     page.screenshot(path=os.path.join(OUTPUT, "03-result-3d.png"))
     page.screenshot(path=os.path.join(OUTPUT, "04-result-page.png"), full_page=True)
 
