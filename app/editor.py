@@ -54,11 +54,9 @@ def scenario_of(data: dict, folder: str | None) -> Scenario:
         folder = folder or tempfile.mkdtemp(prefix="problem-")
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         path = os.path.join(folder, f"{_safe(str(data.get('name', 'problem')))}-{digest}.yaml")
-        parsed = yaml.safe_load(text)
-        scenario = from_dict(parsed, source=path)  # validate before writing anything
-        with open(path, "w") as f:
+        with open(path, "w") as f:  # first, so relative URDF paths resolve next to it
             f.write(text)
-        scenario = from_dict(parsed, source=path)
+        scenario = from_dict(yaml.safe_load(text), source=path)
         cache.clear()
         cache[text] = scenario
     return cache[text]

@@ -19,7 +19,6 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from app import editor  # noqa: E402
 from app.job import Job  # noqa: E402
 from app.views import gantt, joints  # noqa: E402
-from core.animation import animation_html  # noqa: E402
 from core.errors import CoreError  # noqa: E402
 from core.export import makespan_figure  # noqa: E402
 from core.solve import METHODS, SolveResult, write  # noqa: E402
@@ -106,7 +105,7 @@ def show_result(job: Job) -> None:
     cols[4].metric("sequences planned", f"{max(res.evaluations, 1)}", help=f"{res.seconds:.1f} s in all")
     (st.success if ok else st.error)("verified: no collision, every joint and speed limit kept, every task done"
                                       if ok else "NOT verified: " + res.report.summary())
-    view = result_view(job.scenario, res)
+    view = result_view(res)
     st.subheader("The arms in 3D")
     st.caption("Drag to orbit, scroll to zoom; *Open Controls* → Animations to replay, pause or scrub.")
     st.iframe(view["animation.html"], height=520)
@@ -119,27 +118,21 @@ def show_result(job: Job) -> None:
         st.caption(res.smoothing.replace("\n", "  \n"))
     cols = st.columns(4)
     for col, name in zip(cols, ("trajectories.csv", "tasks.csv", "summary.json", "animation.html")):
-        if name in view:
-            col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
+        col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
 
 
-def result_view(scenario, res: SolveResult) -> dict[str, bytes | str]:
-    """The files of a result (written once per result, as `solve` writes them)."""
+def result_view(res: SolveResult) -> dict[str, bytes | str]:
+    """The files of a result with a plan, written once per result exactly as `solve` writes
+    them (the animation as text, for the iframe)."""
     view = state.get("result_view")
     if view is None or view.get("_for") is not res:
         out = tempfile.mkdtemp(prefix="result-")
         write(res, out, png=False)
         view = {"_for": res}
-        for name in ("trajectories.csv", "tasks.csv", "summary.json"):
-            if os.path.exists(os.path.join(out, name)):
-                with open(os.path.join(out, name), "rb") as f:
-                    view[name] = f.read()
-        path = os.path.join(out, "animation.html")
-        if os.path.exists(path):
-            with open(path, encoding="utf-8") as f:
-                view["animation.html"] = f.read()
-        else:
-            view["animation.html"] = animation_html(res.plan, scenario.tasks)
+        for name in ("trajectories.csv", "tasks.csv", "summary.json", "animation.html"):
+            with open(os.path.join(out, name), "rb") as f:
+                view[name] = f.read()
+        view["animation.html"] = view["animation.html"].decode("utf-8")
         state["result_view"] = view
     return view
 

@@ -58,12 +58,18 @@ def test_clicks_on_the_top_view_add_delete_and_place():
     assert au.object_rows(moved)[2]["goal_x"] == 0.1 and au.object_rows(moved)[2]["goal_y"] == 0.05
 
 
-def test_unreachable_dots_are_named_before_the_search():
+def with_an_unreachable_dot() -> tuple[AppTest, dict]:
+    """The app with two dots set up, the second 1.5 m out (no arm reaches it)."""
     at = fresh()
     d = au.with_dots(at.session_state["problem"], np.array([[0.0, 0.3], [0.0, 1.5]]))
     at.session_state["problem"] = d
     at.session_state["rev"] += 1
     at.run()
+    return at, d
+
+
+def test_unreachable_dots_are_named_before_the_search():
+    at, _ = with_an_unreachable_dot()
     warning = " ".join(w.value for w in at.warning)
     assert "No arm can reach" in warning and "dot-01" in warning and "dot-00" not in warning
     assert "left:" in warning and "right:" in warning  # the reason, per arm
@@ -117,11 +123,7 @@ def test_run_a_greedy_search_and_get_the_result():
 
 
 def test_a_failed_run_says_why_and_keeps_the_problem():
-    at = fresh()
-    d = au.with_dots(at.session_state["problem"], np.array([[0.0, 0.3], [0.0, 1.5]]))
-    at.session_state["problem"] = d
-    at.session_state["rev"] += 1
-    at.run()
+    at, d = with_an_unreachable_dot()
     at.sidebar.radio(key="method").set_value("greedy")
     at.sidebar.button(key="run").click().run()
     at.session_state["job"].wait(300)
