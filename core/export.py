@@ -102,10 +102,11 @@ def write_progress_csv(path: str, log: Sequence) -> None:
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["wall_s", "evaluation", "restart", "current_makespan", "best_makespan", "status", "makespan",
-                    "cache_hit_rate", "pruned", "seconds"])
+                    "cache_hit_rate", "pruned", "screened", "seconds"])
         for p in log:
             w.writerow([f"{p.wall_s:.3f}", p.evaluation, p.restart, _fmt(p.current), _fmt(p.best), p.status,
-                        _fmt(p.makespan), f"{p.cache_hit_rate:.3f}", p.pruned, f"{p.seconds:.3f}"])
+                        _fmt(p.makespan), f"{p.cache_hit_rate:.3f}", p.pruned, p.screened,
+                        f"{p.seconds:.3f}"])
 
 
 def _fmt(x: float) -> str:

@@ -3,7 +3,13 @@
 Start from a random round-robin feasible sequence; propose neighbours (SwapRobot,
 SwapTwoElements, ReverseSubtour with equal probability, rejected and redrawn when they
 break feasibility or the user's precedence); accept a better one; restart from a new random
-sequence when `patience` neighbours in a row brought nothing. Neighbours are proposed in
+sequence when `patience` neighbours in a row brought nothing.
+
+Two things go beyond the paper's method, both driven by `estimate` (a microsecond timing of
+a sequence with collisions ignored, exact where the arms keep apart): a fresh random start
+is first polished by a descent over estimates, and a neighbour whose estimate does not beat
+the current makespan is skipped instead of planned (`SearchSettings.polish_iterations`,
+`SearchSettings.screen`; 0 and False give the paper's search). Neighbours are proposed in
 batches of `batch` from the one seeded random stream and evaluated (serially or on
 `workers` processes) against the current makespan as the pruning bound; the best improving
 one of a batch is taken. Nothing depends on timing or on the number of workers except how
@@ -20,6 +26,7 @@ from typing import Callable
 
 import numpy as np
 
+from .estimate import DurationTable, estimate
 from .sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
 
 MOVES = ("swap-robot", "swap-two", "reverse-subtour")
@@ -40,6 +47,18 @@ class SearchSettings:
     """Chance that a restart perturbs the best sequence (a few random moves) instead of
     drawing a fresh random round-robin one (iterated local search)."""
     perturb_moves: int = 4
+    screen: bool = True
+    """Skip neighbours whose quick estimate (`estimate`: collisions ignored, the planner's
+    direct-motion timing) does not beat the current makespan, instead of planning them. The
+    estimate is exact where the arms keep apart and optimistic where they meet, so what it
+    skips would almost never have been better; the planner's time goes to the rest."""
+    screen_tries: int = 8
+    """Neighbours drawn per evaluated one, at most, before the batch goes out smaller."""
+    polish_iterations: int = 5000
+    """A fresh random round-robin start is first improved by a descent over estimates with
+    the same moves, this many neighbours long (about 0.2 s for 16 tasks; 0: the paper's
+    plain random start). Where the arms keep apart the estimate is the makespan, so this
+    alone often finds a plan better than hours of blind descent would."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +79,8 @@ class Progress:
     cache_hit_rate: float
     pruned: int
     """Evaluations stopped early so far."""
+    screened: int
+    """Neighbours skipped on their estimate so far (never planned)."""
     seconds: float
     """Time this evaluation took."""
 
@@ -167,6 +188,8 @@ class Search:
         self.callback = callback
         self._stop = threading.Event()
         self.cache = PrefixCache()
+        self.table = DurationTable.build(problem) if settings.screen or settings.polish_iterations else None
+        self.screened = 0
         self._hits = 0
         self._lookups = 0
 
@@ -196,7 +219,7 @@ class Search:
                 elif result.best is not None and rng.random() < s.perturb_probability:
                     current = self._perturbed(result.best.sequence, rng)
                 else:
-                    current = random_round_robin(self.problem, rng)
+                    current = self._polished(random_round_robin(self.problem, rng), rng)
                 (ev,) = self._evaluate([current], math.inf, pool)
                 best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
                 if not ev.ok:
@@ -208,10 +231,10 @@ class Search:
                     why = self._should_stop(result, clock)
                     if why:
                         break
-                    cands = []
-                    for _ in range(s.batch):
-                        cand, _ = neighbour(self.problem, current, rng)
-                        cands.append(cand)
+                    cands, skipped = self._neighbours(current, current_ms, rng)
+                    if not cands:
+                        stall += s.batch
+                        continue
                     budget_left = (s.max_evaluations - result.evaluations) if s.max_evaluations else len(cands)
                     cands = cands[: max(budget_left, 0)]
                     evs = self._evaluate(cands, current_ms, pool)
@@ -224,7 +247,7 @@ class Search:
                         current, current_ms, stall = better.sequence, better.makespan, 0
                         self._mark_current(result, current_ms)
                     else:
-                        stall += len(cands)
+                        stall += len(cands) + skipped // s.screen_tries
                 result.restarts += 1
         finally:
             if pool is not None:
@@ -232,6 +255,34 @@ class Search:
         return result
 
     # ------------------------------------------------------------------ helpers
+    def _neighbours(self, current, current_ms, rng) -> tuple[list[tuple[Pair, ...]], int]:
+        """Up to `batch` neighbours worth planning, and how many were skipped on their estimate."""
+        s = self.settings
+        cands: list[tuple[Pair, ...]] = []
+        skipped = 0
+        for _ in range(s.batch * (s.screen_tries if s.screen else 1)):
+            cand, _ = neighbour(self.problem, current, rng)
+            if s.screen and estimate(self.table, cand) >= current_ms:
+                skipped += 1
+                continue
+            cands.append(cand)
+            if len(cands) == s.batch:
+                break
+        self.screened += skipped
+        return cands, skipped
+
+    def _polished(self, seq, rng):
+        """Greedy descent over estimates (equal ones accepted, to drift along plateaus)."""
+        if self.table is None or self.settings.polish_iterations <= 0:
+            return seq
+        best = estimate(self.table, seq)
+        for _ in range(self.settings.polish_iterations):
+            cand, _ = neighbour(self.problem, seq, rng)
+            e = estimate(self.table, cand)
+            if e <= best:
+                seq, best = cand, e
+        return seq
+
     def _perturbed(self, seq, rng):
         for _ in range(self.settings.perturb_moves):
             seq, _ = neighbour(self.problem, seq, rng)
@@ -275,7 +326,8 @@ class Search:
                 result.best = ev
         cur = ev.makespan if math.isinf(current_ms) else current_ms
         p = Progress(time.perf_counter() - clock, result.evaluations, result.restarts, cur, best_ms, ev.status,
-                     ev.makespan, self._hits / self._lookups if self._lookups else 0.0, pruned, ev.seconds)
+                     ev.makespan, self._hits / self._lookups if self._lookups else 0.0, pruned, self.screened,
+                     ev.seconds)
         result.log.append(p)
         if self.callback is not None:
             self.callback(p)

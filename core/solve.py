@@ -70,14 +70,11 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         single = min(evs, key=lambda e: e.makespan) if evs else None
     log, evaluations, hit_rate = [], 0, 0.0
     if method == "descent":
-        # the first descents start from the baselines' sequences, best first (a single arm is
-        # often far better than greedy, and handing its tasks out is what descent is for);
-        # the restarts from random round-robin ones or the perturbed best
-        known = sorted((e for e in (greedy, single) if e is not None and e.ok), key=lambda e: e.makespan)
-        starts = tuple(e.sequence for e in known) or ((greedy_seq,) if greedy_seq else ())
+        # every descent starts from a random round-robin sequence polished over estimates, or
+        # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
+        # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
         search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
-                                                max_evaluations=max_evaluations), seed=seed, callback=callback,
-                        starts=starts)
+                                                max_evaluations=max_evaluations), seed=seed, callback=callback)
         if search_hook is not None:
             search_hook(search)
         res = search.run()

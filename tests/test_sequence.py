@@ -146,3 +146,31 @@ def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
         best = min(best, max(a, b))
     assert _exact_min_max(pb) == pytest.approx(best, rel=1e-12)
     assert lower_bound(pb) >= _sum_bound(pb)
+
+
+def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
+    from core.estimate import DurationTable, estimate
+
+    pb = five_dots
+    table = DurationTable.build(pb)
+    for seq in single_arm_sequences(pb):  # nothing in the way: the planner moves straight
+        assert estimate(table, seq) == pytest.approx(evaluate(pb, seq).makespan, abs=1e-9)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        seq = random_round_robin(pb, rng)
+        assert estimate(table, seq) <= evaluate(pb, seq).makespan + 1e-9
+
+
+def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_dots):
+    from core.estimate import estimate
+
+    pb = five_dots
+    (seq,) = [s for s in single_arm_sequences(pb) if s[0][1] == 0]
+    current = evaluate(pb, seq).makespan
+    search = Search(pb, SearchSettings(batch=4, screen_tries=8), seed=0)
+    cands, skipped = search._neighbours(seq, current, np.random.default_rng(0))
+    assert cands and all(estimate(search.table, c) < current for c in cands)
+    assert skipped == search.screened and len(cands) + skipped <= 32
+    plain = Search(pb, SearchSettings(batch=4, screen=False), seed=0)
+    cands, skipped = plain._neighbours(seq, current, np.random.default_rng(0))
+    assert len(cands) == 4 and skipped == 0

@@ -130,3 +130,28 @@ def test_pick_and_place_carries_the_object_to_its_goal(bin2):
     assert list(holder[:, m]) == [-1, 0, -1]
     rep = verify(out.plan, [task])
     assert rep.ok, rep.summary()
+
+
+def test_a_blocked_arm_steps_back_along_its_escape_instead_of_going_to_rest(grid2):
+    """right stands at dot-14 where left's wrist passes on its way to dot-01: right must leave
+    before its next dot is free. It follows its old escape path part way, waits, and goes
+    on, arriving before it could even have reached its rest pose."""
+    from core.sequence import Problem, pair_seed
+
+    pb = Problem.build(grid2, seed=0)
+    name = {t.name: i for i, t in enumerate(grid2.tasks)}
+    seq = ((name["dot-04"], 0), (name["dot-14"], 1), (name["dot-01"], 0), (name["dot-15"], 1))
+    plan, t_lb = Plan.initial(grid2.scene), 0.0
+    for k, (t, r) in enumerate(seq):
+        if k == 3:
+            escape = plan.trajectories[1]
+            t_rest = escape.end_time  # right back at rest along its escape path
+        out = plan_task(plan, pb.checker, grid2.tasks[t], pb.reach.goals[(t, r)], r, rng=pair_seed(0, seq[: k + 1]),
+                        t_min=t_lb, paths=pb.paths, settings=PlannerSettings(fallback=False))
+        plan, t_lb = out.plan, out.record.finish_s
+    assert out.record.finish_s < t_rest
+    t = out.record.start_s + 0.05  # right retraces its old escape path at first
+    np.testing.assert_allclose(plan.trajectories[1].at(t), escape.at(t), atol=1e-9)
+    assert not np.allclose(plan.trajectories[1].at(t), plan.trajectories[1].at(out.record.start_s))
+    rep = verify(plan, [grid2.tasks[t] for t, _ in seq])
+    assert rep.ok, rep.summary()
