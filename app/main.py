@@ -62,7 +62,7 @@ def progress_panel() -> None:
         best = f"{log[-1].best:.2f} s" if log and log[-1].best < float("inf") else "-"
         st.progress(min(1.0, elapsed / max(job.time_limit_s, 1e-9)),
                     text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequence{'s' if len(log) != 1 else ''}"
-                         f" planned, best makespan {best}")
+                         f" planned{_skipped(log)}, best makespan {best}")
     elif state.get("shown") is not job:
         state["shown"] = job
         st.rerun(scope="app")  # draw the result outside this auto-refreshing fragment
@@ -75,6 +75,11 @@ def progress_panel() -> None:
         st.plotly_chart(makespan_figure(log, greedy=_ms(res, "greedy"), single_arm=_ms(res, "single_arm"),
                                         lower_bound=res.lower_bound if res is not None else None,
                                         title="makespan against computation time"), key="makespan")
+
+
+def _skipped(log) -> str:
+    n = log[-1].screened if log else 0
+    return f" ({n} more skipped on their estimate)" if n else ""
 
 
 def _ms(res: SolveResult | None, which: str) -> float | None:
