@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .estimate import DurationTable
 from .sequence import Pair, Problem
 
 EXACT_MAX_TASKS = 16
@@ -68,20 +69,12 @@ def lower_bound(problem: Problem) -> float:
     return simple
 
 
-def _tour_times(problem: Problem, r: int) -> np.ndarray:
+def _tour_times(table: DurationTable, r: int) -> np.ndarray:
     """(2^N,) for every subset of tasks, the quickest open tour of arm r from rest through
     all of them (inf where the arm cannot reach one)."""
-    n = problem.n_tasks
-    arm = problem.scenario.scene.arms[r]
+    first, step = table.first[r], table.step[r]  # step[i, j]: end of task i -> task j done
+    n = len(first)
     inf = np.inf
-    first = np.full(n, inf)
-    step = np.full((n, n), inf)  # step[i, j]: end of task i -> task j done
-    for j in range(n):
-        if r in problem.robots_for(j):
-            first[j] = problem.motion_time(r, arm.rest, j)[0]
-            for i in range(n):
-                if i != j and r in problem.robots_for(i):
-                    step[i, j] = problem.motion_time(r, problem.reach.goals[(i, r)].configurations[-1], j)[0]
     full = 1 << n
     end = np.full((full, n), inf)  # end[S, j]: tour through S finishing with task j
     for j in range(n):
@@ -100,7 +93,8 @@ def _tour_times(problem: Problem, r: int) -> np.ndarray:
 
 
 def _exact_min_max(problem: Problem) -> float:
-    tours = [_tour_times(problem, r) for r in range(problem.n_robots)]
+    table = DurationTable.build(problem, acceleration=False)
+    tours = [_tour_times(table, r) for r in range(problem.n_robots)]
     if len(tours) == 1:
         return float(tours[0][-1])
     full = len(tours[0]) - 1

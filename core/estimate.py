@@ -33,13 +33,18 @@ class DurationTable:
     """(R, N, N) from the end of task i to task j done [s]."""
 
     @staticmethod
-    def build(problem: Problem) -> "DurationTable":
+    def build(problem: Problem, *, acceleration: bool = True) -> "DurationTable":
+        """Args:
+            acceleration: time motions as the planner's direct motions (its acceleration
+                settings); False: straight at the speed limit, the lower bound's timing
+                (`Problem.motion_time`)."""
         scene, s = problem.scenario.scene, problem.settings
         R, N = problem.n_robots, problem.n_tasks
         first = np.full((R, N), math.inf)
         step = np.full((R, N, N), math.inf)
         for r, arm in enumerate(scene.arms):
-            a_max = arm.acceleration_limits * s.acceleration_margin if s.acceleration_aware else None
+            use_a = acceleration and s.acceleration_aware
+            a_max = arm.acceleration_limits * s.acceleration_margin if use_a else None
             mine = [j for j in range(N) if (j, r) in problem.reach.goals]
             if not mine:
                 continue
