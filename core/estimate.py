@@ -42,8 +42,8 @@ class DurationTable:
         R, N = problem.n_robots, problem.n_tasks
         first = np.full((R, N), math.inf)
         step = np.full((R, N, N), math.inf)
+        use_a = acceleration and s.acceleration_aware
         for r, arm in enumerate(scene.arms):
-            use_a = acceleration and s.acceleration_aware
             a_max = arm.acceleration_limits * s.acceleration_margin if use_a else None
             mine = [j for j in range(N) if (j, r) in problem.reach.goals]
             if not mine:

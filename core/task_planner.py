@@ -163,7 +163,7 @@ def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settin
         has_escape = k == 0 and plan.escape_from[arm] is not None
         found = _solve(world, arm, q_cur, t_cur, *args, tree=False, midway=not has_escape)
         if found is None and k == 0:
-            found = _via_rest(plan, world, arm, t_start, args)
+            found = _back_along_escape(plan, world, arm, t_start, args)
         try:
             if found is None and not tree:
                 raise _Failed(f"{what}: no direct motion", k)
@@ -194,7 +194,7 @@ def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settin
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
 
 
-def _via_rest(plan, world, arm, t_start, args, stops: int = 8):
+def _back_along_escape(plan, world, arm, t_start, args, stops: int = 8):
     """Follow the old escape path towards the rest pose (the others have avoided it, and the
     rest pose after it), stop at the first of `stops` points along it (the last one: rest)
     from which waiting and a direct motion work. A step back usually lets the other arm
