@@ -4,8 +4,10 @@
   it is (straight joint motion at the speed limit), until every task is taken;
 * single arm: one robot does every task (nearest task next), for each robot that can;
 * lower bound: no plan can finish earlier. Ignoring every collision and the serial
-  precedence, and timing every motion as a straight joint motion at the speed limit
-  (nothing between two configurations is quicker): with one or two arms and up to
+  precedence, and timing every motion between two task poses (where the arm is at rest) as
+  the quickest motion the velocity, acceleration and jerk limits allow, every joint on its
+  own time-optimal profile (`timing.joint_min_duration`; nothing is quicker), dwells
+  included, each arm starting from rest at its rest pose: with one or two arms and up to
   `EXACT_MAX_TASKS` tasks, the exact best min-max split and order (a subset DP over each
   arm's open tour from rest); otherwise the slowest task's quickest reach from rest, and
   the sum over tasks of the cheapest way in, shared by R arms at best.
@@ -93,7 +95,7 @@ def _tour_times(table: DurationTable, r: int) -> np.ndarray:
 
 
 def _exact_min_max(problem: Problem) -> float:
-    table = DurationTable.build(problem, acceleration=False)
+    table = DurationTable.build(problem, bound=True)
     tours = [_tour_times(table, r) for r in range(problem.n_robots)]
     if len(tours) == 1:
         return float(tours[0][-1])

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 
 from .errors import CoreError
@@ -75,29 +77,54 @@ def _cmd_solve(args) -> int:
                    max_evaluations=args.max_evaluations)
     if bar is not None:
         print(file=sys.stderr)
-    files = write(result, args.out, png=not args.no_png)
+    files = write(result, args.out, rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
     fmt = (lambda e: f"{e.makespan:.2f} s" if e is not None and e.ok else "n/a")
-    print(f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s; greedy {fmt(result.greedy)}; "
+    gap = f", {result.gap:.2f}x the bound" if result.gap < float("inf") else ""
+    print(f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s{gap}; greedy {fmt(result.greedy)}; "
           f"single arm {fmt(result.single_arm)}); {result.evaluations} sequences in {result.seconds:.1f} s")
     if result.smoothing:
         print(result.smoothing)
     for n in result.notes:
         print(f"note: {n}")
-    ok = result.report is not None and result.report.ok and result.plan is not None
-    print(("verified" if ok else "NOT verified: " + (result.report.summary() if result.report else "no plan")))
+    with open(os.path.join(args.out, "summary.json")) as f:
+        summary = json.load(f)
+    ok = bool(summary["verified"])
+    if ok:
+        print(f"verified: plan.json and trajectories.csv ({args.rate:g} Hz)")
+    else:
+        why = result.report.summary() if result.report is not None and not result.report.ok else (
+            "no plan" if result.plan is None else "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3]))
+        print("NOT verified: " + why)
     print(f"wrote {', '.join(files)} to {args.out}")
     return 0 if ok else 1
 
 
 def _cmd_verify(args) -> int:
     from .export import read_result
-    from .verify import verify
+    from .verify import verify, verify_csv
 
     sc, plan, summary = read_result(args.dir)
-    rep = verify(plan, sc.tasks, resolution_s=args.resolution)
     print(f"{args.dir}: scenario {sc.name}, makespan {plan.makespan:.3f} s (summary says {summary.get('makespan')})")
-    print(rep.summary(limit=50))
-    return 0 if rep.ok else 1
+    failed = []
+    rep = verify(plan, sc.tasks, resolution_s=args.resolution)
+    print("plan.json: " + rep.summary(limit=50))
+    if not rep.ok:
+        failed.append("plan.json")
+    csv_path = os.path.join(args.dir, "trajectories.csv")
+    if os.path.isfile(csv_path):
+        try:
+            crep = verify_csv(csv_path, plan, sc.tasks, resolution_s=args.resolution)
+            print("trajectories.csv: " + crep.summary(limit=50))
+            if not crep.ok:
+                failed.append("trajectories.csv")
+        except CoreError as exc:
+            print(f"trajectories.csv: cannot be checked: {exc}")
+            failed.append("trajectories.csv")
+    else:
+        print("trajectories.csv: missing")
+        failed.append("trajectories.csv")
+    print("verified" if not failed else f"NOT verified: {', '.join(failed)}")
+    return 0 if not failed else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,7 +145,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=1, help="processes evaluating sequences in parallel")
     p.add_argument("--out", default="result", help="output directory (default: ./result)")
     p.add_argument("--no-baselines", action="store_true", help="skip the greedy and single-arm baselines")
-    p.add_argument("--no-smooth", action="store_true", help="keep the planned (piecewise linear) trajectories")
+    p.add_argument("--no-smooth", action="store_true", help="keep the planned trajectories as they are (no smoothing)")
+    p.add_argument("--rate", type=float, default=100.0, help="rows per second of trajectories.csv (default 100; "
+                   "a Panda's joint position interface takes 1000)")
+    p.add_argument("--csv-columns", nargs="+", default=["position"], choices=["position", "velocity", "acceleration"],
+                   help="what trajectories.csv holds per joint (default: position)")
     p.add_argument("--no-png", action="store_true", help="write makespan.html only")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_solve)

@@ -2,12 +2,11 @@
 
 A full evaluation plans every pair (about half a second for 16 stipple dots); this model
 times a sequence in microseconds: each task's motions are straight joint motions, rest to
-rest, under the velocity and acceleration limits the planner times its direct motions with,
-plus the dwells, and each pair finishes no earlier than the one before it. Where the arms
-stay out of each other's way that is what the planner produces, so the estimate ranks
-sequences well; where they meet it is optimistic (it is *not* a lower bound: the planner's
-tree-search edges are timed by the velocity limits only, which `sequence.optimistic_makespan`
-accounts for and this model does not).
+rest, timed exactly as the planner times its direct motions (`timing.min_duration`), plus
+the dwells, and each pair finishes no earlier than the one before it. Where the arms stay
+out of each other's way that is what the planner produces, so the estimate ranks sequences
+well; where they meet it is optimistic. With `bound=True` the table holds the quickest
+motions any plan could make (`timing.joint_min_duration`), the lower bound's timing.
 
 The search screens neighbours with it: one whose estimate does not beat the current
 makespan is not worth half a second of planning.
@@ -19,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import rest_to_rest_duration
 from .sequence import Pair, Problem
+from .timing import joint_min_duration, min_duration
 
 
 @dataclass(frozen=True)
@@ -33,31 +32,30 @@ class DurationTable:
     """(R, N, N) from the end of task i to task j done [s]."""
 
     @staticmethod
-    def build(problem: Problem, *, acceleration: bool = True) -> "DurationTable":
+    def build(problem: Problem, *, bound: bool = False) -> "DurationTable":
         """Args:
-            acceleration: time motions as the planner's direct motions (its acceleration
-                settings); False: straight at the speed limit, the lower bound's timing
-                (`Problem.motion_time`)."""
-        scene, s = problem.scenario.scene, problem.settings
+            bound: time motions as the quickest any motion between the two rest states can
+                be (the lower bound's timing, as `Problem.motion_time`); False: as the
+                planner's direct motions."""
+        scene = problem.scenario.scene
         R, N = problem.n_robots, problem.n_tasks
         first = np.full((R, N), math.inf)
         step = np.full((R, N, N), math.inf)
-        use_a = acceleration and s.acceleration_aware
+        timing = joint_min_duration if bound else min_duration
         for r, arm in enumerate(scene.arms):
-            a_max = arm.acceleration_limits * s.acceleration_margin if use_a else None
             mine = [j for j in range(N) if (j, r) in problem.reach.goals]
             if not mine:
                 continue
             confs = [problem.reach.goals[(j, r)].configurations for j in mine]
             # within each task: its own motions (pick -> place) and dwells
-            inner = np.array([sum(float(rest_to_rest_duration(c[k + 1] - c[k], arm.velocity_limits, a_max))
+            inner = np.array([sum(float(timing(c[k + 1] - c[k], arm.limits))
                                       for k in range(len(c) - 1)) + len(c) * problem.scenario.tasks[j].dwell_s
                               for j, c in zip(mine, confs)])
             starts = np.stack([c[0] for c in confs])  # (M, n)
             ends = np.stack([c[-1] for c in confs])
             idx = np.array(mine)
-            first[r, idx] = rest_to_rest_duration(starts - arm.rest, arm.velocity_limits, a_max) + inner
-            hop = rest_to_rest_duration(ends[:, None, :] - starts[None, :, :], arm.velocity_limits, a_max)
+            first[r, idx] = timing(starts - arm.rest, arm.limits) + inner
+            hop = timing(ends[:, None, :] - starts[None, :, :], arm.limits)
             step[r, idx[:, None], idx[None, :]] = hop + inner[None, :]
         return DurationTable(first, step)
 

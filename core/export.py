@@ -2,7 +2,8 @@
 
 Files: `summary.json` (the figures, the best sequence, and a scene description any other
 tool can replay), `plan.json` (the plan itself, exactly), `trajectories.csv` (one row per
-time sample, one column per `<robot>/<joint>`), `tasks.csv` (robot, task, start, finish), `animation.html` (the plan in 3D, see `animation`),
+time sample at a chosen rate, one column per `<robot>/<joint>`, optionally their velocities
+and accelerations), `tasks.csv` (robot, task, start, finish), `animation.html` (the plan in 3D, see `animation`),
 `progress.csv` (the anytime log), `makespan.html` / `makespan.png` (the search against
 computation time), and a copy of the scenario file.
 """
@@ -22,7 +23,8 @@ from .scene import Scene
 from .trajectory import Trajectory
 
 
-def _num(x):
+def finite_or_none(x):
+    """A number for JSON: None for a missing or non-finite value."""
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
 
 
@@ -30,7 +32,11 @@ def scene_description(scene: Scene) -> dict:
     return {
         "robots": [{"name": a.name, "urdf": os.path.abspath(a.model.urdf_path), "base_pose": np.asarray(a.base).tolist(),
                     "joint_names": list(a.model.joint_names), "rest": np.asarray(a.rest).tolist(),
-                    "velocity_limits": np.asarray(a.velocity_limits).tolist()} for a in scene.arms],
+                    "velocity_scale": a.velocity_scale,
+                    "velocity_limits": np.asarray(a.velocity_limits).tolist(),
+                    "acceleration_limits": np.asarray(a.acceleration_limits).tolist(),
+                    "jerk_limits": np.asarray(a.jerk_limits).tolist(),
+                    "limits": a.limits.describe(a.model.joint_names)} for a in scene.arms],
         "obstacles": [{"name": b.name, "size": np.asarray(b.size).tolist(), "pose": np.asarray(b.pose).tolist()}
                       for b in scene.obstacles],
         "objects": [{"name": o.name, "size": np.asarray(o.size).tolist(), "pose": np.asarray(o.pose).tolist()}
@@ -40,11 +46,8 @@ def scene_description(scene: Scene) -> dict:
 
 def plan_to_dict(plan: Plan) -> dict:
     def traj(tr: Trajectory):
-        d = {"times": tr.times.tolist(), "positions": tr.positions.tolist()}
-        if tr.velocities is not None:
-            d["velocities"] = tr.velocities.tolist()
-            d["linear"] = tr.linear.tolist()
-        return d
+        return {"times": tr.times.tolist(), "positions": tr.positions.tolist(),
+                "velocities": tr.velocities.tolist(), "accelerations": tr.accelerations.tolist()}
 
     return {
         "trajectories": [traj(tr) for tr in plan.trajectories],
@@ -62,15 +65,20 @@ def plan_from_dict(scene: Scene, d: dict) -> Plan:
     try:
         trajs = []
         for t in d["trajectories"]:
-            v = np.array(t["velocities"]) if "velocities" in t else None
-            lin = np.array(t["linear"], bool) if "linear" in t else None
-            trajs.append(Trajectory(np.array(t["times"], float), np.array(t["positions"], float), v, lin))
+            if "linear" in t or ("velocities" in t) != ("accelerations" in t):
+                raise CoreError("plan.json was written by an older version of this tool (piecewise-linear "
+                                "trajectories); solve the scenario again")
+            trajs.append(Trajectory(np.array(t["times"], float), np.array(t["positions"], float),
+                                    np.array(t["velocities"], float) if "velocities" in t else None,
+                                    np.array(t["accelerations"], float) if "accelerations" in t else None))
         objs = tuple(ObjectTrack(np.array(o["initial_pose"]), tuple(
             Carry(int(c["arm"]), float(c["t_pick"]), float(c["t_place"]), np.array(c["grasp_in_tcp"]),
                   np.array(c["place_pose"])) for c in o["carries"])) for o in d["objects"])
         tasks = tuple(TaskRecord(r["task"], r["robot"], float(r["start_s"]), float(r["finish_s"]),
                                  tuple((k, float(t)) for k, t in r["events"]), bool(r.get("fallback", False)))
                       for r in d["tasks"])
+    except CoreError:
+        raise
     except (KeyError, TypeError, ValueError) as exc:
         raise CoreError(f"plan.json is not a plan written by this tool: {exc}") from exc
     if len(trajs) != len(scene.arms) or len(objs) != len(scene.objects):
@@ -78,16 +86,43 @@ def plan_from_dict(scene: Scene, d: dict) -> Plan:
     return Plan(scene, tuple(trajs), objs, tasks, tuple(d.get("escape_from", [None] * len(trajs))))
 
 
-def write_trajectories_csv(path: str, plan: Plan, dt_s: float = 0.01) -> None:
-    """One row per time sample: `time`, then `<robot>/<joint>` for every joint."""
-    times = np.unique(np.concatenate([np.arange(0.0, plan.end_time, dt_s), [plan.end_time]]))
-    q = plan.configurations_at(times)
-    header = ["time"] + [f"{a.name}/{j}" for a in plan.scene.arms for j in a.model.joint_names]
+DEFAULT_RATE_HZ = 100.0
+COLUMNS = ("position", "velocity", "acceleration")
+
+
+def trajectory_rows(plan: Plan, rate_hz: float = DEFAULT_RATE_HZ) -> np.ndarray:
+    """(T,) sample times k / rate from 0 until the last sample at or after the plan's end."""
+    if not rate_hz > 0:
+        raise CoreError(f"the export rate must be positive, got {rate_hz}")
+    n = int(math.ceil(plan.end_time * rate_hz - 1e-9))
+    return np.arange(n + 1) / rate_hz
+
+
+def write_trajectories_csv(path: str, plan: Plan, rate_hz: float = DEFAULT_RATE_HZ,
+                           columns: Sequence[str] = ("position",)) -> None:
+    """One row every 1 / rate_hz seconds from t = 0: `time`, then `<robot>/<joint>` for
+    every joint (positions [rad]), then, when asked for, `<robot>/<joint>/velocity` [rad/s]
+    and `<robot>/<joint>/acceleration` [rad/s^2]. The values are the plan's exactly at
+    those instants (10 decimals), so differencing the rows stays within the joint limits."""
+    bad = [c for c in columns if c not in COLUMNS]
+    if bad or "position" not in columns:
+        raise CoreError(f"CSV columns must include 'position' and be among {', '.join(COLUMNS)}; got {', '.join(columns)}")
+    times = trajectory_rows(plan, rate_hz)
+    names = [f"{a.name}/{j}" for a in plan.scene.arms for j in a.model.joint_names]
+    blocks, header = [], ["time"]
+    for kind in COLUMNS:
+        if kind not in columns:
+            continue
+        values = [getattr(tr, {"position": "at", "velocity": "velocity_at", "acceleration": "acceleration_at"}[kind])(times)
+                  for tr in plan.trajectories]
+        blocks.append(np.hstack(values))
+        header += names if kind == "position" else [f"{n}/{kind}" for n in names]
+    table = np.hstack(blocks)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
-        for k, t in enumerate(times):
-            w.writerow([f"{t:.4f}"] + [f"{x:.6f}" for r in range(len(q)) for x in q[r][k]])
+        for t, row in zip(times, table):
+            w.writerow([f"{t:.6f}"] + [f"{x:.10f}" for x in row])
 
 
 def write_tasks_csv(path: str, plan: Plan) -> None:

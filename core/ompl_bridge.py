@@ -2,8 +2,10 @@
 
 Space-time: OMPL's `SpaceTimeStateSpace` over joint coordinates scaled by the speed limits
 (x_j = q_j / v_j, so OMPL's single vMax = 1 on the Euclidean norm implies every joint
-limit), a Python `MotionValidator` that rejects motions backward in time or too fast and
-checks the rest against our `SpaceTimeChecker`, and a sampleable goal region: the goal
+limit), a Python `MotionValidator` that rejects motions backward in time or quicker than
+their rest-to-rest move under the velocity, acceleration and jerk limits (the same motion
+model as ours, `core.timing`) and checks the rest against our `SpaceTimeChecker`, and a
+sampleable goal region: the goal
 configuration at any allowed arrival time. OMPL's geometric planners need a bounded time
 axis; it is set from the query (generous), which is what ST-RRT*'s growing bound avoids.
 
@@ -20,6 +22,7 @@ import numpy as np
 
 from .space_time import SpaceTimeChecker, hold_free
 from .strrt import SpaceTimeQuery, SpaceTimeResult
+from .timing import min_duration
 
 try:  # the bindings print reference-leak reports at exit and log to stdout by default
     import ompl.base as ob
@@ -46,10 +49,10 @@ def plan_space_time_ompl(world: SpaceTimeChecker, query: SpaceTimeQuery, *, plan
     """Solve a space-time query with an OMPL geometric planner ('RRT', 'RRTConnect' needs a
     goal time and is not offered)."""
     clock = time.perf_counter()
-    v = np.asarray(query.v_max, float)
+    v = np.asarray(query.limits.velocity, float)
     n = len(v)
     qs, qg = np.asarray(query.q_start, float), np.asarray(query.q_goal, float)
-    d = float(np.max(np.abs(qg - qs) / v))
+    d = float(min_duration(qg - qs, query.limits))
     t_lo = max(query.t_start + d, query.t_min)
     t_hi = max(t_lo, world.horizon) + horizon_factor * max(t_lo - query.t_start, 1.0)
     st = ob.SpaceTimeStateSpace(_space(n, query.lower / v, query.upper / v), 1.0, 0.5)
@@ -63,7 +66,7 @@ def plan_space_time_ompl(world: SpaceTimeChecker, query: SpaceTimeQuery, *, plan
         def checkMotion(self, s1, s2):
             q1, t1 = unpack(s1)
             q2, t2 = unpack(s2)
-            if t2 <= t1 or np.max(np.abs(q2 - q1) / v) > t2 - t1 + 1e-9:
+            if t2 <= t1 or float(min_duration(q2 - q1, query.limits)) > t2 - t1 + 1e-9:
                 return False
             return bool(world.motions_free(q1[None], np.array([t1]), q2[None], np.array([t2]))[0])
 

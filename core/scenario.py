@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from .errors import CoreError, ScenarioError, URDFError
+from .limits import build_limits, read_limits_file, resolve_limits_entry
 from .robot_model import RobotModel
 from .scene import Arm, Box, Scene
 from .tasks import PickPlace, Stipple, Task
@@ -27,6 +28,8 @@ SCENARIO_DIR = os.path.join(ROOT, "assets", "scenarios")
 ARM_DIR = os.path.join(ROOT, "assets", "arm")
 BUILTIN_URDFS = {"pen": "pen_arm.urdf", "gripper": "gripper_arm.urdf"}
 BUILTIN_TOUCH_LINKS = ("tool", "left_finger", "right_finger")
+BUILTIN_LIMITS = os.path.join(ARM_DIR, "joint_limits.yaml")
+"""The built-in arms' datasheet velocity, acceleration and jerk limits."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +122,8 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
 # ---------------------------------------------------------------------- pieces
 def _arm(v: "_Validator", r: Any, field: str, base_dir: str) -> Arm:
     v.mapping(r, field)
-    v.known(r, field, {"name", "urdf", "srdf", "base", "rest", "tcp_link", "touch_links", "velocity_scale"})
+    v.known(r, field, {"name", "urdf", "srdf", "base", "rest", "tcp_link", "touch_links", "velocity_scale",
+                       "joint_limits"})
     name = v.string(r, "name", f"{field}.name")
     urdf = v.string(r, "urdf", f"{field}.urdf")
     if urdf.startswith("builtin:"):
@@ -128,9 +132,11 @@ def _arm(v: "_Validator", r: Any, field: str, base_dir: str) -> Arm:
             v.fail(f"{field}.urdf", f"unknown built-in arm '{key}'; choose one of: {', '.join('builtin:' + k for k in BUILTIN_URDFS)}")
         urdf_path = os.path.join(ARM_DIR, BUILTIN_URDFS[key])
         default_touch = BUILTIN_TOUCH_LINKS
+        default_limits = BUILTIN_LIMITS
     else:
         urdf_path = urdf if os.path.isabs(urdf) else os.path.join(base_dir, urdf)
         default_touch = ()
+        default_limits = None
     if not os.path.isfile(urdf_path):
         v.fail(f"{field}.urdf", f"URDF file not found: {urdf_path}")
     srdf = v.string(r, "srdf", f"{field}.srdf", default="")
@@ -157,7 +163,18 @@ def _arm(v: "_Validator", r: Any, field: str, base_dir: str) -> Arm:
     scale = v.number(r, "velocity_scale", f"{field}.velocity_scale", default=1.0)
     if not 0 < scale <= 1:
         v.fail(f"{field}.velocity_scale", f"must be in (0, 1], got {scale}")
-    return Arm(name, model, base, rest, model.link_index(tcp_name), tuple(model.link_index(t) for t in touch), scale)
+    try:
+        if "joint_limits" in r:
+            given, label = resolve_limits_entry(r["joint_limits"], base_dir)
+        elif default_limits is not None:
+            given, label = read_limits_file(default_limits), os.path.basename(default_limits)
+        else:
+            given, label = None, "scenario"
+        limits = build_limits(model.joint_names, model.velocity, given, source=label, scale=scale)
+    except CoreError as exc:
+        v.fail(f"{field}.joint_limits", str(exc))
+    return Arm(name, model, base, rest, model.link_index(tcp_name), tuple(model.link_index(t) for t in touch), scale,
+               limits)
 
 
 @lru_cache(maxsize=32)

@@ -1,5 +1,5 @@
-"""What stands on the table: arms with their base poses and rest poses, static boxes, and
-movable objects. Pure data; collision and planning read it, nothing writes it back."""
+"""What stands on the table: arms with their base poses, rest poses and joint limits, static
+boxes, and movable objects. Pure data; collision and planning read it, nothing writes it back."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -7,40 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import CoreError
+from .limits import JointLimits, build_limits
 from .robot_model import RobotModel
-
-
-PANDA_ACCELERATION_LIMITS = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
-"""Franka Panda joint acceleration limits [rad/s^2] (datasheet); URDFs carry none."""
-DEFAULT_ACCELERATION = 10.0
-"""Acceleration limit [rad/s^2] for joints of arms other than 7-joint Panda-like ones."""
-
-
-def rest_to_rest_duration(dq: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None) -> np.ndarray:
-    """Shortest time [s] to move each joint by |dq| (..., n) from rest to rest under the
-    velocity (and, if given, acceleration) limits, for the slowest joint: (...,)."""
-    d = np.abs(dq)
-    if a_max is None:
-        return np.max(d / v_max, axis=-1)
-    ramp = v_max**2 / a_max
-    t = np.where(d >= ramp, d / v_max + v_max / a_max, 2.0 * np.sqrt(d / a_max))
-    return np.max(t, axis=-1)
-
-
-def path_durations(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None) -> np.ndarray:
-    """(K-1,) segment durations [s] for following a joint path (K, n) without stopping at
-    its waypoints: full speed for the slowest joint, plus, with acceleration limits, one
-    speed-up at the start and one slow-down at the end (exact for a single segment)."""
-    dur = np.max(np.abs(np.diff(path, axis=0)) / v_max, axis=1)
-    if a_max is None:
-        return dur
-    if len(dur) == 1:
-        return np.atleast_1d(rest_to_rest_duration(path[1] - path[0], v_max, a_max))
-    ramp = float(np.max(v_max / a_max))
-    dur = dur.copy()
-    dur[0] += ramp / 2
-    dur[-1] += ramp / 2
-    return dur
 
 
 @dataclass(frozen=True)
@@ -69,19 +37,32 @@ class Arm:
     touch_links: tuple[int, ...] = ()
     """Links allowed to touch an object this arm holds (hand and fingers)."""
     velocity_scale: float = 1.0
-    """Factor on the URDF velocity limits (0, 1]."""
+    """Factor (0, 1] on every joint limit (velocity, acceleration, jerk)."""
+    limits: JointLimits | None = None
+    """The limits plans for this arm must respect, velocity scale applied; None: the URDF's
+    velocities with the documented conservative defaults (`core.limits`)."""
+
+    def __post_init__(self):
+        if self.limits is None:
+            object.__setattr__(self, "limits", build_limits(self.model.joint_names, self.model.velocity,
+                                                            scale=self.velocity_scale))
+        elif self.limits.dof != self.model.dof:
+            raise CoreError(f"arm '{self.name}': {self.limits.dof} joint limits for {self.model.dof} joints")
 
     @property
     def velocity_limits(self) -> np.ndarray:
         """(n,) usable joint speed [rad/s]."""
-        return self.model.velocity * self.velocity_scale
+        return self.limits.velocity
 
     @property
     def acceleration_limits(self) -> np.ndarray:
-        """(n,) usable joint acceleration [rad/s^2] (scaled like the velocities)."""
-        n = self.model.dof
-        base = PANDA_ACCELERATION_LIMITS if n == 7 else np.full(n, DEFAULT_ACCELERATION)
-        return base * self.velocity_scale
+        """(n,) usable joint acceleration [rad/s^2]."""
+        return self.limits.acceleration
+
+    @property
+    def jerk_limits(self) -> np.ndarray:
+        """(n,) usable joint jerk [rad/s^3]."""
+        return self.limits.jerk
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """(..., L, 4, 4) world link poses."""

@@ -9,9 +9,11 @@ cheap:
 * a prefix cache: the plan after the first m pairs depends only on those m pairs (each
   pair's random seed is derived from the user's seed and the prefix up to it), so a
   sequence sharing a prefix with one evaluated before starts from that plan;
-* an optimistic bound: straight joint motion at the speed limit, no collisions, no
-  waiting except for the precedence. As soon as it cannot beat a given makespan, the
-  evaluation stops (it can never prune a sequence that would have been better).
+* an optimistic bound: every motion as quick as any motion between two rest states can be
+  under the joint limits (`timing.joint_min_duration`), no collisions, no waiting except
+  for the precedence. As soon as it cannot beat a given makespan, the evaluation stops (it
+  can never prune a sequence that would have been better: every planned motion respects
+  the same limits and every task is done at rest).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ from .reachability import Reachability, analyse
 from .scenario import Scenario
 from .static_paths import StaticPaths
 from .task_planner import PlannerSettings, PlanningError, TaskStats, plan_task
+from .timing import joint_min_duration
 from .verify import VerificationReport, verify
 
 Pair = tuple[int, int]
@@ -82,14 +85,15 @@ class Problem:
         return all(pos[a] < pos[b] for a, b in self.precedence)
 
     def motion_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
-        """Optimistic duration of `task` from configuration q_from (straight joint motions at
-        the speed limit, plus dwells) and the configuration it ends in."""
+        """Optimistic duration of `task` from rest at configuration q_from (the quickest
+        motions between rest states the joint limits allow, plus dwells) and the
+        configuration it ends in."""
         arm = self.scenario.scene.arms[robot]
         t = 0.0
         q = q_from
         dwell = self.scenario.tasks[task].dwell_s
         for goal in self.reach.goals[(task, robot)].configurations:
-            t += float(np.max(np.abs(goal - q) / arm.velocity_limits)) + dwell
+            t += float(joint_min_duration(goal - q, arm.limits)) + dwell
             q = goal
         return t, q
 

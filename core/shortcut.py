@@ -11,19 +11,18 @@ from typing import Callable
 
 import numpy as np
 
-from .scene import rest_to_rest_duration
+from .limits import JointLimits
 from .space_time import SpaceTimeChecker
+from .timing import min_duration
 
 
-def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, v_max: np.ndarray, *,
+def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, limits: JointLimits, *,
              rng: np.random.Generator, iterations: int = 30, t_min: float = 0.0,
-             goal_valid: Callable[[float], bool] | None = None,
-             a_max: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Shorter (never later) version of the path (times (K,), positions (K, n)).
+             goal_valid: Callable[[float], bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Shorter (never later) version of the path (times (K,), positions (K, n)); a new
+    straight stretch gets at least the time its rest-to-rest move needs under `limits`.
 
     Args:
-        a_max: acceleration limits; a new straight stretch then gets at least the time of a
-            rest-to-rest motion, so that smoothing can follow it.
         goal_valid: whether arriving at the goal at a given time is allowed (dwell / parking);
             None disables the earlier-arrival move.
     """
@@ -34,13 +33,13 @@ def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, 
         if K < 3 and goal_valid is None:
             break
         if goal_valid is not None and it % 2 == 1:
-            t, q = _arrive_earlier(world, t, q, v_max, a_max, rng, t_min, goal_valid)
+            t, q = _arrive_earlier(world, t, q, limits, rng, t_min, goal_valid)
             continue
         if K < 3:
             continue
         i = int(rng.integers(0, K - 2))
         j = int(rng.integers(i + 2, K))
-        if a_max is not None and t[j] - t[i] < rest_to_rest_duration(q[j] - q[i], v_max, a_max) - 1e-9:
+        if t[j] - t[i] < min_duration(q[j] - q[i], limits) - 1e-9:
             continue
         if world.motions_free(q[i][None], t[i:i + 1], q[j][None], t[j:j + 1])[0]:
             t = np.concatenate([t[: i + 1], t[j:]])
@@ -48,12 +47,12 @@ def shortcut(world: SpaceTimeChecker, times: np.ndarray, positions: np.ndarray, 
     return t, q
 
 
-def _arrive_earlier(world, t, q, v_max, a_max, rng, t_min, goal_valid):
+def _arrive_earlier(world, t, q, limits, rng, t_min, goal_valid):
     K = len(t)
     if K < 2:
         return t, q
     i = int(rng.integers(0, K - 1))
-    d = float(rest_to_rest_duration(q[-1] - q[i], v_max, a_max))
+    d = float(min_duration(q[-1] - q[i], limits))
     arrive = max(t[i] + d, t_min)
     if arrive >= t[-1] - 1e-6 or not goal_valid(arrive):
         return t, q

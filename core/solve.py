@@ -17,13 +17,13 @@ from typing import Callable
 from .animation import animation_html
 from .baselines import greedy_sequence, lower_bound, single_arm_sequences
 from .errors import CoreError
-from .export import (_num, copy_scenario, makespan_figure, plan_to_dict, scene_description, write_figure,
-                     write_progress_csv, write_tasks_csv, write_trajectories_csv)
+from .export import (DEFAULT_RATE_HZ, copy_scenario, finite_or_none, makespan_figure, plan_to_dict,
+                     scene_description, write_figure, write_progress_csv, write_tasks_csv, write_trajectories_csv)
 from .plan import Plan
 from .scenario import Scenario
 from .search import Progress, Search, SearchSettings
 from .sequence import Evaluation, Problem, evaluate
-from .verify import VerificationReport, verify
+from .verify import VerificationReport, verify, verify_csv
 
 METHODS = ("descent", "greedy", "single-arm")
 
@@ -49,6 +49,11 @@ class SolveResult:
     @property
     def makespan(self) -> float:
         return self.plan.makespan if self.plan is not None else math.inf
+
+    @property
+    def gap(self) -> float:
+        """Makespan over the lower bound (1.0 would be provably optimal; inf without a plan)."""
+        return self.makespan / self.lower_bound if self.lower_bound > 0 and self.plan is not None else math.inf
 
 
 def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
@@ -113,8 +118,11 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
                        time.perf_counter() - clock, smoothing, notes)
 
 
-def write(result: SolveResult, out_dir: str, *, csv_dt_s: float = 0.01, png: bool = True) -> list[str]:
-    """Write the result directory; returns the files written."""
+def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ,
+          csv_columns: tuple[str, ...] = ("position",), png: bool = True) -> list[str]:
+    """Write the result directory; returns the files written. The trajectories CSV is
+    checked by the independent verifier as written (`verify_csv`): `summary.json` says
+    `verified` only if both the plan and the file pass."""
     os.makedirs(out_dir, exist_ok=True)
     sc = result.scenario
     ev = result.evaluation
@@ -124,44 +132,54 @@ def write(result: SolveResult, out_dir: str, *, csv_dt_s: float = 0.01, png: boo
     png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
                             os.path.join(out_dir, "makespan.png") if png else None)
     notes = list(result.notes) + ([png_note] if png_note else [])
+    files = []
+    csv_report = None
+    if result.plan is not None:
+        with open(os.path.join(out_dir, "plan.json"), "w") as f:
+            json.dump(plan_to_dict(result.plan), f)
+        csv_path = os.path.join(out_dir, "trajectories.csv")
+        write_trajectories_csv(csv_path, result.plan, rate_hz, csv_columns)
+        csv_report = verify_csv(csv_path, result.plan, sc.tasks)
+        if not csv_report.ok:
+            notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
+        write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
+            f.write(animation_html(result.plan, sc.tasks))
+        files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
     problem_names = [(t.name) for t in sc.tasks]
+    plan_ok = bool(result.report is not None and result.report.ok and result.plan is not None)
     summary = {
         "scenario": sc.name,
         "method": result.method,
         "seed": result.seed,
-        "makespan": _num(result.makespan),
-        "lower_bound": _num(result.lower_bound),
+        "makespan": finite_or_none(result.makespan),
+        "lower_bound": finite_or_none(result.lower_bound),
+        "gap": finite_or_none(result.gap),
         "greedy_makespan": _ms(result.greedy),
         "single_arm_makespan": _ms(result.single_arm),
         "sequences_evaluated": result.evaluations if result.method == "descent" else 1,
-        "mean_seconds_per_sequence": _num(statistics.fmean(secs)) if secs else None,
-        "median_seconds_per_sequence": _num(statistics.median(secs)) if secs else None,
+        "mean_seconds_per_sequence": finite_or_none(statistics.fmean(secs)) if secs else None,
+        "median_seconds_per_sequence": finite_or_none(statistics.median(secs)) if secs else None,
         "cache_hit_rate": result.cache_hit_rate,
-        "verified": bool(result.report is not None and result.report.ok and result.plan is not None),
+        "verified": plan_ok and csv_report is not None and csv_report.ok,
         "violations": [str(v) for v in result.report.violations] if result.report is not None else [],
+        "csv": {"file": "trajectories.csv", "rate_hz": rate_hz, "columns": list(csv_columns),
+                "verified": bool(csv_report is not None and csv_report.ok),
+                "violations": [str(v) for v in csv_report.violations] if csv_report is not None else []},
         "sequence": [{"task": problem_names[t], "robot": sc.scene.arms[r].name} for t, r in ev.sequence] if ev else [],
         "scene": scene_description(sc.scene),
         "seconds": result.seconds,
         "smoothing": result.smoothing,
         "notes": notes,
     }
-    files = []
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2)
-    files.append("summary.json")
-    files.append(os.path.basename(copy_scenario(sc.source, out_dir)))
-    if result.plan is not None:
-        with open(os.path.join(out_dir, "plan.json"), "w") as f:
-            json.dump(plan_to_dict(result.plan), f)
-        write_trajectories_csv(os.path.join(out_dir, "trajectories.csv"), result.plan, csv_dt_s)
-        write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
-        with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
-            f.write(animation_html(result.plan, sc.tasks))
-        files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
+    files.insert(0, "summary.json")
+    files.insert(1, os.path.basename(copy_scenario(sc.source, out_dir)))
     write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
     files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not png_note else [])
     return files
 
 
 def _ms(ev: Evaluation | None) -> float | None:
-    return _num(ev.makespan) if ev is not None and ev.ok else None
+    return finite_or_none(ev.makespan) if ev is not None and ev.ok else None

@@ -2,7 +2,10 @@
 
 This is the checker the space-time planner talks to (through the `SpaceTimeChecker`
 protocol, so a test can hand it a toy world). Every other arm and every object is where
-the plan puts it at the same instant; the arm being planned may carry an object.
+the plan puts it at the same instant; the arm being planned may carry an object. A motion
+(qa, ta) -> (qb, tb) is checked as it will be executed: along the straight segment, from
+rest to rest on its jerk-limited profile (`core.timing`), so the instant at which the arm is
+at each point of the segment is the real one.
 """
 from __future__ import annotations
 
@@ -11,7 +14,9 @@ from typing import Protocol
 import numpy as np
 
 from .collision import CollisionChecker, WorldBatch
+from .limits import JointLimits
 from .plan import Plan
+from .timing import Profiles, profiles
 
 COARSE_FACTOR = 4.0
 """Coarse motion samples are this many resolutions apart under the lever-arm bound."""
@@ -27,8 +32,10 @@ class SpaceTimeChecker(Protocol):
         """(B,) True where configuration q[b] (B, n) is free at time t[b] (B,)."""
 
     def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
-        """(E,) True where the straight space-time motion (qa, ta) -> (qb, tb) is free.
-        The (qa, ta) end is not checked (the caller has)."""
+        """(E,) True where the motion (qa, ta) -> (qb, tb) is free: straight in configuration
+        space, from rest to rest on its jerk-limited profile stretched over [ta, tb] (a
+        motion quicker than the limits allow is not free; ta == tb checks the segment in a
+        world frozen at that instant). The (qa, ta) end is not checked (the caller has)."""
 
     def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
         """Sorted instants in [t0, t1] at which standing still at q collides (on a grid
@@ -54,6 +61,7 @@ class PlanWorld:
         self.carry = carry
         self.resolution_m = resolution_m
         a = checker.scene.arms[arm]
+        self.limits = a.limits
         self.lever, self._radii = carried_reach(a, checker.scene.objects[carry[0]] if carry else None,
                                                 carry[1] if carry else None)
         self._breaks, self._speed = plan.motion_speed_profile(exclude=arm)
@@ -84,20 +92,37 @@ class PlanWorld:
     def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
-        E = len(qa)
-        edge, s = self.sample_fractions(qa, ta, qb, tb)
-        q = qa[edge] + s[:, None] * (qb - qa)[edge]
-        t = ta[edge] + s * (tb - ta)[edge]
+        prof, feasible = motion_profiles(qa, ta, qb, tb, self.limits)
+        return self._free(qa, ta, qb, tb, prof, feasible)
+
+    def samples_free(self, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(T,) whether a motion given as samples q (T, n) at times t (T,) is free at each
+        sample and, from the second on, on the way from the previous one (straight and
+        evenly timed in between: for checking a densely sampled candidate such as a smoothed
+        stretch, whose own timing the samples already carry)."""
+        t, q = np.asarray(t, float), np.atleast_2d(q)
         free = self.states_free(q, t)
-        ok = np.ones(E, dtype=bool)
+        if len(t) > 1:
+            free[1:] &= self._free(q[:-1], t[:-1], q[1:], t[1:], None, np.ones(len(t) - 1, bool))
+        return free
+
+    def _free(self, qa, ta, qb, tb, prof, feasible) -> np.ndarray:
+        edge, u, s = self.sample_fractions(qa, ta, qb, tb, prof)
+        q = qa[edge] + s[:, None] * (qb - qa)[edge]
+        t = ta[edge] + u * (tb - ta)[edge]
+        free = self.states_free(q, t)
+        ok = feasible.copy()
         np.logical_and.at(ok, edge, free)
         return ok
 
-    def sample_fractions(self, qa, ta, qb, tb) -> tuple[np.ndarray, np.ndarray]:
-        """Edge index and motion fraction in (0, 1] of every instant to check."""
+    def sample_fractions(self, qa, ta, qb, tb, prof: Profiles | None = None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Edge index, time fraction u and path fraction s (both in (0, 1]) of every
+        instant to check."""
         speed = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
-        def others_moved(edge_c, s_c):
-            t_c = ta[edge_c] + s_c * (tb - ta)[edge_c]
+
+        def others_moved(edge_c, u_c):
+            t_c = ta[edge_c] + u_c * (tb - ta)[edge_c]
             d = np.zeros(len(t_c) - 1)
             for r, a in enumerate(self.checker.scene.arms):
                 if r != self.arm:
@@ -106,7 +131,7 @@ class PlanWorld:
 
         return motion_fractions(self.checker.scene.arms[self.arm].fk, self.lever, self._radii, qa, qb,
                                 self.resolution_m, speed * np.abs(tb - ta),
-                                others_moved if np.any(speed > 0) else None)
+                                others_moved if np.any(speed > 0) else None, prof)
 
     def blocked_times(self, q: np.ndarray, t0: float, t1: float) -> np.ndarray:
         t = self.time_grid(t0, t1)
@@ -128,13 +153,15 @@ class PlanWorld:
         if t1 <= t0:
             return np.array([t0])
         br = self._breaks
-        inner = br[(br > t0) & (br < t1)]
-        edges = np.concatenate([[t0], inner, [t1]])
-        parts = [np.array([t0])]
-        for a, b in zip(edges[:-1], edges[1:]):
-            n = max(1, int(np.ceil(self.obstacle_speed(a, b) * (b - a) / self.resolution_m)))
-            parts.append(a + (b - a) * np.arange(1, n + 1) / n)
-        return np.concatenate(parts)
+        edges = np.concatenate([[t0], br[(br > t0) & (br < t1)], [t1]])
+        a, b = edges[:-1], edges[1:]
+        i = np.searchsorted(br, a, side="right") - 1
+        inside = (i >= 0) & (i < len(self._speed))
+        speed = np.where(inside, self._speed[np.clip(i, 0, len(self._speed) - 1)], 0.0)
+        n = np.maximum(1, np.ceil(speed * (b - a) / self.resolution_m)).astype(int)
+        rep = np.repeat(np.arange(len(n)), n)
+        k = np.arange(len(rep)) - (np.cumsum(n) - n)[rep] + 1
+        return np.concatenate([[t0], a[rep] + (b - a)[rep] * k / n[rep]])
 
 
 def hold_free(world: SpaceTimeChecker, q: np.ndarray, t: float, hold_s: float = 0.0, forever: bool = False) -> bool:
@@ -155,40 +182,68 @@ def carried_reach(arm, obj=None, grasp=None) -> tuple[np.ndarray, np.ndarray]:
     return lever, radii
 
 
-def motion_fractions(fk, lever, radii, qa, qb, resolution_m, other_bound=None, others_moved=None):
-    """Edge index and motion fraction in (0, 1] of every instant to check along E straight
-    motions qa -> qb (E, n).
+def motion_profiles(qa, ta, qb, tb, limits: JointLimits) -> tuple[Profiles | None, np.ndarray]:
+    """The timing profiles of E motions and (E,) whether each is feasible under the limits;
+    motions with ta == tb (a frozen world) get the identity profile (None when all do)."""
+    dt = np.asarray(tb, float) - np.asarray(ta, float)
+    timed = dt > 0
+    if not timed.any():
+        return None, np.ones(len(dt), bool)
+    dq = np.where(timed[:, None], qb - qa, 0.0)
+    prof, feasible = profiles(dq, np.where(timed, dt, 1.0), limits, strict=False)
+    return prof, feasible | ~timed
 
-    A coarse grid (from the lever-arm bound, `COARSE_FACTOR` resolutions apart) is refined
-    per interval by how far the geometry actually moves there, measured with FK (link
-    origin shift plus link radius times rotation angle): about a third of the samples the
-    lever-arm bound alone would ask for.
+
+def motion_fractions(fk, lever, radii, qa, qb, resolution_m, other_bound=None, others_moved=None,
+                     prof: Profiles | None = None):
+    """Edge index, time fraction u and path fraction s in (0, 1] of every instant to check
+    along E straight motions qa -> qb (E, n), the arm at qa + s (qb - qa) at fraction u of
+    the motion's duration (s = u without a timing profile).
+
+    A coarse grid in u (from the lever-arm bound times the profile's steepest slope,
+    `COARSE_FACTOR` resolutions apart) is refined per interval by how far the geometry
+    actually moves there, measured with FK (link origin shift plus link radius times
+    rotation angle), scaled by how unevenly the profile covers the interval: about a third
+    of the samples the lever-arm bound alone would ask for.
 
     Args:
         fk: configurations (C, n) -> link poses (C, L, 4, 4) of the moving arm.
         other_bound: (E,) lever-arm bound on how far moving obstacles travel per edge [m].
-        others_moved: (edge of each coarse point, fraction) -> (C-1,) how far the obstacles
-            move between consecutive coarse points [m].
+        others_moved: (edge of each coarse point, u) -> (C-1,) how far the obstacles move
+            between consecutive coarse points [m].
+        prof: the motions' timing profiles (None: geometry only, s = u).
     """
     E = len(qa)
-    bound = np.abs(qb - qa) @ lever
+    slope = prof.peak_slope if prof is not None else np.ones(E)
+    bound = (np.abs(qb - qa) @ lever) * slope
     if other_bound is not None:
         bound = np.maximum(bound, other_bound)
     coarse = np.maximum(1, np.ceil(bound / (COARSE_FACTOR * resolution_m))).astype(int)
     edge_c = np.repeat(np.arange(E), coarse + 1)  # coarse points per edge, both ends included
     first = np.cumsum(coarse + 1) - (coarse + 1)
-    s_c = (np.arange(len(edge_c)) - first[edge_c]) / coarse[edge_c]
+    u_c = (np.arange(len(edge_c)) - first[edge_c]) / coarse[edge_c]
+    s_c = prof.evaluate(edge_c, u_c) if prof is not None else u_c
     d = moved(fk(qa[edge_c] + s_c[:, None] * (qb - qa)[edge_c]), radii)
+    if prof is not None:
+        # within an interval the geometry moves unevenly in time: scale by the steepest slope
+        # at its ends and middle over the mean slope
+        mid = (u_c[:-1] + u_c[1:]) / 2
+        steep = np.maximum(np.maximum(prof.evaluate(edge_c[:-1], u_c[:-1], 1), prof.evaluate(edge_c[1:], u_c[1:], 1)),
+                           prof.evaluate(edge_c[1:], mid, 1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mean = np.diff(s_c) / np.diff(u_c)
+            d = d * np.where(mean > 1e-9, np.clip(steep / mean, 1.0, 4.0), 1.0)
     if others_moved is not None:
-        d = np.maximum(d, others_moved(edge_c, s_c))
+        d = np.maximum(d, others_moved(edge_c, u_c))
     inside = np.ones(len(edge_c), bool)
     inside[first] = False
     inside = inside[1:]  # interval (p, p + 1) lies within one edge
-    d, lo, hi, e = d[inside], s_c[:-1][inside], s_c[1:][inside], edge_c[1:][inside]
+    d, lo, hi, e = d[inside], u_c[:-1][inside], u_c[1:][inside], edge_c[1:][inside]
     m = np.maximum(1, np.ceil(d / resolution_m)).astype(int)
     rep = np.repeat(np.arange(len(m)), m)
     k = np.arange(len(rep)) - (np.cumsum(m) - m)[rep] + 1
-    return e[rep], lo[rep] + (hi - lo)[rep] * k / m[rep]
+    e, u = e[rep], lo[rep] + (hi - lo)[rep] * k / m[rep]
+    return e, u, (prof.evaluate(e, u) if prof is not None else u)
 
 
 def moved(P: np.ndarray, radii: np.ndarray) -> np.ndarray:

@@ -56,7 +56,7 @@ class SoloWorld:
 
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
-        edge, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
+        edge, _, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
         free = self.states_free(qa[edge] + s[:, None] * (qb - qa)[edge])
         ok = np.ones(len(qa), bool)
         np.logical_and.at(ok, edge, free)

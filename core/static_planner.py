@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import path_durations
 from .space_time import SpaceTimeChecker
 
 
@@ -102,9 +101,3 @@ def _simplify(path, free_edges, rng, iterations):
         if free_edges(path[i][None], path[j][None])[0]:
             path = np.vstack([path[: i + 1], path[j:]])
     return path
-
-
-def time_path(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray | None, t0: float) -> np.ndarray:
-    """(K,) knot times following the path without stops (see `scene.path_durations`)."""
-    dur = path_durations(path, v_max, a_max)
-    return t0 + np.concatenate([[0.0], np.cumsum(dur)])

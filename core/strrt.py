@@ -4,8 +4,11 @@ Follows OMPL's STRRTstar (which the ompl wheel does not expose to Python):
 
 * a start tree grows forward in time, a goal tree of goal states at sampled arrival times
   grows backward; the trees connect RRT-Connect style;
-* the space-time distance is infinite for motions the velocity limit forbids, otherwise
-  half space distance (seconds at full speed, slowest joint) plus half time difference;
+* the space-time distance is infinite for motions the joint limits forbid, otherwise half
+  space distance (the seconds of the quickest straight rest-to-rest move under the
+  velocity, acceleration and jerk limits, `core.timing`) plus half time difference; every
+  edge is executed as such a move, stretched over its time span, so every path the tree
+  returns is executable as it stands (it stops at each node);
 * while no solution exists the time bound grows in batches (factor 2), sampling either the
   old or the new time band; samples are conditional: only states that can be reached from
   the start and can still reach a goal of the current batch in time;
@@ -28,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import path_durations, rest_to_rest_duration
+from .limits import JointLimits
 from .space_time import SpaceTimeChecker
+from .timing import min_duration, segment_durations
 
 _EPS = 1e-9
 _TIME_WEIGHT = 0.5
@@ -45,8 +49,8 @@ class SpaceTimeQuery:
     t_start: float
     q_goal: np.ndarray
     """(n,) goal configuration."""
-    v_max: np.ndarray
-    """(n,) joint speed limits [rad/s]."""
+    limits: JointLimits
+    """The arm's velocity, acceleration and jerk limits: every motion is timed under them."""
     lower: np.ndarray
     """(n,) joint lower limits (the sampling box)."""
     upper: np.ndarray
@@ -56,9 +60,6 @@ class SpaceTimeQuery:
     """The goal must stay free for this long after arrival (a dwell)."""
     hold_forever: bool = False
     """The goal must stay free from arrival on (an escape to the rest pose)."""
-    a_max: np.ndarray | None = None
-    """(n,) joint acceleration limits [rad/s^2]: direct motions then take the time a
-    rest-to-rest motion needs (so smoothing can meet them), not just distance / speed."""
     wait_midway: bool = True
     """Also try stopping at a waypoint of a direct path to wait there (dearer; off when the
     caller has a better way to wait, such as its old escape path)."""
@@ -188,8 +189,8 @@ class STRRTStar:
 
     # ------------------------------------------------------------------ distances
     def _space(self, Q: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Time to cover the joint distance at full speed (slowest joint) [s]."""
-        return np.max(np.abs(Q - q) / self.v, axis=-1)
+        """Quickest straight rest-to-rest move between Q (..., n) and q [s]."""
+        return min_duration(Q - q, self.limits)
 
     def _dist(self, tree: _Tree, forward: bool, q, t) -> np.ndarray:
         """Space-time distance from every node of `tree` to (q, t); inf where the motion would
@@ -203,14 +204,14 @@ class STRRTStar:
         return d
 
     def _duration(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-        """Time of a direct rest-to-rest motion (acceleration-aware when limits are given)."""
-        return rest_to_rest_duration(qb - qa, self.v, self.q.a_max)
+        """Time of a direct rest-to-rest motion under the joint limits [s]."""
+        return min_duration(qb - qa, self.limits)
 
     # ------------------------------------------------------------------ main entry
     def solve(self, query: SpaceTimeQuery, rng: np.random.Generator) -> SpaceTimeResult:
         clock = time.perf_counter()
         self.q = query
-        self.v = np.asarray(query.v_max, float)
+        self.limits = query.limits
         self.rng = rng
         self._goal_blocked: dict[int, np.ndarray] = {}
         self._start_blocked_cache = None
@@ -310,8 +311,8 @@ class STRRTStar:
         best = None
         for k in range(1, len(path) - 1):
             first, rest = path[: k + 1], path[k:]
-            c1 = np.concatenate([[0.0], np.cumsum(path_durations(first, self.v, self.q.a_max))])
-            c2 = np.concatenate([[0.0], np.cumsum(path_durations(rest, self.v, self.q.a_max))])
+            c1 = np.concatenate([[0.0], np.cumsum(segment_durations(first, self.limits))])
+            c2 = np.concatenate([[0.0], np.cumsum(segment_durations(rest, self.limits))])
             T1 = t0 + c1
             arrive = float(T1[-1])
             if not self.world.motions_free(first[:-1], T1[:-1], first[1:], T1[1:]).all():
@@ -347,7 +348,7 @@ class STRRTStar:
         departure times spread over the window in which the start stays free, all candidates
         in one batched check."""
         t0 = self.q.t_start
-        dur = path_durations(path, self.v, self.q.a_max)
+        dur = segment_durations(path, self.limits)
         cum = np.concatenate([[0.0], np.cumsum(dur)])
         D = float(cum[-1])
         earliest = max(t0, self.t_lo - D)
@@ -574,11 +575,21 @@ class STRRTStar:
         d = float(self._dist(tree, forward, xq, xt)[i])
         if d > self.s.range:
             f = self.s.range / d
-            return tree.q[i] + f * (xq - tree.q[i]), tree.t[i] + f * (xt - tree.t[i]), False
+            q = tree.q[i] + f * (xq - tree.q[i])
+            # a part of a move needs relatively more time than the whole (the ramps do not
+            # shrink in proportion); None when the rest of the move would no longer fit
+            total = abs(xt - tree.t[i])
+            span = max(f * total, float(self._space(q, tree.q[i])))
+            if span + float(self._space(xq, q)) > total + 1e-9:
+                return None
+            return q, tree.t[i] + (span if forward else -span), False
         return xq, xt, True
 
     def _grow_single(self, tree: _Tree, forward: bool, xq, xt, i: int):
-        q, t, reach = self._steer(tree, i, forward, xq, xt)
+        st = self._steer(tree, i, forward, xq, xt)
+        if st is None:
+            return _TRAPPED, -1
+        q, t, reach = st
         if not self.world.motions_free(tree.q[i][None], tree.t[i:i + 1], q[None], np.array([t]))[0]:
             return _TRAPPED, -1
         return (_REACHED if reach else _ADVANCED), tree.add(q, t, i)
@@ -599,15 +610,19 @@ class STRRTStar:
         if gs != _TRAPPED or len(nb) == 1:
             return gs, added
         # the remaining candidates in one batched check; take the first free one in order
-        steer = [self._steer(tree, int(i), forward, xq, xt) for i in nb[1:]]
+        steer = [(int(i), st) for i in nb[1:] if (st := self._steer(tree, int(i), forward, xq, xt)) is not None]
+        if not steer:
+            return _TRAPPED, -1
+        idx = np.array([i for i, _ in steer], np.int64)
+        steer = [st for _, st in steer]
         Qb = np.array([st[0] for st in steer])
         Tb = np.array([st[1] for st in steer])
-        free = self.world.motions_free(tree.q[nb[1:]], tree.t[nb[1:]], Qb, Tb)
+        free = self.world.motions_free(tree.q[idx], tree.t[idx], Qb, Tb)
         hits = np.flatnonzero(free)
         if len(hits) == 0:
             return _TRAPPED, -1
         j = int(hits[0])
-        return (_REACHED if steer[j][2] else _ADVANCED), tree.add(Qb[j], Tb[j], int(nb[1 + j]))
+        return (_REACHED if steer[j][2] else _ADVANCED), tree.add(Qb[j], Tb[j], int(idx[j]))
 
     def _connect(self, tree: _Tree, forward: bool, xq, xt):
         """Advance from the nearest node toward (xq, xt) until reached or trapped."""

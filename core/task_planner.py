@@ -17,14 +17,13 @@ from .collision import CollisionChecker
 from .errors import CoreError
 from .ik import TaskGoal
 from .plan import Carry, Plan, TaskRecord
-from .scene import rest_to_rest_duration
 from .shortcut import shortcut
 from .space_time import DEFAULT_RESOLUTION_M, PlanWorld, hold_free
 from .static_paths import StaticPaths
-from .static_planner import StaticSettings, plan_static, time_path
+from .static_planner import StaticSettings, plan_static
 from .strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
 from .tasks import PickPlace, Task
-from .trajectory import Trajectory
+from .timing import min_duration, path_times, rest_to_rest
 from .transforms import invert
 
 
@@ -45,12 +44,6 @@ class PlannerSettings:
     """Motion-check step of the search [m]."""
     final_resolution_m: float = 0.0025
     """Step of the final check of every returned motion [m] (finer than the verifier's)."""
-    acceleration_aware: bool = True
-    """Give direct motions the time a rest-to-rest motion needs under the arm's acceleration
-    limits (slower by about v/a per motion, but smoothing can then follow the plan)."""
-    acceleration_margin: float = 0.9
-    """Direct motions are timed with this fraction of the acceleration limits, leaving the
-    smoother room on its time grid."""
     fallback: bool = True
     """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
 
@@ -140,8 +133,7 @@ def _plan_normal(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setting
             k = exc.args[1] if len(exc.args) > 1 else 0
             if k > 0 and extra[k - 1] == 0.0:
                 q_next = segs[k].q if k < len(segs) else a.rest
-                extra[k - 1] = float(rest_to_rest_duration(q_next - segs[k - 1].q, a.velocity_limits,
-                                                           _a_max(a, settings)))
+                extra[k - 1] = float(min_duration(q_next - segs[k - 1].q, a.limits))
             elif not tree and passes and not passes[0]:
                 passes.pop(0)  # nothing to ask of the motion before: the second direct pass would repeat the first
     raise _Failed(failure.args[0])
@@ -173,7 +165,7 @@ def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settin
         events.append((seg.kind, float(t[-1])))
         if seg.hold_s > 0:
             t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
-        traj = traj.then(Trajectory.through(t, q))
+        traj = traj.then(rest_to_rest(t, q, a.limits))
         t_cur, q_cur = traj.end_time, seg.q
         if seg.kind == "pick":
             t_pick = t_cur
@@ -189,27 +181,46 @@ def _plan_motions(plan, checker, task, arm, segs, obj, grasp, rng, t_min, settin
         t, q = t_q
     except _Failed as exc:
         raise _Failed(exc.args[0], len(segs)) from None
-    full = traj.then(Trajectory.through(t, q))
+    full = traj.then(rest_to_rest(t, q, a.limits))
     record = TaskRecord(task.name, a.name, t_start, finish, tuple(events))
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
 
 
 def _back_along_escape(plan, world, arm, t_start, args, stops: int = 8):
-    """Follow the old escape path towards the rest pose (the others have avoided it, and the
-    rest pose after it), stop at the first of `stops` points along it (the last one: rest)
-    from which waiting and a direct motion work. A step back usually lets the other arm
-    pass: far sooner than the whole way to rest and out again, which was the only option
-    before (grid-2, 12 sequences: mean makespan 10.6 -> 6.3 s, no more planning time)."""
+    """Head back along the old escape path towards the rest pose (the others have kept clear
+    of it, and of the rest pose after it), stopping at the first of `stops` points along it
+    (the last one: rest) from which waiting and a direct motion work. A step back usually
+    lets the other arm pass: far sooner than the whole way to rest and out again, which was
+    the only option before (grid-2, 12 sequences: mean makespan 10.6 -> 6.3 s, no more
+    planning time). The step back is a motion of its own (from rest to rest at the stop),
+    timed under the limits and checked like any other."""
     old = plan.trajectories[arm]
     if plan.escape_from[arm] is None or old.end_time <= t_start + 1e-9:
         return None
-    for tau in t_start + (old.end_time - t_start) * np.arange(1, stops + 1) / stops:
-        found = _solve(world, arm, old.at(tau), float(tau), *args, tree=False, midway=False)
-        if found is not None:
-            keep = (old.times > t_start + 1e-9) & (old.times < tau - 1e-9)
-            t = np.concatenate([[t_start], old.times[keep], found[0]])
-            q = np.vstack([old.at(t_start)[None], old.positions[keep], found[1]])
-            return t, q
+    knots = old.rest_knots()
+    way = old.positions[knots[old.times[knots] >= t_start - 1e-9]]
+    if len(way) < 2:
+        return None
+    way = way[np.concatenate([[True], np.linalg.norm(np.diff(way, axis=0), axis=1) > 1e-9])]
+    step = np.linalg.norm(np.diff(way, axis=0), axis=1)
+    if len(way) < 2 or step.sum() <= 1e-9:
+        return None
+    cum = np.concatenate([[0.0], np.cumsum(step)])
+    limits = world.checker.scene.arms[arm].limits
+    settings = args[5]
+    for f in np.arange(1, stops + 1) / stops:
+        k = min(int(np.searchsorted(cum, f * cum[-1], side="right")) - 1, len(step) - 1)
+        p = way[k] + (f * cum[-1] - cum[k]) / step[k] * (way[k + 1] - way[k])
+        path = np.vstack([way[: k + 1], p[None]]) if np.linalg.norm(p - way[k]) > 1e-9 else way[: k + 1]
+        times = path_times(path, limits, t_start)
+        if not world.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
+            continue
+        found = _solve(world, arm, path[-1], float(times[-1]), *args, tree=False, midway=False)
+        if found is None:
+            continue
+        fine = world.refined(settings.final_resolution_m)
+        if fine.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
+            return np.concatenate([times, found[0][1:]]), np.vstack([path, found[1][1:]])
     return None
 
 
@@ -259,9 +270,8 @@ def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stat
         # through the rest pose, a place to wait that blocks nobody (carrying: with the object)
         if not (np.allclose(q0, a.rest) or np.allclose(q1, a.rest)):
             detours = [via_rest]
-    query = SpaceTimeQuery(q0, t0, q1, a.velocity_limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
-                           hold_forever=forever, a_max=_a_max(a, settings), guides=tuple(guides),
-                           detours=tuple(detours), wait_midway=midway)
+    query = SpaceTimeQuery(q0, t0, q1, a.limits, a.model.lower, a.model.upper, t_min=t_min, hold_s=hold_s,
+                           hold_forever=forever, guides=tuple(guides), detours=tuple(detours), wait_midway=midway)
     planner = STRRTStar(world, settings.strrt if tree else replace(settings.strrt, max_iterations=0))
     res = planner.solve(query, rng)
     stats["iterations"] += res.iterations
@@ -274,13 +284,8 @@ def _attempt(world, arm, q0, t0, q1, t_min, hold_s, forever, rng, settings, stat
         raise _Failed(f"{what}: {res.reason}")
     if res.direct:  # a straight or static-guide motion after a wait: nothing left to cut
         return res.times, res.positions
-    return shortcut(world, res.times, res.positions, a.velocity_limits, rng=rng,
-                    iterations=settings.shortcut_iterations, t_min=t_min, goal_valid=planner.goal_valid,
-                    a_max=_a_max(a, settings))
-
-
-def _a_max(arm, settings):
-    return arm.acceleration_limits * settings.acceleration_margin if settings.acceleration_aware else None
+    return shortcut(world, res.times, res.positions, a.limits, rng=rng, iterations=settings.shortcut_iterations,
+                    t_min=t_min, goal_valid=planner.goal_valid)
 
 
 def _layout(plan: Plan, t: float, carry) -> tuple[np.ndarray | None, ...] | None:
@@ -326,14 +331,15 @@ def _plan_fallback(plan, checker, task, arm, segs, obj, grasp, rng, t_min, setti
         if path is None:
             what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
             raise PlanningError(task.name, a.name, f"no collision-free path to {what} even with every other arm parked")
-        times = time_path(path, a.velocity_limits, _a_max(a, settings), t_cur)
+        path = path[np.concatenate([[True], np.abs(np.diff(path, axis=0)).max(axis=1) > 1e-12])]
+        times = path_times(path, a.limits, t_cur)
         if seg is not None and k == len(segs) - 1 and times[-1] < t_min:
             times = times + (t_min - times[-1])
         if seg is not None:
             events.append((seg.kind, float(times[-1])))
             if seg.hold_s > 0:
                 times, path = np.append(times, times[-1] + seg.hold_s), np.vstack([path, path[-1]])
-        traj = traj.then(Trajectory.through(times, path))
+        traj = traj.then(rest_to_rest(times, path, a.limits))
         t_cur, q_cur = traj.end_time, q_to
         if seg is not None and seg.kind == "pick":
             t_pick = t_cur

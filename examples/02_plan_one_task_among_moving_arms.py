@@ -2,7 +2,9 @@
 
 The right arm goes to the middle dot and stays there for two seconds. The left arm gets
 the same dot: the space-time planner has it wait until the dot is free, then reach it,
-then escape back to its rest pose. The independent verifier samples the plan every 5 ms.
+then escape back to its rest pose; every motion is a jerk-limited move from rest to rest
+within the arm's limits. The independent verifier samples the plan every 5 ms and checks
+velocity, acceleration and jerk every millisecond.
 
     .venv/bin/python examples/02_plan_one_task_among_moving_arms.py
 """
@@ -14,7 +16,7 @@ from core.ik import TaskSolver
 from core.plan import Plan
 from core.static_paths import StaticPaths
 from core.task_planner import plan_task
-from core.trajectory import Trajectory
+from core.timing import min_duration, rest_to_rest
 from core.verify import verify
 
 sc = scenario.load("grid-2")
@@ -23,11 +25,11 @@ checker = CollisionChecker(scene)
 solver = TaskSolver(scene, seed=0)
 dot = sc.tasks[5]
 
-# the right arm: rest -> dot at full speed, hold until t = 2.5 s, back to rest
+# the right arm: rest -> dot as quickly as its limits allow, hold until t = 2.5 s, back to rest
 right = scene.arms[1]
 q_dot = solver.solve(dot, 1, 5).configurations[0]
-d = float(np.max(np.abs(q_dot - right.rest) / right.velocity_limits))
-busy = Trajectory(np.array([0.0, d, 2.5, 2.5 + d]), np.vstack([right.rest, q_dot, q_dot, right.rest]))
+d = float(min_duration(q_dot - right.rest, right.limits))
+busy = rest_to_rest(np.array([0.0, d, 2.5, 2.5 + d]), np.vstack([right.rest, q_dot, q_dot, right.rest]), right.limits)
 plan = Plan.initial(scene).with_arm(1, busy)
 print(f"right arm holds the dot from {d:.2f} s to 2.50 s, back at rest at {2.5 + d:.2f} s")
 

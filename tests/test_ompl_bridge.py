@@ -3,18 +3,17 @@ import numpy as np
 from core.ompl_bridge import plan_space_time_ompl, plan_static_ompl
 from core.strrt import SpaceTimeQuery
 
-from .toy_world import ToyWorld, path_ok
+from .toy_world import LIMITS, ToyWorld, path_ok
 
 DOOR = [(4.5, 5.5, -1.0, 11.0, 0.0, 7.0)]
 
 
 def test_ompl_rrt_in_space_time_respects_the_door():
     w = ToyWorld(DOOR, horizon=7.0)
-    q = SpaceTimeQuery(np.array([1.0, 5.0]), 0.0, np.array([9.0, 5.0]), np.ones(2), np.zeros(2), np.full(2, 10.0))
+    q = SpaceTimeQuery(np.array([1.0, 5.0]), 0.0, np.array([9.0, 5.0]), LIMITS, np.zeros(2), np.full(2, 10.0))
     res = plan_space_time_ompl(w, q, time_limit_s=10.0)
     assert res.ok, res.reason
-    assert path_ok(w, res.times, res.positions, np.ones(2) * np.sqrt(2))  # OMPL bounds the L2 norm
-    assert np.all(np.abs(np.diff(res.positions, axis=0)) <= np.diff(res.times)[:, None] + 1e-7)
+    assert path_ok(w, res.times, res.positions)  # every edge a feasible rest-to-rest move
     assert res.arrival_s >= 11.5 - 1e-6
 
 

@@ -3,50 +3,64 @@ import pytest
 
 from core.collision import CollisionChecker
 from core.ik import TaskSolver
-from core.plan import Plan
-from core.smoothing import SmoothingSettings, peak_acceleration, smooth_plan, smooth_trajectory
-from core.static_paths import StaticPaths
-from core.task_planner import plan_task
+from core.limits import JointLimits
+from core.plan import Plan, TaskRecord
+from core.smoothing import SmoothingSettings, smooth_plan, smooth_trajectory
+from core.timing import min_duration, rest_to_rest
 from core.verify import verify
 
 
 @pytest.fixture(scope="module")
-def one_task_plan(grid2):
-    chk = CollisionChecker(grid2.scene)
+def detour_plan(grid2):
+    """One arm to a dot through a waypoint (stopping there, as tree-search paths do), with
+    time to spare: the stretch a smoother can improve."""
+    arm = grid2.scene.arms[0]
     task = grid2.tasks[2]
-    out = plan_task(Plan.initial(grid2.scene), chk, task, TaskSolver(grid2.scene, seed=0).solve(task, 0, 2), 0,
-                    rng=np.random.default_rng(0), paths=StaticPaths(grid2.scene, seed=0))
-    return out.plan, task, chk
+    q_dot = TaskSolver(grid2.scene, seed=0).solve(task, 0, 2).configurations[0]
+    mid = (arm.rest + q_dot) / 2 + np.array([0.2, 0.1, 0.0, 0.1, 0.0, 0.0, 0.0])
+    path = np.vstack([arm.rest, mid, q_dot])
+    d = min_duration(np.diff(path, axis=0), arm.limits) * 1.3
+    t = np.concatenate([[0.0], np.cumsum(d)])
+    touch = float(t[-1])
+    back = float(min_duration(arm.rest - q_dot, arm.limits))
+    tr = rest_to_rest(np.append(t, [touch + 0.1, touch + 0.1 + back]), np.vstack([path, q_dot, arm.rest]), arm.limits)
+    rec = TaskRecord(task.name, arm.name, 0.0, touch + 0.1, (("touch", touch),))
+    plan = Plan.initial(grid2.scene).with_arm(0, tr, escape_from=touch + 0.1, task=rec)
+    return plan, task, CollisionChecker(grid2.scene), touch
 
 
-def test_smoothed_trajectory_respects_limits_and_anchors(grid2, one_task_plan):
-    plan, task, _ = one_task_plan
+def test_smoothed_trajectory_respects_every_limit_and_the_anchors(grid2, detour_plan):
+    plan, task, _, touch = detour_plan
     arm = grid2.scene.arms[0]
     tr = plan.trajectories[0]
-    (touch,) = [t for _, t in plan.tasks[0].events]
-    sm, why = smooth_trajectory(tr, [touch], arm.velocity_limits, arm.acceleration_limits, arm.model.lower,
-                                arm.model.upper)
-    assert sm is not None and why == ""
-    assert np.all(np.abs(sm.velocities) <= arm.velocity_limits + 1e-9)
-    acc = np.abs(np.diff(sm.velocities, axis=0)) / np.diff(sm.times)[:, None]
-    assert np.all(acc <= arm.acceleration_limits + 1e-6)
+    sm, why = smooth_trajectory(tr, [touch, touch + 0.1], arm.limits, arm.model.lower, arm.model.upper)
+    assert sm is not None, why
+    tol = 1 + 1e-6
+    assert np.all(sm.peak_speed() <= arm.velocity_limits * tol)
+    assert np.all(sm.peak_acceleration() <= arm.acceleration_limits * tol)
+    assert np.all(sm.peak_jerk() <= arm.jerk_limits * tol)
     np.testing.assert_allclose(sm.at(touch), tr.at(touch), atol=1e-6)  # still touches the dot then
-    np.testing.assert_allclose(sm.velocity_at(touch + 1e-9), 0.0, atol=1e-6)
+    np.testing.assert_allclose(sm.velocity_at(touch), 0.0, atol=1e-6)
     assert sm.end_time == pytest.approx(tr.end_time)
-    assert peak_acceleration(sm).max() < peak_acceleration(tr).max() / 10
+    # it no longer stops at the waypoint
+    t_mid = float(tr.times[tr.rest_knots()[1]])
+    assert np.abs(sm.velocity_at(t_mid)).max() > 0.05
+    # the quickest move back to rest is left as it is (nothing within the limits differs)
+    ts = np.linspace(touch + 0.1, tr.end_time, 50)
+    np.testing.assert_allclose(sm.at(ts), tr.at(ts), atol=1e-9)
 
 
-def test_smooth_plan_result_passes_the_verifier(grid2, one_task_plan):
-    plan, task, chk = one_task_plan
+def test_smooth_plan_result_passes_the_verifier(grid2, detour_plan):
+    plan, task, chk, _ = detour_plan
     smoothed, report = smooth_plan(plan, [task], checker=chk)
     assert verify(smoothed, [task]).ok
-    assert "left" in report.smoothed
+    assert "left" in report.smoothed, report.message()
     assert "smoothed" in report.message()
 
 
-def test_impossible_acceleration_keeps_the_planned_motion(grid2, one_task_plan):
-    plan, task, _ = one_task_plan
-    slow = SmoothingSettings(acceleration_limits=np.full(7, 0.01))
+def test_impossible_limits_keep_the_planned_motion(grid2, detour_plan):
+    plan, task, _, _ = detour_plan
+    slow = SmoothingSettings(limits=JointLimits(np.full(7, 0.01), np.full(7, 0.01), np.full(7, 0.1)))
     smoothed, report = smooth_plan(plan, [task], slow)
     assert report.smoothed == () and report.kept and report.kept[0][0] == "left"
     assert smoothed.trajectories[0] is plan.trajectories[0]

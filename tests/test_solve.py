@@ -12,9 +12,9 @@ from core.scenario import resolve
 
 from .conftest import ROOT
 
-KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "greedy_makespan", "single_arm_makespan",
+KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "gap", "greedy_makespan", "single_arm_makespan",
         "sequences_evaluated", "mean_seconds_per_sequence", "median_seconds_per_sequence", "cache_hit_rate",
-        "verified", "violations", "sequence", "scene"}
+        "verified", "violations", "csv", "sequence", "scene"}
 
 
 def run(*args, timeout=300):
@@ -78,11 +78,42 @@ def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path)
         (bad / name).write_bytes((out / name).read_bytes())
     plan = json.loads((bad / "plan.json").read_text())
     tr = plan["trajectories"][0]
-    tr["times"] = [t * 0.5 for t in tr["times"]]  # twice as fast: beyond the speed limits
-    tr.pop("velocities", None), tr.pop("linear", None)
+    # the same motion twice as fast: velocities x2, accelerations x4, jerks x8
+    tr["times"] = [t * 0.5 for t in tr["times"]]
+    tr["velocities"] = [[v * 2 for v in row] for row in tr["velocities"]]
+    tr["accelerations"] = [[a * 4 for a in row] for row in tr["accelerations"]]
     (bad / "plan.json").write_text(json.dumps(plan))
     r = run("verify", str(bad))
-    assert r.returncode == 1 and "velocity-limit" in r.stdout
+    assert r.returncode == 1 and "velocity-limit" in r.stdout and "acceleration-limit" in r.stdout
+    assert "NOT verified: plan.json" in r.stdout, r.stdout
+
+
+def test_verify_checks_the_csv_a_controller_runs(solved, tmp_path):
+    out, _ = solved
+    bad = tmp_path / "fast"
+    shutil.copytree(out, bad)
+    rows = (bad / "trajectories.csv").read_text().splitlines()
+    sped = [rows[0]] + [",".join([f"{float(r.split(',')[0]) / 5:.6f}"] + r.split(",")[1:]) for r in rows[1:]]
+    (bad / "trajectories.csv").write_text("\n".join(sped) + "\n")
+    r = run("verify", str(bad))
+    assert r.returncode == 1, r.stdout
+    assert "plan.json: verified" in r.stdout and "NOT verified: trajectories.csv" in r.stdout
+    assert "velocity-limit" in r.stdout
+
+
+def test_csv_at_a_chosen_rate_with_velocity_and_acceleration_columns(four_dots, tmp_path):
+    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "k"), "--no-png", "--rate", "1000",
+            "--csv-columns", "position", "velocity", "acceleration")
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(tmp_path / "k" / "trajectories.csv") as f:
+        rows = list(csv.reader(f))
+    assert len(rows[0]) == 1 + 3 * 14 and rows[0][15] == "left/joint1/velocity" and rows[0][-1].endswith("/acceleration")
+    assert float(rows[2][0]) - float(rows[1][0]) == pytest.approx(0.001)
+    s = json.loads((tmp_path / "k" / "summary.json").read_text())
+    assert s["verified"] and s["csv"]["verified"] and s["csv"]["rate_hz"] == 1000
+    limits = s["scene"]["robots"][0]["limits"]
+    assert limits[0]["acceleration"] == 15.0 and limits[0]["jerk"] == 7500.0
+    assert limits[0]["acceleration_source"] == "joint_limits.yaml"
 
 
 def test_greedy_method_and_bad_input(four_dots, tmp_path):

@@ -1,7 +1,9 @@
 import numpy as np
 
 from core.static_paths import StaticPaths
-from core.static_planner import plan_static, time_path
+from core.limits import JointLimits
+from core.static_planner import plan_static
+from core.timing import path_times
 
 from .toy_world import ToyWorld
 
@@ -16,9 +18,11 @@ def test_rrt_connect_goes_through_the_gap():
     np.testing.assert_allclose(p[0], [1, 5])
     np.testing.assert_allclose(p[-1], [9, 5])
     assert w.motions_free(p[:-1], np.zeros(len(p) - 1), p[1:], np.zeros(len(p) - 1)).all()
-    t = time_path(p, np.ones(2), None, 2.0)
+    quick = JointLimits(np.ones(2), np.full(2, 1e3), np.full(2, 1e6))
+    t = path_times(p, quick, 2.0)
     assert t[0] == 2.0 and np.all(np.diff(t) > 0)
-    t_acc = time_path(p, np.ones(2), np.full(2, 2.0), 2.0)
+    np.testing.assert_allclose(np.diff(t), np.abs(np.diff(p, axis=0)).max(axis=1), rtol=0.01)  # ~ at full speed
+    t_acc = path_times(p, JointLimits(np.ones(2), np.full(2, 2.0), np.full(2, 20.0)), 2.0)
     assert t_acc[-1] > t[-1]  # ramps take time
 
 

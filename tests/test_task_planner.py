@@ -7,7 +7,7 @@ from core.plan import Plan
 from core.static_paths import StaticPaths
 from core.strrt import STRRTSettings
 from core.task_planner import PlannerSettings, PlanningError, plan_task
-from core.trajectory import Trajectory
+from core.timing import follow, min_duration, rest_to_rest
 from core.verify import verify
 
 
@@ -17,11 +17,11 @@ def g2(grid2):
 
 
 def _occupy(scene, arm, q_goal, t_arrive_hold):
-    """arm goes from rest to q_goal at full speed, holds until t_arrive_hold, goes back."""
+    """arm goes from rest to q_goal as quickly as it can, holds until t_arrive_hold, goes back."""
     a = scene.arms[arm]
-    d = float(np.max(np.abs(q_goal - a.rest) / a.velocity_limits))
+    d = float(min_duration(q_goal - a.rest, a.limits))
     t = [0.0, d, t_arrive_hold, t_arrive_hold + d]
-    return Trajectory(np.array(t), np.vstack([a.rest, q_goal, q_goal, a.rest]))
+    return rest_to_rest(np.array(t), np.vstack([a.rest, q_goal, q_goal, a.rest]), a.limits)
 
 
 def test_arm_waits_while_the_other_occupies_its_dot(g2):
@@ -108,7 +108,7 @@ def test_goal_blocked_by_a_parked_arm_is_a_clear_error(g2):
     task = sc.tasks[5]
     a1 = sc.scene.arms[1]
     q1 = solver.solve(task, 1, 5).configurations[0]
-    parked_on_dot = Trajectory(np.array([0.0, 1.0]), np.vstack([a1.rest, q1]))  # never leaves
+    parked_on_dot = follow(np.vstack([a1.rest, q1]), a1.limits)  # never leaves
     plan = Plan.initial(sc.scene).with_arm(1, parked_on_dot)
     with pytest.raises(PlanningError) as e:
         plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0))

@@ -2,55 +2,85 @@ import numpy as np
 import pytest
 
 from core.errors import CoreError
+from core.limits import JointLimits
+from core.timing import rest_to_rest
 from core.trajectory import Trajectory
 
-
-def test_linear_interpolation_holds_before_and_after():
-    tr = Trajectory(np.array([1.0, 2.0, 4.0]), np.array([[0.0, 0.0], [1.0, 2.0], [1.0, 0.0]]))
-    np.testing.assert_allclose(tr.at(0.0), [0.0, 0.0])
-    np.testing.assert_allclose(tr.at(1.5), [0.5, 1.0])
-    np.testing.assert_allclose(tr.at(3.0), [1.0, 1.0])
-    np.testing.assert_allclose(tr.at(9.0), [1.0, 0.0])
-    np.testing.assert_allclose(tr.at(np.array([0.0, 1.5, 9.0])), [[0, 0], [0.5, 1.0], [1.0, 0.0]])
-    np.testing.assert_allclose(tr.velocity_at(np.array([0.5, 1.5, 3.0, 5.0])), [[0, 0], [1, 2], [0, -1], [0, 0]])
-    np.testing.assert_allclose(tr.peak_speed(), [1.0, 2.0])
-    np.testing.assert_allclose(tr.segment_speeds(), [2.0, 1.0])
-    np.testing.assert_allclose(tr.segment_speeds(np.array([1.0, 0.5])), [2.0, 0.5])
+LIM = JointLimits(np.array([1.0, 2.0]), np.array([4.0, 4.0]), np.array([40.0, 40.0]))
 
 
-def test_quadratic_segments_match_their_knot_velocities():
-    # accelerate from rest at 2 rad/s^2 for 1 s, then decelerate: q = t^2, then symmetric
-    t = np.array([0.0, 1.0, 2.0])
-    q = np.array([[0.0], [1.0], [2.0]])
-    v = np.array([[0.0], [2.0], [0.0]])
-    tr = Trajectory(t, q, v)
-    np.testing.assert_allclose(tr.at(0.5), [0.25])
-    np.testing.assert_allclose(tr.at(1.5), [1.75])
-    np.testing.assert_allclose(tr.velocity_at(0.5), [1.0])
+def test_cubic_pieces_are_exact_and_hold_before_and_after():
+    # from rest: jerk 6 for 1 s gives q = t^3, v = 3 t^2, a = 6 t; then jerk -6 back to rest
+    t = np.array([1.0, 2.0, 3.0])
+    q = np.array([[0.0], [1.0], [6.0]])
+    v = np.array([[0.0], [3.0], [6.0]])
+    a = np.array([[0.0], [6.0], [0.0]])
+    with pytest.raises(CoreError, match="at rest"):
+        Trajectory(t, q, v, a)  # ends moving
+    # jerk +6, then -12, then +6: a rest-to-rest move over 3 s
+    T = np.array([0.0, 1.0, 2.0, 3.0])
+    J = np.array([6.0, -12.0, 6.0])
+    Q, V, A = [0.0], [0.0], [0.0]
+    for j in J:
+        Q.append(Q[-1] + V[-1] + A[-1] / 2 + j / 6)
+        V.append(V[-1] + A[-1] + j / 2)
+        A.append(A[-1] + j)
+    tr = Trajectory(T, np.array(Q)[:, None], np.array(V)[:, None], np.array(A)[:, None])
+    assert abs(V[-1]) < 1e-12 and abs(A[-1]) < 1e-12
+    np.testing.assert_allclose(tr.at(0.5), [0.5**3])  # q = t^3 on the first piece
+    np.testing.assert_allclose(tr.velocity_at(0.5), [3 * 0.25])
+    np.testing.assert_allclose(tr.acceleration_at(0.5), [3.0])
+    np.testing.assert_allclose(tr.at(np.array([-1.0, 9.0])), [[0.0], [Q[-1]]])
+    np.testing.assert_allclose(tr.velocity_at(np.array([-1.0, 9.0])), [[0.0], [0.0]])
+    np.testing.assert_allclose(tr.peak_jerk(), [12.0])
+    np.testing.assert_allclose(tr.peak_acceleration(), [6.0])
+    # peak speed inside the middle piece (where a crosses zero), not at a knot
+    ts = np.linspace(0, 3, 30001)
+    assert tr.peak_speed()[0] == pytest.approx(np.abs(tr.velocity_at(ts)).max(), rel=1e-6)
+    assert tr.peak_speed()[0] > np.abs(tr.velocities).max()
+
+
+def test_inconsistent_knots_are_rejected():
     with pytest.raises(CoreError, match="inconsistent"):
-        Trajectory(t, q, np.array([[0.0], [1.0], [0.0]]))
+        Trajectory(np.array([0.0, 1.0]), np.array([[0.0], [1.0]]))  # a jump with no velocity
+    with pytest.raises(CoreError, match="increasing"):
+        Trajectory(np.array([0.0, 0.0]), np.array([[0.0], [0.0]]))
 
 
-def test_mixed_linear_and_quadratic_intervals():
-    t = np.array([0.0, 1.0, 2.0])
-    q = np.array([[0.0], [1.0], [3.0]])
-    v = np.array([[0.0], [2.0], [0.0]])  # inconsistent on the second interval, which stays linear
-    tr = Trajectory(t, q, v, np.array([False, True]))
-    np.testing.assert_allclose(tr.at(1.5), [2.0])
-    np.testing.assert_allclose(tr.velocity_at(1.5), [2.0])
-    np.testing.assert_allclose(tr.peak_speed(), [2.0])
+def test_rest_to_rest_stops_at_every_waypoint_within_the_limits():
+    W = np.array([[0.0, 0.0], [1.0, -0.5], [1.0, -0.5], [0.2, 1.5]])
+    from core.timing import path_times
+    t = path_times(W, LIM)
+    t[2:] += 0.4  # a wait
+    t[3] += 1.0  # the last move slower than it could be
+    tr = rest_to_rest(t, W, LIM)
+    np.testing.assert_allclose(tr.at(t), W, atol=1e-12)
+    np.testing.assert_allclose(tr.velocity_at(t), 0.0, atol=1e-12)
+    assert np.all(tr.peak_speed() <= LIM.velocity * (1 + 1e-9))
+    assert np.all(tr.peak_acceleration() <= LIM.acceleration * (1 + 1e-9))
+    assert np.all(tr.peak_jerk() <= LIM.jerk * (1 + 1e-9))
+    # the moves are straight: between waypoints the joints stay on the segment
+    ts = np.linspace(t[2], t[3], 50)
+    normal = np.array([2.0, 0.8])  # perpendicular to W[3] - W[2] = (-0.8, 2.0)
+    np.testing.assert_allclose((tr.at(ts) - W[2]) @ normal, 0.0, atol=1e-12)
+    with pytest.raises(CoreError, match="needs"):
+        rest_to_rest(np.array([0.0, 0.5]), W[:2], LIM)  # quicker than the limits allow
 
 
 def test_until_then_and_bad_input():
-    tr = Trajectory.through([0.0, 1.0, 1.0, 2.0], [[0.0], [1.0], [1.0], [2.0]])
-    assert len(tr.times) == 3
-    cut = tr.until(1.5)
-    assert cut.end_time == 1.5 and cut.end[0] == pytest.approx(1.5)
-    longer = cut.then(Trajectory(np.array([2.0, 3.0]), np.array([[1.5], [0.0]])))
-    assert longer.at(1.75)[0] == pytest.approx(1.5)  # waits in between
+    W = np.array([[0.0], [1.0], [2.0]])
+    lim = JointLimits(np.array([1.0]), np.array([4.0]), np.array([40.0]))
+    tr = rest_to_rest(np.array([0.0, 2.0, 4.0]), W, lim)
+    cut = tr.until(2.0)
+    assert cut.end_time == 2.0 and cut.end[0] == pytest.approx(1.0)
+    with pytest.raises(CoreError, match="moving"):
+        tr.until(1.0)
+    longer = cut.then(rest_to_rest(np.array([3.0, 5.0]), np.array([[1.0], [0.0]]), lim))
+    assert longer.at(2.5)[0] == pytest.approx(1.0)  # waits in between
+    assert longer.at(5.0)[0] == pytest.approx(0.0)
     with pytest.raises(CoreError):
-        cut.then(Trajectory(np.array([1.0, 3.0]), np.array([[1.5], [0.0]])))
+        cut.then(rest_to_rest(np.array([1.0, 3.0]), np.array([[1.0], [0.0]]), lim))  # starts too early
     with pytest.raises(CoreError):
-        cut.then(Trajectory(np.array([2.0, 3.0]), np.array([[0.0], [0.0]])))
-    with pytest.raises(CoreError):
-        Trajectory(np.array([0.0, 0.0]), np.array([[0.0], [1.0]]))
+        cut.then(rest_to_rest(np.array([2.0, 4.0]), np.array([[0.0], [1.0]]), lim))  # starts elsewhere
+    assert list(longer.rest_knots()) == [i for i in range(len(longer.times))
+                                         if longer.times[i] in (0.0, 2.0, 3.0, 5.0)]

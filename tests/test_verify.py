@@ -1,10 +1,12 @@
 import numpy as np
 import pytest
 
+from core.export import write_trajectories_csv
 from core.ik import TaskSolver
+from core.limits import JointLimits
 from core.plan import Plan, TaskRecord
-from core.trajectory import Trajectory
-from core.verify import verify
+from core.timing import min_duration, rest_to_rest
+from core.verify import verify, verify_csv
 
 
 @pytest.fixture(scope="module")
@@ -13,10 +15,13 @@ def goals(grid2):
     return {(i, a): solver.solve(grid2.tasks[i], a, i).configurations[0] for i in (0, 5) for a in (0, 1)}
 
 
-def _there_and_back(arm, q, t_go=0.0, hold=0.5):
-    d = float(np.max(np.abs(q - arm.rest) / arm.velocity_limits))
-    return Trajectory(np.array([t_go, t_go + d, t_go + d + hold, t_go + 2 * d + hold]),
-                      np.vstack([arm.rest, q, q, arm.rest])), t_go + d
+def _there_and_back(arm, q, t_go=0.0, hold=0.5, limits=None):
+    limits = limits or arm.limits
+    d = float(min_duration(q - arm.rest, limits))
+    if hold == 0:
+        return rest_to_rest(np.array([t_go, t_go + d, t_go + 2 * d]), np.vstack([arm.rest, q, arm.rest]), limits), t_go + d
+    return rest_to_rest(np.array([t_go, t_go + d, t_go + d + hold, t_go + 2 * d + hold]),
+                        np.vstack([arm.rest, q, q, arm.rest]), limits), t_go + d
 
 
 def test_a_correct_single_task_plan_passes(grid2, goals):
@@ -49,16 +54,62 @@ def test_pen_through_the_table_is_reported(grid2, goals):
     assert any(v.kind == "collision" and "table" in v.what for v in rep.violations), rep.summary()
 
 
-def test_speed_and_joint_limits_are_checked(grid2):
+@pytest.mark.parametrize("kind", ["velocity", "acceleration", "jerk"])
+def test_velocity_acceleration_and_jerk_limits_are_checked(grid2, goals, kind):
     a = grid2.scene.arms[0]
-    fast = Trajectory(np.array([0.0, 0.1]), np.vstack([a.rest, a.rest + np.array([0.5, 0, 0, 0, 0, 0, 0])]))
-    rep = verify(Plan.initial(grid2.scene).with_arm(0, fast), [])
-    assert any(v.kind == "velocity-limit" and "left/" in v.what for v in rep.violations)
+    lim = a.limits
+    factor = {"velocity": (3.0, 1.0, 1.0), "acceleration": (1.0, 3.0, 1.0), "jerk": (1.0, 1.0, 30.0)}[kind]
+    fast = JointLimits(lim.velocity * factor[0], lim.acceleration * factor[1], lim.jerk * factor[2])
+    tr, _ = _there_and_back(a, goals[(0, 0)], limits=fast)
+    rep = verify(Plan.initial(grid2.scene).with_arm(0, tr), [])
+    bad = [v for v in rep.violations if v.kind == f"{kind}-limit"]
+    assert bad and "left/" in bad[0].what and "limit" in bad[0].what and bad[0].robots == ("left",), rep.summary()
+    assert verify(Plan.initial(grid2.scene).with_arm(0, _there_and_back(a, goals[(0, 0)])[0]), []).ok
+
+
+def test_joint_limits_are_checked(grid2):
+    a = grid2.scene.arms[0]
     beyond = a.rest.copy()
     beyond[6] = a.model.upper[6] + 0.1
-    slow = Trajectory(np.array([0.0, 5.0]), np.vstack([a.rest, beyond]))
+    slow = rest_to_rest(np.array([0.0, 5.0]), np.vstack([a.rest, beyond]), a.limits)
     rep = verify(Plan.initial(grid2.scene).with_arm(0, slow), [])
     assert any(v.kind == "joint-limit" for v in rep.violations)
+
+
+def test_a_task_must_be_done_at_rest_and_held_for_its_dwell(grid2, goals):
+    from core.tasks import Stipple
+
+    a = grid2.scene.arms[0]
+    tr, t_touch = _there_and_back(a, goals[(0, 0)], hold=0.0)
+    dot = grid2.tasks[0]
+    long_dwell = Stipple(dot.name, dot.point, 0.3)
+    plan = Plan.initial(grid2.scene).with_arm(0, tr, task=TaskRecord(dot.name, "left", 0.0, t_touch, (("touch", t_touch),)))
+    rep = verify(plan, [long_dwell])
+    assert any("dwell" in v.what for v in rep.violations), rep.summary()
+    moving = TaskRecord(dot.name, "left", 0.0, t_touch - 0.05, (("touch", t_touch - 0.05),))
+    rep = verify(Plan.initial(grid2.scene).with_arm(0, tr, task=moving), [dot], position_tol_m=0.05)
+    assert any("not at rest" in v.what for v in rep.violations), rep.summary()
+
+
+def test_the_exported_csv_is_checked_as_a_controller_runs_it(grid2, goals, tmp_path):
+    a = grid2.scene.arms[0]
+    tr, t_touch = _there_and_back(a, goals[(0, 0)])
+    plan = Plan.initial(grid2.scene).with_arm(0, tr, task=TaskRecord("dot-00", "left", 0.0, t_touch + 0.5,
+                                                                     (("touch", t_touch),)))
+    for rate in (100.0, 1000.0):
+        path = tmp_path / f"ok-{rate:g}.csv"
+        write_trajectories_csv(str(path), plan, rate, ("position", "velocity"))
+        rep = verify_csv(str(path), plan, [grid2.tasks[0]])
+        assert rep.ok, rep.summary()
+    # every time divided by 5: five times too fast
+    rows = path.read_text().splitlines()
+    sped = [rows[0]] + [",".join([f"{float(r.split(',')[0]) / 5:.6f}"] + r.split(",")[1:]) for r in rows[1:]]
+    bad = tmp_path / "sped-up.csv"
+    bad.write_text("\n".join(sped) + "\n")
+    rep = verify_csv(str(bad), plan, [grid2.tasks[0]])
+    kinds = {v.kind for v in rep.violations}
+    assert {"velocity-limit", "acceleration-limit", "jerk-limit"} <= kinds, rep.summary()
+    assert any(v.kind == "file" and "end" in v.what for v in rep.violations)
 
 
 def test_missing_or_unreached_tasks_are_reported(grid2, goals):
