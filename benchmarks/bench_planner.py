@@ -76,7 +76,7 @@ def main():
     for name in args.scenarios:
         sc = load(name)
         chk = CollisionChecker(sc.scene)
-        reach = analyse(sc, seed=0)
+        reach = analyse(sc, seed=0, posture=True)  # the working-posture goals the product plans with
         shared = StaticPaths(sc.scene, seed=0)
         for label in ("cold cache", "warm cache"):
             rows, verified, makespans, sample_queries = [], 0, [], []
@@ -113,7 +113,7 @@ def compare(name, sc, chk, queries):
     for plan, a, q0, t0, qg in queries:
         arm = sc.scene.arms[a]
         world = PlanWorld(chk, plan.with_arm(a, plan.trajectories[a].until(t0)), a)
-        q = SpaceTimeQuery(q0, t0, qg, arm.velocity_limits, arm.model.lower, arm.model.upper, t_min=0.0)
+        q = SpaceTimeQuery(q0, t0, qg, arm.limits, arm.model.lower, arm.model.upper, t_min=0.0)
         r1 = STRRTStar(world, STRRTSettings(direct_first=False, improve_iterations=50)).solve(q, np.random.default_rng(0))
         r2 = plan_space_time_ompl(world, q, time_limit_s=5.0)
         ours.append((r1.ok, r1.seconds, r1.arrival_s - t0))

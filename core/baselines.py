@@ -33,7 +33,8 @@ def _nearest_order(problem: Problem, robot_order, tasks: set[int]) -> tuple[Pair
     while remaining and idle <= problem.n_robots:
         r = robot_order(k)
         k += 1
-        options = [t for t in sorted(remaining) if r in problem.robots_for(t)]
+        done = set(tasks) - remaining
+        options = [t for t in sorted(remaining) if r in problem.robots_for(t) and problem.ready(t, done)]
         if not options:
             idle += 1
             continue

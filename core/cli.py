@@ -4,7 +4,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 
 from .errors import CoreError
 
@@ -64,20 +66,54 @@ class _ProgressBar:
               f"cache {p.cache_hit_rate:.0%}  pruned {p.pruned}", end="", file=sys.stderr, flush=True)
 
 
+INTERRUPTED_EXIT = {"SIGINT": 130, "SIGTERM": 143}
+"""Exit status of a solve stopped by a signal (128 + its number), after writing its files."""
+
+
+class _StopOnSignal:
+    """While solving, Ctrl-C (SIGINT) and SIGTERM stop the run like the app's Stop: the
+    evaluation under way finishes, the best plan so far is verified and written. A second
+    signal aborts at once."""
+
+    def __init__(self):
+        self.event = threading.Event()
+        self.name = ""
+        self._old = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def _handle(self, signum, frame):
+        if self.event.is_set():
+            raise KeyboardInterrupt
+        self.name = signal.Signals(signum).name
+        self.event.set()
+        print(f"\n{self.name}: stopping after the evaluation under way; the best plan so far will be written "
+              "(again to abort now)", file=sys.stderr, flush=True)
+
+
 def _cmd_solve(args) -> int:
     from . import scenario as S
     from .solve import solve, write
 
     sc = S.load(args.scenario)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
-          f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}")
+          f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}", flush=True)
     bar = _ProgressBar(args.time_limit) if args.method == "descent" and not args.quiet else None
-    result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
-                   baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
-                   max_evaluations=args.max_evaluations)
-    if bar is not None:
-        print(file=sys.stderr)
-    files = write(result, args.out, rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
+    with _StopOnSignal() as guard:
+        result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
+                       baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
+                       max_evaluations=args.max_evaluations, stop=guard.event)
+        result.interrupted = guard.name
+        if bar is not None:
+            print(file=sys.stderr)
+        files = write(result, args.out, rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
     fmt = (lambda e: f"{e.makespan:.2f} s" if e is not None and e.ok else "n/a")
     gap = f", {result.gap:.2f}x the bound" if result.gap < float("inf") else ""
     print(f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s{gap}; greedy {fmt(result.greedy)}; "
@@ -96,6 +132,9 @@ def _cmd_solve(args) -> int:
             "no plan" if result.plan is None else "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3]))
         print("NOT verified: " + why)
     print(f"wrote {', '.join(files)} to {args.out}")
+    if result.interrupted:
+        print(f"interrupted by {result.interrupted}: the files hold the best plan found before it")
+        return INTERRUPTED_EXIT[result.interrupted]
     return 0 if ok else 1
 
 
@@ -163,6 +202,9 @@ def main(argv: list[str] | None = None) -> int:
     except CoreError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\naborted: nothing more was written", file=sys.stderr)
+        return INTERRUPTED_EXIT["SIGINT"]
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ kinematic tree is flattened into arrays and evaluated for many configurations at
 """
 from __future__ import annotations
 
+import logging
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -431,9 +432,19 @@ def _shape_from_urdf(path, link_name, k, link_index, col, handler) -> CollisionS
     if g.mesh is not None:
         import trimesh
 
-        fname = handler(g.mesh.filename)
+        if not g.mesh.filename:
+            raise URDFError(f"{where}: a mesh without a filename")
+        quiet = logging.getLogger("yourdfpy.urdf")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)  # its own "Unable to resolve" warning: our error says more
+        try:
+            fname = handler(g.mesh.filename)
+        finally:
+            quiet.setLevel(level)
         if not os.path.isfile(fname):
-            raise URDFError(f"{where}: mesh '{g.mesh.filename}' not found (resolved to '{fname}')")
+            looked = fname if os.path.isabs(fname) else os.path.join(os.path.dirname(os.path.abspath(path)), fname)
+            raise URDFError(f"{where}: mesh file '{g.mesh.filename}' does not exist (looked for {looked}); "
+                            "without it the link would have no collision geometry")
         try:
             mesh = trimesh.load(fname, force="mesh")
         except Exception as exc:

@@ -115,8 +115,41 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
         if pair[0] == pair[1]:
             v.fail(field, "a task cannot come before itself")
         precedence.append((names.index(pair[0]), names.index(pair[1])))
+    cycle = precedence_cycle(precedence, len(names))
+    if cycle:
+        v.fail("precedence", "contradicts itself: " + " before ".join(names[i] for i in cycle)
+               + "; no order of the tasks can keep all of it")
     return Scenario(name, description, scene, tuple(tasks), os.path.abspath(source) if os.path.exists(source) else source,
                     tuple(precedence))
+
+
+def precedence_cycle(pairs, n: int) -> list[int]:
+    """A cycle of (before, after) task pairs as task indices, first repeated at the end
+    ([a, b, a]), or [] when some order keeps every pair."""
+    after: dict[int, list[int]] = {}
+    for a, b in pairs:
+        after.setdefault(a, []).append(b)
+    state = [0] * n  # 0 new, 1 on the path, 2 done
+    for root in range(n):
+        if state[root]:
+            continue
+        path, stack = [], [(root, iter(after.get(root, ())))]
+        state[root] = 1
+        path.append(root)
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                stack.pop()
+                path.pop()
+                state[node] = 2
+            elif state[nxt] == 1:
+                return path[path.index(nxt):] + [nxt]
+            elif state[nxt] == 0:
+                state[nxt] = 1
+                path.append(nxt)
+                stack.append((nxt, iter(after.get(nxt, ()))))
+    return []
 
 
 # ---------------------------------------------------------------------- pieces
@@ -148,7 +181,7 @@ def _arm(v: "_Validator", r: Any, field: str, base_dir: str) -> Arm:
     try:
         model = _load_model(os.path.abspath(urdf_path), srdf_path and os.path.abspath(srdf_path))
     except URDFError as exc:
-        v.fail(f"{field}.urdf", str(exc))
+        v.fail(f"{field}.urdf", f"robot '{name}': {exc}")
     base = _pose(v, v.get(r, "base", f"{field}.base"), f"{field}.base")
     rest = v.vector(r, "rest", f"{field}.rest", model.dof)
     bad = [model.joint_names[j] for j in range(model.dof) if not (model.lower[j] - 1e-9 <= rest[j] <= model.upper[j] + 1e-9)]

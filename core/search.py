@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import os
+import signal
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -26,6 +28,7 @@ from typing import Callable
 
 import numpy as np
 
+from .errors import CoreError
 from .estimate import DurationTable, estimate
 from .sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
 
@@ -102,15 +105,16 @@ class SearchResult:
 
 
 def random_round_robin(problem: Problem, rng: np.random.Generator) -> tuple[Pair, ...]:
-    """Robots in turn, each taking a random remaining task it can reach (precedence kept by
-    rejection: redraw until the order respects it)."""
+    """Robots in turn, each taking a random remaining task it can reach whose predecessors
+    (the user's precedence) are already taken."""
     for _ in range(1000):
         remaining = set(range(problem.n_tasks))
         seq: list[Pair] = []
         r = int(rng.integers(problem.n_robots))
         idle = 0
         while remaining:
-            options = sorted(t for t in remaining if r in problem.robots_for(t))
+            done = set(range(problem.n_tasks)) - remaining
+            options = sorted(t for t in remaining if r in problem.robots_for(t) and problem.ready(t, done))
             if options:
                 t = int(options[int(rng.integers(len(options)))])
                 seq.append((t, r))
@@ -123,7 +127,8 @@ def random_round_robin(problem: Problem, rng: np.random.Generator) -> tuple[Pair
                 break
         if not remaining and problem.feasible(tuple(seq)):
             return tuple(seq)
-    raise RuntimeError("no feasible round-robin sequence found (precedence constraints contradict?)")
+    raise CoreError("no feasible round-robin sequence found: the precedence and which robot reaches which task "
+                    "leave no order")
 
 
 def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator) -> tuple[tuple[Pair, ...], str]:
@@ -158,6 +163,12 @@ _WORKER: dict = {}
 
 
 def _init_worker(problem: Problem) -> None:
+    # out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
+    # to the group reach only the main process, which stops the search and keeps its best;
+    # the pool still ends its workers when the search is done
+    os.setpgrp()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
     _WORKER["problem"] = problem
     _WORKER["cache"] = PrefixCache()
 
@@ -175,18 +186,20 @@ class Search:
     the evaluation under way, keeping the best plan."""
 
     def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
-                 callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = ()):
+                 callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
+                 stop: threading.Event | None = None):
         """
         Args:
             starts: sequences the first descents start from (for instance the greedy one)
                 before the random round-robin restarts.
+            stop: an event shared with the caller; setting it is `stop()`.
         """
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
         self.problem = problem
         self.settings = settings
         self.seed = seed
         self.callback = callback
-        self._stop = threading.Event()
+        self._stop = stop if stop is not None else threading.Event()
         self.cache = PrefixCache()
         self.table = DurationTable.build(problem) if settings.screen or settings.polish_iterations else None
         self.screened = 0

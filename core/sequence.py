@@ -29,7 +29,7 @@ from .collision import CollisionChecker
 from .errors import CoreError
 from .plan import Plan
 from .reachability import Reachability, analyse
-from .scenario import Scenario
+from .scenario import Scenario, precedence_cycle
 from .static_paths import StaticPaths
 from .task_planner import PlannerSettings, PlanningError, TaskStats, plan_task
 from .timing import joint_min_duration
@@ -60,8 +60,13 @@ class Problem:
         if missing:
             names = ", ".join(f"{scenario.tasks[i].name} ({_why(reach, i, scenario)})" for i in missing)
             raise CoreError(f"no robot can do: {names}")
+        pairs = tuple(precedence) + tuple(scenario.precedence)
+        cycle = precedence_cycle(pairs, len(scenario.tasks))
+        if cycle:
+            raise CoreError("the precedence contradicts itself: "
+                            + " before ".join(scenario.tasks[i].name for i in cycle))
         return Problem(scenario, reach, CollisionChecker(scenario.scene), StaticPaths(scenario.scene, seed=seed),
-                       seed, settings or PlannerSettings(), tuple(precedence) + tuple(scenario.precedence))
+                       seed, settings or PlannerSettings(), pairs)
 
     @property
     def n_tasks(self) -> int:
@@ -73,6 +78,10 @@ class Problem:
 
     def robots_for(self, task: int) -> list[int]:
         return self.reach.arms_for(task)
+
+    def ready(self, task: int, done: set[int]) -> bool:
+        """Whether every task the precedence puts before `task` is in `done`."""
+        return all(a in done for a, b in self.precedence if b == task)
 
     def feasible(self, seq: tuple[Pair, ...]) -> bool:
         """Every task once, each by a robot that reaches it, user precedence kept."""

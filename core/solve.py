@@ -10,6 +10,7 @@ import json
 import math
 import os
 import statistics
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -45,6 +46,10 @@ class SolveResult:
     seconds: float = 0.0
     smoothing: str = ""
     notes: list[str] = field(default_factory=list)
+    stopped: bool = False
+    """The run was stopped early (`stop` set): the best plan found by then."""
+    interrupted: str = ""
+    """Set by the caller: the signal that stopped the run ('SIGINT', 'SIGTERM'), for the files."""
 
     @property
     def makespan(self) -> float:
@@ -58,8 +63,14 @@ class SolveResult:
 
 def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
           baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
-          callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None
-          ) -> SolveResult:
+          callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
+          stop: threading.Event | None = None) -> SolveResult:
+    """Args:
+        stop: set from another thread or a signal handler to end the run early: the
+            evaluation under way finishes, nothing new starts, and the best plan found so
+            far is verified and returned (smoothing is skipped then).
+    """
+    stop = stop if stop is not None else threading.Event()
     if method not in METHODS:
         raise CoreError(f"unknown method '{method}'; choose one of: {', '.join(METHODS)}")
     clock = time.perf_counter()
@@ -67,19 +78,26 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     lb = lower_bound(problem)
     greedy = single = None
     greedy_seq = greedy_sequence(problem)
-    if baselines or method == "greedy":
+    if (baselines or method == "greedy") and not stop.is_set():
         greedy = evaluate(problem, greedy_seq) if greedy_seq else None
-    if baselines or method == "single-arm":
-        evs = [evaluate(problem, s) for s in single_arm_sequences(problem)]
+    if (baselines or method == "single-arm") and not stop.is_set():
+        evs = []
+        for seq in single_arm_sequences(problem):
+            if stop.is_set():
+                break
+            evs.append(evaluate(problem, seq))
         evs = [e for e in evs if e.ok]
         single = min(evs, key=lambda e: e.makespan) if evs else None
     log, evaluations, hit_rate = [], 0, 0.0
-    if method == "descent":
+    if method == "descent" and stop.is_set():
+        candidates = []
+    elif method == "descent":
         # every descent starts from a random round-robin sequence polished over estimates, or
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
         # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
         search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
-                                                max_evaluations=max_evaluations), seed=seed, callback=callback)
+                                                max_evaluations=max_evaluations), seed=seed, callback=callback,
+                        stop=stop)
         if search_hook is not None:
             search_hook(search)
         res = search.run()
@@ -106,7 +124,9 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
             report = rep
     plan = chosen.plan if chosen is not None else None
     smoothing = ""
-    if plan is not None and smooth:
+    if stop.is_set():
+        notes.append("stopped early: the best plan found by then" + (", not smoothed" if smooth and plan else ""))
+    elif plan is not None and smooth:
         from .smoothing import smooth_plan
 
         plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker)
@@ -115,7 +135,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     if chosen is None:
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
-                       time.perf_counter() - clock, smoothing, notes)
+                       time.perf_counter() - clock, smoothing, notes, stop.is_set())
 
 
 def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ,
@@ -169,6 +189,8 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         "sequence": [{"task": problem_names[t], "robot": sc.scene.arms[r].name} for t, r in ev.sequence] if ev else [],
         "scene": scene_description(sc.scene),
         "seconds": result.seconds,
+        "stopped_early": result.stopped,
+        "interrupted": result.interrupted or None,
         "smoothing": result.smoothing,
         "notes": notes,
     }

@@ -150,3 +150,26 @@ def test_stop_ends_the_search_and_keeps_the_best():
     assert job.result.seconds < 200
     at.run()
     assert any(s.value.startswith("verified") for s in at.success)
+
+
+def _try_problem(data: dict, folder: str):
+    """A tiny page that offers `data` to the editor as an uploaded problem would be."""
+    import streamlit as st
+
+    from app.editor import set_problem
+
+    if not set_problem(data, folder):
+        st.error(st.session_state["edit_error"])
+
+
+def test_a_missing_mesh_or_a_precedence_cycle_is_a_message_in_the_app(tmp_path):
+    broken = data_of("grid-2")
+    broken["robots"][0]["urdf"] = os.path.join(ROOT, "tests", "data", "missing_mesh_arm.urdf")
+    cyclic = data_of("grid-2")
+    cyclic["precedence"] = [["dot-00", "dot-01"], ["dot-01", "dot-00"]]
+    for data, words in ((broken, ("robot 'left'", "link 'link3'", "link3_collision.stl")),
+                        (cyclic, ("precedence", "dot-00 before dot-01 before dot-00"))):
+        at = AppTest.from_function(_try_problem, kwargs={"data": data, "folder": str(tmp_path)}, default_timeout=60)
+        at.run()
+        assert not at.exception and at.error, "no message"
+        assert all(w in at.error[0].value for w in words), at.error[0].value

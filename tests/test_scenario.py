@@ -1,4 +1,5 @@
 import copy
+import os
 import subprocess
 import sys
 
@@ -185,3 +186,61 @@ def test_precedence_field_is_read_and_checked():
     data["precedence"] = [["dot-03", "dot-99"]]
     with pytest.raises(_SE, match=r"precedence\[0\].*dot-99"):
         from_dict(data)
+
+
+def test_a_missing_collision_mesh_is_an_error_naming_robot_link_and_file(tmp_path):
+    urdf = os.path.join(ROOT, "tests", "data", "missing_mesh_arm.urdf")
+    d = _mutate(lambda d: d["robots"][0].update(urdf=urdf))
+    for cmd in ("check", "solve"):
+        r = _cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
+        assert r.returncode == 2, r.stdout + r.stderr
+        err = r.stderr.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error:")
+        assert "robot 'left'" in err[0] and "link 'link3'" in err[0] and "link3_collision.stl" in err[0]
+        assert "Unable to resolve" not in r.stderr + r.stdout  # yourdfpy's own warning stays quiet
+
+
+def test_a_precedence_cycle_is_named(tmp_path):
+    d = _mutate(lambda d: d.update(precedence=[["dot-00", "dot-01"], ["dot-01", "dot-00"]]))
+    for cmd in ("check", "solve"):
+        r = _cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
+        assert r.returncode == 2
+        assert "precedence" in r.stderr and "dot-00 before dot-01 before dot-00" in r.stderr, r.stderr
+    from core.scenario import precedence_cycle
+    assert precedence_cycle([(0, 1), (1, 2)], 3) == []
+    assert precedence_cycle([(0, 1), (1, 2), (2, 1)], 3) == [1, 2, 1]
+
+
+def test_joint_limits_come_from_the_scenario_with_defaults_for_the_rest(tmp_path, erd_ur5_urdf):
+    from core.errors import ScenarioError as _SE
+    from core.limits import DEFAULT_SECONDS_TO_FULL_ACCELERATION, DEFAULT_SECONDS_TO_FULL_SPEED
+    from core.scenario import from_dict
+
+    sc = from_dict(_mutate(lambda d: None))
+    arm = sc.scene.arms[0]  # built-in: the datasheet
+    assert list(arm.acceleration_limits) == [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+    assert arm.jerk_limits[1] == 3750.0 and arm.limits.sources[0] == ("joint_limits.yaml",) * 3
+    d = _mutate(lambda d: d["robots"][0].update(velocity_scale=0.5, joint_limits={
+        "joint2": {"max_acceleration": 3.0, "has_jerk_limits": False, "max_jerk": 1.0}}))
+    arm = from_dict(d).scene.arms[0]
+    assert arm.acceleration_limits[1] == 1.5 and arm.velocity_limits[1] == 2.175 * 0.5
+    assert arm.jerk_limits[1] == pytest.approx(3.0 / DEFAULT_SECONDS_TO_FULL_ACCELERATION * 0.5)  # flag off: default
+    assert arm.limits.sources[1] == ("urdf", "scenario", "default")
+    # a limits file beside the scenario, MoveIt's format
+    (tmp_path / "limits.yaml").write_text("joint_limits:\n  joint1: {max_velocity: 1.0, max_jerk: 100}\n")
+    d = _mutate(lambda d: d["robots"][0].update(joint_limits="limits.yaml"))
+    arm = from_dict(d, source=_write(tmp_path, d)).scene.arms[0]
+    assert arm.velocity_limits[0] == 1.0 and arm.jerk_limits[0] == 100.0
+    assert arm.acceleration_limits[0] == pytest.approx(1.0 / DEFAULT_SECONDS_TO_FULL_SPEED)
+    for bad, what in (({"joint9": {"max_jerk": 1}}, "no joint 'joint9'"), ({"joint1": {"max_jerk": -1}}, "positive"),
+                      ({"joint1": {"max_speed": 1}}, "unknown key")):
+        with pytest.raises(_SE, match=r"robots\[0\]\.joint_limits.*" + what):
+            from_dict(_mutate(lambda d, bad=bad: d["robots"][0].update(joint_limits=bad)))
+    # a third-party arm without limits: the documented defaults, from its URDF's velocities
+    data = _mutate(lambda d: None)
+    data["robots"] = [{"name": "ur", "urdf": erd_ur5_urdf, "base": {"xyz": [0, 0, 0]}, "rest": [0.0] * 6,
+                       "tcp_link": "tool0"}]
+    data["tasks"] = data["tasks"][:1]
+    ur = from_dict(data).scene.arms[0]
+    np.testing.assert_allclose(ur.acceleration_limits, ur.model.velocity / DEFAULT_SECONDS_TO_FULL_SPEED)
+    assert ur.limits.sources[0] == ("urdf", "default", "default")

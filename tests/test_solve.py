@@ -2,8 +2,10 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import yaml
@@ -143,3 +145,25 @@ def test_makespan_png_is_written(four_dots, tmp_path):
     assert r.returncode == 0, r.stderr
     png = tmp_path / "p" / "makespan.png"
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_solve_writes_its_best_verified_plan(four_dots, tmp_path, sig, status):
+    """Ctrl-C reaches the whole process group (workers included), as a terminal sends it."""
+    out = tmp_path / "int"
+    p = subprocess.Popen([sys.executable, "-m", "core", "solve", four_dots, "--time-limit", "120", "--workers", "2",
+                          "--out", str(out), "--no-png", "-q"], cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        time.sleep(12)  # baselines done, the search under way
+        os.killpg(p.pid, sig)
+        stdout, stderr = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == status, stdout + stderr
+    assert "Traceback" not in stderr, stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["interrupted"] == signal.Signals(sig).name and s["stopped_early"] and s["verified"], s
+    assert (out / "trajectories.csv").is_file() and (out / "plan.json").is_file()
+    assert f"interrupted by {signal.Signals(sig).name}" in stdout
