@@ -8,6 +8,7 @@ to them (`editor.py` for the problem, `job.py` for the background search, `views
 """
 from __future__ import annotations
 
+import json
 import os
 import sys
 import tempfile
@@ -97,7 +98,9 @@ def show_result(job: Job) -> None:
     if res.plan is None:
         st.error("No plan: " + "; ".join(res.notes or ["no sequence could be planned"]))
         return
-    ok = res.report is not None and res.report.ok
+    view = result_view(res)
+    summary = json.loads(view["summary.json"])
+    ok = bool(summary["verified"])
     cols = st.columns(5)
     cols[0].metric("makespan", f"{res.makespan:.2f} s")
     for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single-arm")]):
@@ -106,11 +109,23 @@ def show_result(job: Job) -> None:
                    delta=f"{round(100 * (res.makespan / ms - 1)) or 0:+d}% for {job.method}" if ms and job.method != which else None,
                    delta_color="inverse", help=None if ms is not None else
                    ("no single arm reaches every task" if which == "single-arm" else "no greedy plan"))
-    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s", help="no plan can be faster (collisions ignored)")
+    cols[3].metric("lower bound", f"{res.lower_bound:.2f} s",
+                   delta=f"makespan {res.gap:.2f}x" if res.gap < float("inf") else None, delta_color="off",
+                   help="no plan within the joint limits can be faster: collisions and the order ignored, every "
+                        "move between task poses as quick as the velocity, acceleration and jerk limits allow")
     cols[4].metric("sequences planned", f"{max(res.evaluations, 1)}", help=f"{res.seconds:.1f} s in all")
-    (st.success if ok else st.error)("verified: no collision, every joint and speed limit kept, every task done"
-                                      if ok else "NOT verified: " + res.report.summary())
-    view = result_view(res)
+    if ok:
+        st.success("verified: no collision, every task done at rest, every joint's position, velocity, acceleration "
+                   "and jerk limit kept, in the plan and in trajectories.csv as exported")
+    else:
+        why = res.report.summary() if res.report is not None and not res.report.ok else \
+            "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3])
+        st.error("NOT verified: " + why)
+    with st.expander("Joint limits the plan was made for"):
+        st.caption("From the scenario's `joint_limits` (MoveIt's joint_limits.yaml format), the URDF, or the "
+                   "conservative default (full speed in 0.5 s, full acceleration in 0.1 s); velocity scale applied.")
+        st.dataframe([dict(robot=a.name, **row) for a in res.plan.scene.arms
+                      for row in a.limits.describe(a.model.joint_names)], hide_index=True)
     st.subheader("The arms in 3D")
     st.caption("Drag to orbit, scroll to zoom; *Open Controls* → Animations to replay, pause or scrub.")
     st.iframe(view["animation.html"], height=520)
@@ -124,6 +139,8 @@ def show_result(job: Job) -> None:
     cols = st.columns(4)
     for col, name in zip(cols, ("trajectories.csv", "tasks.csv", "summary.json", "animation.html")):
         col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
+    st.caption("trajectories.csv: one row every 10 ms from t = 0, `time` then `<robot>/<joint>` [rad]; the command "
+               "line writes other rates and velocity / acceleration columns (`--rate`, `--csv-columns`).")
 
 
 def result_view(res: SolveResult) -> dict[str, bytes | str]:
@@ -147,11 +164,11 @@ def record(job: Job, res: SolveResult) -> None:
     history = state.setdefault("history", [])
     if any(h["_id"] == id(res) for h in history):
         return
-    gap = f"{100 * (res.makespan / res.lower_bound - 1):.0f}%" if res.plan is not None and res.lower_bound > 0 else ""
+    gap = f"{res.gap:.2f}x" if res.gap < float("inf") else ""
     history.append({"_id": id(res), "scenario": job.scenario.name, "tasks": len(job.scenario.tasks),
                     "method": job.method, "seed": job.seed,
                     "makespan [s]": round(res.makespan, 2) if res.plan is not None else None,
-                    "gap to bound": gap, "verified": bool(res.report is not None and res.report.ok),
+                    "makespan / bound": gap, "verified": bool(res.report is not None and res.report.ok),
                     "sequences": res.evaluations, "time [s]": round(res.seconds, 1)})
 
 

@@ -20,19 +20,24 @@ def gantt(plan: Plan) -> go.Figure:
     return fig
 
 
-def joints(plan: Plan, robot: int, dt_s: float = 0.02) -> go.Figure:
-    """Joint positions and velocities of one arm against time."""
+def joints(plan: Plan, robot: int, dt_s: float = 0.01) -> go.Figure:
+    """Joint positions, and (in the legend) velocities and accelerations as fractions of
+    their limits, of one arm against time."""
     arm = plan.scene.arms[robot]
     t = np.arange(0.0, plan.end_time + dt_s, dt_s)
-    q = plan.trajectories[robot].at(t)
-    v = plan.trajectories[robot].velocity_at(t)
+    tr = plan.trajectories[robot]
+    q, v, a = tr.at(t), tr.velocity_at(t) / arm.velocity_limits, tr.acceleration_at(t) / arm.acceleration_limits
     fig = go.Figure()
     for j, name in enumerate(arm.model.joint_names):
         fig.add_trace(go.Scatter(x=t, y=q[:, j], name=f"{name} [rad]", mode="lines"))
-        fig.add_trace(go.Scatter(x=t, y=v[:, j], name=f"{name} [rad/s]", mode="lines", line=dict(dash="dot"),
+    for j, name in enumerate(arm.model.joint_names):
+        fig.add_trace(go.Scatter(x=t, y=v[:, j], name=f"{name} velocity / limit", mode="lines", line=dict(dash="dot"),
                                  visible="legendonly"))
-    fig.update_layout(title=f"{arm.name}: joint positions (velocities in the legend)", xaxis_title="time [s]",
-                      template="plotly_white", height=360, margin=dict(l=10, r=10, t=40, b=40))
+        fig.add_trace(go.Scatter(x=t, y=a[:, j], name=f"{name} acceleration / limit", mode="lines",
+                                 line=dict(dash="dash"), visible="legendonly"))
+    fig.update_layout(title=f"{arm.name}: joint positions (velocity and acceleration against their limits in the "
+                      "legend)", xaxis_title="time [s]", template="plotly_white", height=360,
+                      margin=dict(l=10, r=10, t=40, b=40))
     return fig
 
 

@@ -174,3 +174,21 @@ def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_d
     plain = Search(pb, SearchSettings(batch=4, screen=False), seed=0)
     cands, skipped = plain._neighbours(seq, current, np.random.default_rng(0))
     assert len(cands) == 4 and skipped == 0
+
+
+@pytest.mark.parametrize("name,count", [("five", 16), ("grid-2", 4), ("bin-2", 2)])
+def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
+    """Every motion of every plan respects the joint limits and stops at each task pose, so no
+    planned makespan, of random sequences or of a short search's best, is below the bound."""
+    pb = five_dots if name == "five" else Problem.build(load(name), seed=0)
+    lb = lower_bound(pb)
+    rng = np.random.default_rng(11)
+    makespans = []
+    for _ in range(count):
+        ev = evaluate(pb, random_round_robin(pb, rng))
+        assert ev.ok
+        makespans.append(ev.makespan)
+    if name != "bin-2":
+        best = Search(pb, SearchSettings(max_evaluations=8, time_limit_s=600), seed=1).run().best
+        makespans.append(best.makespan)
+    assert lb > 0 and all(lb <= m + 1e-9 for m in makespans), (lb, makespans)

@@ -1,0 +1,80 @@
+"""Are the exported plans executable? `solve` on every built-in scenario over many seeds,
+then the written `trajectories.csv` differenced at its own rate against every joint's
+velocity, acceleration and jerk limit (from `summary.json`, independent of the planner's
+code), next to what the verifier said about the plan and the file.
+
+    .venv/bin/python -m benchmarks.bench_executable [--seeds 10] [--time-limit 5] [--rate 100]
+
+Prints one line per run and a table per scenario: the worst ratio of finite-difference
+value to limit over all runs and joints (1.00 = at the limit), runs verified, collisions.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import tempfile
+import time
+
+import numpy as np
+
+from core.scenario import builtin_names, load
+from core.solve import solve, write
+
+
+def csv_ratios(out_dir: str) -> tuple[float, float, float, float]:
+    """Worst |difference quotient| / limit of order 1, 2, 3 over every joint, and the rate."""
+    with open(os.path.join(out_dir, "summary.json")) as f:
+        summary = json.load(f)
+    with open(os.path.join(out_dir, "trajectories.csv")) as f:
+        rows = list(csv.reader(f))
+    header, data = rows[0], np.array(rows[1:], float)
+    h = float(np.median(np.diff(data[:, 0])))
+    worst = [0.0, 0.0, 0.0]
+    for rob in summary["scene"]["robots"]:
+        cols = [header.index(f"{rob['name']}/{j}") for j in rob["joint_names"]]
+        limits = [np.array(rob[k]) for k in ("velocity_limits", "acceleration_limits", "jerk_limits")]
+        d = data[:, cols]
+        for k in range(3):
+            d = np.diff(d, axis=0)
+            worst[k] = max(worst[k], float((np.abs(d / h ** (k + 1)) / limits[k]).max()))
+    return worst[0], worst[1], worst[2], 1.0 / h
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--rate", type=float, default=100.0)
+    ap.add_argument("--scenarios", nargs="+", default=builtin_names())
+    args = ap.parse_args()
+    table = []
+    for name in args.scenarios:
+        sc = load(name)
+        rows = []
+        for seed in range(args.seeds):
+            clock = time.perf_counter()
+            res = solve(sc, time_limit_s=args.time_limit, seed=seed)
+            out = tempfile.mkdtemp(prefix=f"exec-{name}-{seed}-")
+            write(res, out, rate_hz=args.rate, png=False)
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+            v, a, j, rate = csv_ratios(out)
+            collisions = sum(1 for x in s["violations"] + s["csv"]["violations"] if x.startswith("collision"))
+            rows.append((v, a, j, s["verified"], collisions, s["makespan"]))
+            print(f"{name} seed {seed}: makespan {s['makespan']:.2f} s, CSV at {rate:.0f} Hz: velocity {v:.3f}, "
+                  f"acceleration {a:.3f}, jerk {j:.3f} of the limits; verified {s['verified']} (plan "
+                  f"{not s['violations']}, csv {s['csv']['verified']}); {collisions} collisions; "
+                  f"{time.perf_counter() - clock:.0f} s", flush=True)
+        r = np.array([x[:3] for x in rows])
+        table.append((name, len(rows), r.max(axis=0), sum(x[3] for x in rows), sum(x[4] for x in rows)))
+    print(f"\n| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
+          f"verified | collisions |")
+    print("|---|---|---|---|---|---|---|")
+    for name, n, worst, ok, col in table:
+        print(f"| {name} | {n} | {worst[0]:.3f} | {worst[1]:.3f} | {worst[2]:.3f} | {ok}/{n} | {col} |")
+
+
+if __name__ == "__main__":
+    main()
