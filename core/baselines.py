@@ -1,7 +1,7 @@
 """The two baselines the search is measured against, and a collision-free lower bound.
 
 * greedy: robots take turns; each takes the remaining task it can reach soonest from where
-  it is (straight joint motion at the speed limit), until every task is taken;
+  it is (the quickest motion the joint limits allow), until every task is taken;
 * single arm: one robot does every task (nearest task next), for each robot that can;
 * lower bound: no plan can finish earlier. Ignoring every collision and the serial
   precedence, and timing every motion between two task poses (where the arm is at rest) as

@@ -2,7 +2,8 @@
 
 Two moves, tried at random: replace the stretch between waypoints i < j by one straight
 space-time motion (same times at both ends, so the rest of the path keeps its clearance from
-the moving obstacles), and leave from waypoint i straight for the goal at full speed when
+the moving obstacles), and leave from waypoint i straight for the goal as quickly as the
+joint limits allow when
 that arrives earlier (never before `t_min`) and the goal stays free.
 """
 from __future__ import annotations

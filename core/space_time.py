@@ -183,9 +183,13 @@ def carried_reach(arm, obj=None, grasp=None) -> tuple[np.ndarray, np.ndarray]:
 
 
 def motion_profiles(qa, ta, qb, tb, limits: JointLimits) -> tuple[Profiles | None, np.ndarray]:
-    """The timing profiles of E motions and (E,) whether each is feasible under the limits;
-    motions with ta == tb (a frozen world) get the identity profile (None when all do)."""
-    dt = np.asarray(tb, float) - np.asarray(ta, float)
+    """The timing profiles of E motions and (E,) whether each is feasible under the limits.
+
+    A motion with tb < ta (a goal tree grows backward in time) is the move from (qb, tb) to
+    (qa, ta); the rest-to-rest profile is symmetric, so the same s(u) describes it from the
+    qa end. Motions with ta == tb (a world frozen at that instant) get a still profile: any
+    monotone s covers the segment (None when all are such)."""
+    dt = np.abs(np.asarray(tb, float) - np.asarray(ta, float))
     timed = dt > 0
     if not timed.any():
         return None, np.ones(len(dt), bool)

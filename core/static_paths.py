@@ -4,7 +4,8 @@ The same pairs of configurations (rest, task goals) come back in every sequence 
 evaluates, and the hard part of most motions is static (reaching into a bin, around the
 table edge). So each path is planned once, with a seed derived from the user's seed and
 the query itself (the result does not depend on the order of the calls), and the
-space-time planner tries it first, timed at full speed after the shortest wait that works.
+space-time planner tries it first, as quickly as the joint limits allow (stopping at each
+waypoint) after the shortest wait that works.
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ Follows OMPL's STRRTstar (which the ompl wheel does not expose to Python):
   each solution tightens the time bound, prunes both trees and re-attaches the goal
   subtrees whose goals fell out of the bound.
 
-Differences, all for speed in Python: neighbours failing the direction or velocity test are
+Differences, all for speed in Python: neighbours failing the direction or timing test are
 never tried (OMPL finds that out by checking the motion); the first neighbour's motion is
 checked alone and the rest in one batch; the time bound grows from the start time, not from
 time zero (OMPL multiplies absolute times, which explodes late in a long plan); and before
@@ -69,7 +69,7 @@ class SpaceTimeQuery:
     callables returning such a path or None (computed only when reached)."""
     guides: tuple = ()
     """(K, n) paths from q_start to q_goal that are free of the static scene, if known: the
-    first things tried, at full speed after the shortest wait that works (entries may be
+    first things tried, as quickly as the limits allow after the shortest wait that works (entries may be
     callables, as for `detours`)."""
 
 
@@ -194,7 +194,7 @@ class STRRTStar:
 
     def _dist(self, tree: _Tree, forward: bool, q, t) -> np.ndarray:
         """Space-time distance from every node of `tree` to (q, t); inf where the motion would
-        go backward in time, beyond the speed limit, or the node is dead."""
+        go backward in time, quicker than the joint limits allow, or the node is dead."""
         n = tree.size
         ds = self._space(tree.q[:n], q)
         dt = (t - tree.t[:n]) if forward else (tree.t[:n] - t)
@@ -344,7 +344,7 @@ class STRRTStar:
         return best
 
     def _wait_then_go(self, path: np.ndarray, candidates: int = 12, skip_first: bool = False):
-        """Wait at the start, then follow `path` (K, n) at full speed: the earliest of a few
+        """Wait at the start, then follow `path` (K, n) as quickly as the limits allow: the earliest of a few
         departure times spread over the window in which the start stays free, all candidates
         in one batched check."""
         t0 = self.q.t_start

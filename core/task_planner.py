@@ -5,6 +5,8 @@ path is dropped and the arm sets off from where it finished its last task. When 
 space-time planner cannot solve a motion within its budget, the safe fallback that the
 method's assumption guarantees takes over: keep the old escape path to the rest pose, wait
 there until every other arm has parked, then move along static collision-free paths.
+Every motion is a chain of jerk-limited rest-to-rest moves (`core.timing`), so whatever
+this returns is within the arm's joint limits as it stands.
 """
 from __future__ import annotations
 

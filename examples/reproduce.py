@@ -2,7 +2,8 @@
 
 For each scenario and seed, `core.solve.solve` runs the greedy descent for the time budget
 and the two baselines alongside; the table gives the makespans, the improvement of descent
-over each baseline, the gap to the collision-free lower bound and the planning time per
+over each baseline, the gap to the lower bound (makespan / bound: no plan within the joint
+limits can beat the bound, so 1.00x would be provably optimal) and the planning time per
 sequence. Plots of makespan against computation time go next to the table.
 
     .venv/bin/python examples/reproduce.py --time-limit 600 --seeds 0 1 --workers 2
@@ -39,7 +40,7 @@ def main() -> None:
     os.makedirs(args.out, exist_ok=True)
     rows = [
         "| scenario | seed | descent [s] | greedy [s] | single arm [s] | vs greedy | vs single arm | lower bound [s] "
-        "| gap to bound | sequences | median s/sequence |",
+        "| makespan / bound | sequences | median s/sequence |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in args.scenarios:
@@ -52,7 +53,7 @@ def main() -> None:
             med = statistics.median(secs) if secs else float("nan")
             rows.append(f"| {sc.name} | {seed} | {r.makespan:.2f} | {g if g is None else f'{g:.2f}'} | "
                         f"{s if s is None else f'{s:.2f}'} | {pct(r.makespan, g)} | {pct(r.makespan, s)} | "
-                        f"{r.lower_bound:.2f} | {100 * (r.makespan / r.lower_bound - 1):.0f}% | {r.evaluations} | "
+                        f"{r.lower_bound:.2f} | {r.gap:.2f}x | {r.evaluations} | "
                         f"{med:.2f} |")
             print(rows[-1], flush=True)
             fig = makespan_figure(r.log, greedy=g, single_arm=s, lower_bound=r.lower_bound,

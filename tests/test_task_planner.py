@@ -155,3 +155,25 @@ def test_a_blocked_arm_steps_back_along_its_escape_instead_of_going_to_rest(grid
     assert not np.allclose(plan.trajectories[1].at(t), plan.trajectories[1].at(out.record.start_s))
     rep = verify(plan, [grid2.tasks[t] for t, _ in seq])
     assert rep.ok, rep.summary()
+
+
+def test_motions_are_checked_as_executed_forward_and_backward_in_time(g2):
+    """A goal tree grows backward in time: the motion (qa, ta) -> (qb, tb) with tb < ta is
+    the same executed move as (qb, tb) -> (qa, ta), and a move quicker than the limits is
+    never free."""
+    from core.space_time import PlanWorld
+
+    sc, chk, solver = g2
+    other = _occupy(sc.scene, 1, solver.solve(sc.tasks[5], 1, 5).configurations[0], 1.5)
+    world = PlanWorld(chk, Plan.initial(sc.scene).with_arm(1, other), 0)
+    a = sc.scene.arms[0]
+    rng = np.random.default_rng(0)
+    qa = a.rest + rng.normal(scale=0.3, size=(24, 7))
+    qb = qa + rng.normal(scale=0.4, size=(24, 7))
+    ta = rng.uniform(0.0, 2.0, 24)
+    tb = ta + min_duration(qb - qa, a.limits) * rng.uniform(1.0, 2.0, 24)
+    fwd = world.motions_free(qa, ta, qb, tb)
+    assert 0 < fwd.sum() < 24  # some blocked by the other arm, some free
+    np.testing.assert_array_equal(fwd, world.motions_free(qb, tb, qa, ta))
+    quick = ta + min_duration(qb - qa, a.limits) * 0.9
+    assert not world.motions_free(qa, ta, qb, quick).any()

@@ -35,8 +35,9 @@ class ToyWorld:
         for e in range(len(qa)):
             n = int(max(1, np.ceil(2 * max(np.abs(qb[e] - qa[e]).max(), abs(tb[e] - ta[e])) / self.resolution)))
             u = np.arange(1, n + 1) / n
-            if tb[e] > ta[e]:
-                prof, ok = profiles((qb[e] - qa[e])[None], np.array([tb[e] - ta[e]]), self.limits, strict=False)
+            if tb[e] != ta[e]:  # backward in time (a goal tree): the same symmetric profile
+                prof, ok = profiles((qb[e] - qa[e])[None], np.array([abs(tb[e] - ta[e])]), self.limits,
+                                    strict=False)
                 if not ok[0]:
                     out[e] = False
                     continue
