@@ -192,3 +192,18 @@ def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
         best = Search(pb, SearchSettings(max_evaluations=8, time_limit_s=600), seed=1).run().best
         makespans.append(best.makespan)
     assert lb > 0 and all(lb <= m + 1e-9 for m in makespans), (lb, makespans)
+
+
+def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths():
+    """Straight from one bin to the other runs into the walls: the estimate takes the static
+    path the planner's guide would, so a single arm's estimate comes near its plan."""
+    from core.estimate import DurationTable, estimate
+
+    pb = Problem.build(load("bin-2"), seed=0)
+    table = DurationTable.build(pb)
+    straight = DurationTable.build(pb, bound=True)
+    seq = single_arm_sequences(pb)[0]
+    planned = evaluate(pb, seq).makespan
+    assert estimate(straight, seq) < 0.7 * planned  # straight lines: far too optimistic
+    assert 0.7 * planned < estimate(table, seq) <= planned
+    assert pb.paths.planned > 0  # the static paths, shared with the planner
