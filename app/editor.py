@@ -1,7 +1,7 @@
 """The problem editor: where the scenario comes from, and drawing dots, objects and arms on it.
 
 The problem is a scenario dict in `st.session_state["problem"]` (the file schema), edited
-only through `core.authoring` and accepted only if `core.scenario.from_dict` validates it,
+only through `core.io.authoring` and accepted only if `core.io.scenario.from_dict` validates it,
 so a bad edit shows a message and leaves the last good problem in place.
 """
 from __future__ import annotations
@@ -18,11 +18,11 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from app.views import GRID_M, table_view
-from core import authoring as au
-from core.errors import CoreError
-from core.reachability import Reachability, analyse
-from core.scenario import Scenario, builtin_names, from_dict, resolve
-from core.stipple import darkness, fit, stipple, word_image
+from core.io import authoring as au
+from core.io.scenario import Scenario, builtin_names, from_dict, resolve
+from core.io.stipple import darkness, fit, stipple, word_image
+from core.model.errors import CoreError
+from core.planning.reachability import Reachability, analyse
 
 state = st.session_state
 DEFAULT_SCENARIO = "grid-2"
@@ -149,8 +149,9 @@ def editor(scenario: Scenario) -> None:
                 _apply(new)
         unreachable = reach.unreachable_tasks(len(scenario.tasks))
         if unreachable:
+            arms = [a.name for a in scenario.scene.arms]
             st.warning("No arm can reach: " + "; ".join(
-                f"**{scenario.tasks[t].name}** ({_reasons(scenario, reach, t)})" for t in unreachable)
+                f"**{scenario.tasks[t].name}** ({reach.why(t, arms)})" for t in unreachable)
                 + ". Move or delete these before searching.")
         for c in reach.rest_conflicts:
             st.warning(c)
@@ -204,11 +205,6 @@ def _apply(data: dict) -> None:
     """Take an edit (if it validates) and redraw the page with it."""
     if set_problem(data):
         st.rerun()
-
-
-def _reasons(scenario: Scenario, reach: Reachability, t: int) -> str:
-    return "; ".join(f"{scenario.scene.arms[a].name}: {reach.reasons[(t, a)]}" for a in range(len(scenario.scene.arms))
-                     if (t, a) in reach.reasons)
 
 
 def _dots_table(data: dict, rev: int) -> None:

@@ -9,9 +9,9 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from core.errors import CoreError
-from core.scenario import Scenario
-from core.search import Progress, Search
+from core.io.scenario import Scenario
+from core.model.errors import CoreError
+from core.search.descent import Progress, Search
 from core.solve import SolveResult, solve
 
 
@@ -30,7 +30,7 @@ class Job:
     _thread: threading.Thread | None = None
     _stop: bool = False
 
-    def start(self) -> "Job":
+    def start(self) -> Job:
         self._thread = threading.Thread(target=self._run, name="search", daemon=True)
         self._thread.start()
         return self

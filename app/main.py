@@ -20,8 +20,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from app import editor  # noqa: E402
 from app.job import Job  # noqa: E402
 from app.views import gantt, joints  # noqa: E402
-from core.errors import CoreError  # noqa: E402
-from core.export import makespan_figure  # noqa: E402
+from core.io.export import makespan_figure  # noqa: E402
+from core.model.errors import CoreError  # noqa: E402
+from core.model.tasks import Stipple  # noqa: E402
 from core.solve import METHODS, SolveResult, write  # noqa: E402
 
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
@@ -61,9 +62,11 @@ def progress_panel() -> None:
     if job.running:
         elapsed = log[-1].wall_s if log else 0.0
         best = f"{log[-1].best:.2f} s" if log and log[-1].best < float("inf") else "-"
-        st.progress(min(1.0, elapsed / max(job.time_limit_s, 1e-9)),
-                    text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequence{'s' if len(log) != 1 else ''}"
-                         f" planned{_skipped(log)}, best makespan {best}")
+        st.progress(
+            min(1.0, elapsed / max(job.time_limit_s, 1e-9)),
+            text=f"searching {job.scenario.name} ({job.method}): {len(log)} sequence{'s' if len(log) != 1 else ''}"
+            f" planned{_skipped(log)}, best makespan {best}",
+        )
     elif state.get("shown") is not job:
         state["shown"] = job
         st.rerun(scope="app")  # draw the result outside this auto-refreshing fragment
@@ -84,8 +87,7 @@ def _skipped(log) -> str:
 
 
 def _ms(res: SolveResult | None, which: str) -> float | None:
-    ev = getattr(res, which, None) if res is not None else None
-    return ev.makespan if ev is not None and ev.ok else None
+    return getattr(res, f"{which}_makespan") if res is not None else None
 
 
 def show_result(job: Job) -> None:
@@ -105,10 +107,17 @@ def show_result(job: Job) -> None:
     cols[0].metric("makespan", f"{res.makespan:.2f} s")
     for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single-arm")]):
         ms = _ms(res, which.replace("-", "_"))
-        col.metric(label, f"{ms:.2f} s" if ms is not None else "n/a",
-                   delta=f"{round(100 * (res.makespan / ms - 1)) or 0:+d}% for {job.method}" if ms and job.method != which else None,
-                   delta_color="inverse", help=None if ms is not None else
-                   ("no single arm reaches every task" if which == "single-arm" else "no greedy plan"))
+        col.metric(
+            label,
+            f"{ms:.2f} s" if ms is not None else "n/a",
+            delta=f"{round(100 * (res.makespan / ms - 1)) or 0:+d}% for {job.method}"
+            if ms and job.method != which
+            else None,
+            delta_color="inverse",
+            help=None
+            if ms is not None
+            else ("no single arm reaches every task" if which == "single-arm" else "no greedy plan"),
+        )
     cols[3].metric("lower bound", f"{res.lower_bound:.2f} s",
                    delta=f"makespan {res.gap:.2f}x" if res.gap < float("inf") else None, delta_color="off",
                    help="no plan within the joint limits can be faster: collisions and the order ignored, every "
@@ -185,7 +194,7 @@ except CoreError as exc:  # a problem that validated once but no longer loads (e
 search_settings(scenario)
 
 if scenario is not None:
-    kinds = sorted({"dots" if type(t).__name__ == "Stipple" else "objects to move" for t in scenario.tasks})
+    kinds = sorted({"dots" if isinstance(t, Stipple) else "objects to move" for t in scenario.tasks})
     with st.expander(f"**1 · Problem: {scenario.name}**: {len(scenario.tasks)} {', '.join(kinds)}, "
                      f"{len(scenario.scene.arms)} arms", expanded=True):
         if scenario.description:

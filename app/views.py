@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import plotly.graph_objects as go
 
-from core.plan import Plan
+from core.model.plan import Plan
 
 
 def gantt(plan: Plan) -> go.Figure:
@@ -43,8 +43,17 @@ def joints(plan: Plan, robot: int, dt_s: float = 0.01) -> go.Figure:
 
 GRID_M = 0.01
 """Spacing of the click grid on the table top [m] (new dots snap to it)."""
-REACH_M = 0.855
-"""Drawn reach circle around each base (the Panda's reach; a hint, IK decides)."""
+
+
+def reach_circle(arm, table_top_m: float = 0.0) -> tuple[np.ndarray, float]:
+    """Centre (2,) and radius [m] of the circle on the table top beyond which the arm's tool
+    cannot get (`core.planning.ik.reach_bound`, an upper bound computed from the arm's own
+    chain): drawn around each base and bounding the click grid; inside it, IK decides."""
+    from core.planning.ik import reach_bound
+
+    anchor, reach = reach_bound(arm)
+    dz = anchor[2] - table_top_m
+    return anchor[:2], float(np.sqrt(max(reach * reach - dz * dz, 0.0)))
 
 
 def _hex(c: int) -> str:
@@ -65,13 +74,14 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
 
     `layout.meta` gives the trace numbers of the click grid ('grid') and the dots ('dots',
     whose points carry the dot's number as customdata), to read a selection back."""
-    from core.animation import ARM_COLOURS, OBJECT_COLOUR
-    from core.tasks import PickPlace, Stipple
+    from core.io.animation import ARM_COLOURS, OBJECT_COLOUR
+    from core.model.tasks import PickPlace, Stipple
 
     scene = scenario.scene
     fig = go.Figure()
     meta: dict[str, int] = {}
     table = next((b for b in scene.obstacles if b.name == "table"), None)
+    top = float(table.pose[2, 3] + table.size[2] / 2) if table is not None else 0.0
     for b in scene.obstacles:
         x, y = _box_outline(b.size, b.pose)
         fig.add_trace(go.Scatter(x=x, y=y, fill="toself", mode="lines", hoverinfo="skip", showlegend=False,
@@ -86,9 +96,10 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
         gx = np.arange(np.ceil(lo[0] / GRID_M), np.floor(hi[0] / GRID_M) + 1) * GRID_M
         gy = np.arange(np.ceil(lo[1] / GRID_M), np.floor(hi[1] / GRID_M) + 1) * GRID_M
         X, Y = np.meshgrid(gx, gy)
-        bases = np.array([a.base[:2, 3] for a in scene.arms])
-        near = np.min(np.linalg.norm(np.stack([X.ravel(), Y.ravel()], 1)[:, None] - bases[None], axis=-1),
-                      axis=1) <= REACH_M
+        circles = [reach_circle(a, top) for a in scene.arms]
+        centres, radii = np.array([c for c, _ in circles]), np.array([r for _, r in circles])
+        near = np.any(np.linalg.norm(np.stack([X.ravel(), Y.ravel()], 1)[:, None] - centres[None], axis=-1)
+                      <= radii[None], axis=1)
         X, Y = X.ravel()[near].round(3), Y.ravel()[near].round(3)
         meta["grid"] = len(fig.data)
         fig.add_trace(go.Scattergl(x=X, y=Y, mode="markers", name="click grid", showlegend=False,
@@ -98,7 +109,8 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
     for r, arm in enumerate(scene.arms):
         colour = _hex(ARM_COLOURS[r % len(ARM_COLOURS)])
         p = arm.base[:2, 3]
-        fig.add_trace(go.Scatter(x=p[0] + REACH_M * np.cos(t), y=p[1] + REACH_M * np.sin(t), mode="lines",
+        c, rad = reach_circle(arm, top)
+        fig.add_trace(go.Scatter(x=c[0] + rad * np.cos(t), y=c[1] + rad * np.sin(t), mode="lines",
                                  line=dict(color=colour, width=1, dash="dot"), hoverinfo="skip", showlegend=False))
         head = p + 0.12 * arm.base[:2, 0]
         fig.add_trace(go.Scatter(x=[p[0], head[0]], y=[p[1], head[1]], mode="lines+markers+text", name=arm.name,
@@ -141,8 +153,16 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
     if table is not None:
         pts = np.vstack([pts, table.pose[:2, 3] - table.size[:2] / 2, table.pose[:2, 3] + table.size[:2] / 2])
     lo, hi = pts.min(axis=0) - 0.12, pts.max(axis=0) + 0.12
-    fig.update_layout(meta=meta, template="plotly_white", height=height, margin=dict(l=10, r=10, t=30, b=10), showlegend=False,
-                      title=f"top view: {len(scenario.tasks)} tasks, {n_arms} arm{'s' if n_arms > 1 else ''}",
-                      xaxis=dict(title="x [m]", zeroline=False, range=[lo[0], hi[0]]), dragmode="zoom",
-                      yaxis=dict(title="y [m]", scaleanchor="x", scaleratio=1, zeroline=False, range=[lo[1], hi[1]]), clickmode="event+select")
+    fig.update_layout(
+        meta=meta,
+        template="plotly_white",
+        height=height,
+        margin=dict(l=10, r=10, t=30, b=10),
+        showlegend=False,
+        title=f"top view: {len(scenario.tasks)} tasks, {n_arms} arm{'s' if n_arms > 1 else ''}",
+        xaxis=dict(title="x [m]", zeroline=False, range=[lo[0], hi[0]]),
+        dragmode="zoom",
+        yaxis=dict(title="y [m]", scaleanchor="x", scaleratio=1, zeroline=False, range=[lo[1], hi[1]]),
+        clickmode="event+select",
+    )
     return fig

@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from core import scenario
-from core.collision import CollisionChecker, WorldBatch
-from core.reachability import analyse
+from core.collision.checker import CollisionChecker, WorldBatch
+from core.io import scenario
+from core.planning.reachability import analyse
 
 
 def planner_like_states(sc, n: int, rng) -> WorldBatch:
@@ -71,7 +71,9 @@ def main() -> None:
 
         def edges():
             nonlocal free_edges
-            free_edges = sum(checker.check_motion(0, a, b, resolution_rad=0.05, others=others) for a, b in zip(starts, ends))
+            free_edges = sum(
+                checker.check_motion(0, a, b, resolution_rad=0.05, others=others) for a, b in zip(starts, ends)
+            )
 
         t_edge = timed(edges, 1)
         samples = sum(int(np.ceil(np.max(np.abs(b - a)) / 0.05)) for a, b in zip(starts, ends))
@@ -80,8 +82,10 @@ def main() -> None:
         ok = checker.check_motions(0, starts, ends, resolution_rad=0.05, others=others)
         assert int(ok.sum()) == free_edges
         t_batch = timed(lambda: checker.check_motions(0, starts, ends, resolution_rad=0.05, others=others))
-        print(f"  same 200 edges in one batched call : {t_batch / 200 * 1e3:8.2f} ms/edge  ({200 / t_batch:7.0f} edges/s,"
-              f" {t_edge / t_batch:.1f}x)")
+        print(
+            f"  same 200 edges in one batched call : {t_batch / 200 * 1e3:8.2f} ms/edge  ({200 / t_batch:7.0f} edges/s,"
+            f" {t_edge / t_batch:.1f}x)"
+        )
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from core.scenario import builtin_names, load
+from core.io.scenario import builtin_names, load
 from core.solve import solve, write
 
 
@@ -69,8 +69,8 @@ def main():
                   f"{time.perf_counter() - clock:.0f} s", flush=True)
         r = np.array([x[:3] for x in rows])
         table.append((name, len(rows), r.max(axis=0), sum(x[3] for x in rows), sum(x[4] for x in rows)))
-    print(f"\n| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
-          f"verified | collisions |")
+    print("\n| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
+          "verified | collisions |")
     print("|---|---|---|---|---|---|---|")
     for name, n, worst, ok, col in table:
         print(f"| {name} | {n} | {worst[0]:.3f} | {worst[1]:.3f} | {worst[2]:.3f} | {ok}/{n} | {col} |")

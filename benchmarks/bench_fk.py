@@ -10,8 +10,8 @@ import time
 import numpy as np
 import yourdfpy
 
-from core.robot_model import RobotModel
-from core.scenario import ARM_DIR
+from core.io.scenario import ARM_DIR
+from core.model.robot_model import RobotModel
 
 
 def best_of(fn, repeats: int = 5) -> float:

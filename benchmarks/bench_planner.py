@@ -16,49 +16,34 @@ import time
 
 import numpy as np
 
-from core.collision import CollisionChecker
-from core.ompl_bridge import plan_space_time_ompl
-from core.plan import Plan
-from core.reachability import analyse
-from core.scenario import load
-from core.space_time import PlanWorld
-from core.static_paths import StaticPaths
-from core.strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
-from core.task_planner import PlannerSettings, PlanningError, plan_task
-from core.verify import verify
+from core.io.scenario import load
+from core.model.plan import Plan
+from core.motion.ompl_bridge import plan_space_time_ompl
+from core.motion.query import SpaceTimeQuery
+from core.motion.space_time import PlanWorld
+from core.motion.strrt import STRRTSettings, STRRTStar
+from core.search.descent import random_round_robin
+from core.search.sequence import PrefixCache, Problem, evaluate
+from core.verify.verifier import verify
 
 
-def random_sequence(n_tasks, reach, rng):
-    order = rng.permutation(n_tasks)
-    R = max(max(a) for a in (reach.arms_for(i) for i in range(n_tasks)) if a) + 1
-    seq, r = [], int(rng.integers(R))
-    for i in order:
-        arms = reach.arms_for(int(i))
-        while r % R not in arms:
-            r += 1
-        seq.append((int(i), r % R))
-        r += 1
-    return seq
-
-
-def run_sequence(sc, chk, reach, seq, seed, paths, settings):
-    plan = Plan.initial(sc.scene)
-    rng = np.random.default_rng(seed)
-    rows, t_lb, queries = [], 0.0, []
-    for i, a in seq:
-        goal = reach.goals[(i, a)]
-        q_start_t = plan.escape_from[a] if plan.escape_from[a] is not None else 0.0
-        queries.append((plan, a, plan.trajectories[a].at(q_start_t), q_start_t, goal.configurations[0]))
-        try:
-            out = plan_task(plan, chk, sc.tasks[i], goal, a, rng=rng, t_min=t_lb, paths=paths, settings=settings)
-        except PlanningError as e:
-            rows.append(dict(seconds=np.nan, ok=False, fallback=False, why=str(e)))
-            continue
-        plan, t_lb = out.plan, out.record.finish_s
-        rows.append(dict(seconds=out.stats.seconds, ok=True, fallback=out.stats.fallback, timed_out=out.stats.timed_out,
-                         direct=out.stats.direct, motions=out.stats.motions, refined=out.stats.refined))
-    rep = verify(plan, [sc.tasks[i] for i, _ in seq])
-    return rows, rep, plan, queries
+def run_sequence(problem: Problem, seq):
+    """The product's own evaluation of `seq` (its seeding, its IK goals, its settings): one
+    row per planned pair, the verifier's report, the plan and the frozen first-motion query
+    of every pair (from the prefix the evaluation cached)."""
+    cache = PrefixCache()
+    ev = evaluate(problem, seq, cache=cache)
+    rows = [dict(seconds=s.seconds, ok=True, fallback=s.fallback, timed_out=s.timed_out, direct=s.direct,
+                 motions=s.motions, refined=s.refined) for s in ev.task_stats]
+    if ev.status == "failed":
+        rows.append(dict(seconds=np.nan, ok=False, fallback=False, why=ev.reason))
+    queries = []
+    for k, (i, a) in enumerate(seq[: len(ev.task_stats)]):
+        plan = cache.longest(seq[:k])[1].plan if k else Plan.initial(problem.scenario.scene)
+        t0 = plan.escape_from[a] if plan.escape_from[a] is not None else 0.0
+        queries.append((plan, a, plan.trajectories[a].at(t0), t0, problem.reach.goals[(i, a)].configurations[0]))
+    rep = verify(ev.plan, [problem.scenario.tasks[i] for i, _ in seq]) if ev.ok else None
+    return rows, rep, ev, queries
 
 
 def pct(x, p):
@@ -71,27 +56,28 @@ def main():
     ap.add_argument("--scenarios", nargs="+", default=["grid-2", "grid-4", "bin-2"])
     ap.add_argument("--compare", type=int, default=12, help="queries per scenario for the OMPL comparison")
     args = ap.parse_args()
-    settings = PlannerSettings()
-    print(f"per-task budget: ST-RRT* wall-clock cap {settings.strrt.time_limit_s:.1f} s per motion, then the fallback")
     for name in args.scenarios:
         sc = load(name)
-        chk = CollisionChecker(sc.scene)
-        reach = analyse(sc, seed=0, posture=True)  # the working-posture goals the product plans with
-        shared = StaticPaths(sc.scene, seed=0)
+        problem = Problem.build(sc, seed=0)  # what `solve` plans with: posture IK goals, its settings
+        if name == args.scenarios[0]:
+            print(f"per-task budget: ST-RRT* wall-clock cap {problem.settings.strrt.time_limit_s:.1f} s per motion, "
+                  "then the fallback")
+        shared = problem.with_fresh_paths()
         for label in ("cold cache", "warm cache"):
             rows, verified, makespans, sample_queries = [], 0, [], []
             t0 = time.perf_counter()
             for seed in range(args.seeds):
-                seq = random_sequence(len(sc.tasks), reach, np.random.default_rng(seed))
-                paths = StaticPaths(sc.scene, seed=0) if label == "cold cache" else shared
+                seq = random_round_robin(problem, np.random.default_rng(seed))
+                pb = problem.with_fresh_paths() if label == "cold cache" else shared
                 if label == "warm cache" and seed == 0:  # fill the cache once, untimed
-                    run_sequence(sc, chk, reach, seq, seed, shared, settings)
-                r, rep, plan, queries = run_sequence(sc, chk, reach, seq, seed, paths, settings)
+                    run_sequence(shared, seq)
+                r, rep, ev, queries = run_sequence(pb, seq)
                 rows += r
-                verified += rep.ok
-                if not rep.ok:
+                verified += bool(rep is not None and rep.ok)
+                if rep is not None and not rep.ok:
                     print(f"  seed {seed} ({label}): {rep.summary(limit=3)}", flush=True)
-                makespans.append(plan.makespan)
+                if ev.ok:
+                    makespans.append(ev.makespan)
                 sample_queries += queries[1::4]
             sec = np.array([x["seconds"] for x in rows if x["ok"]])
             ok = np.mean([x["ok"] for x in rows])
@@ -101,7 +87,7 @@ def main():
                   f"{np.median(sec):.3f} s, p90 {pct(sec, 90):.3f}, p99 {pct(sec, 99):.3f}, max {sec.max():.3f} | "
                   f"success {ok:.1%}, fallback {fb:.1%}, direct motions {direct:.1%}, "
                   f"plans verified {verified}/{args.seeds}, mean makespan {np.mean(makespans):.2f} s")
-        compare(name, sc, chk, sample_queries[: args.compare])
+        compare(name, sc, problem.checker, sample_queries[: args.compare])
 
 
 def compare(name, sc, chk, queries):
@@ -114,7 +100,9 @@ def compare(name, sc, chk, queries):
         arm = sc.scene.arms[a]
         world = PlanWorld(chk, plan.with_arm(a, plan.trajectories[a].until(t0)), a)
         q = SpaceTimeQuery(q0, t0, qg, arm.limits, arm.model.lower, arm.model.upper, t_min=0.0)
-        r1 = STRRTStar(world, STRRTSettings(direct_first=False, improve_iterations=50)).solve(q, np.random.default_rng(0))
+        r1 = STRRTStar(world, STRRTSettings(improve_iterations=50)).solve(
+            q, np.random.default_rng(0)
+        )
         r2 = plan_space_time_ompl(world, q, time_limit_s=5.0)
         ours.append((r1.ok, r1.seconds, r1.arrival_s - t0))
         theirs.append((r2.ok, r2.seconds, r2.arrival_s - t0))

@@ -17,17 +17,18 @@ import time
 import numpy as np
 
 from benchmarks.bench_planner import random_sequence, run_sequence
-from core.collision import CollisionChecker
-from core.reachability import analyse
-from core.scenario import load
-from core.shortcut import shortcut
-from core.smoothing import smooth_plan
-from core.space_time import PlanWorld
-from core.static_paths import StaticPaths
-from core.strrt import SpaceTimeQuery, STRRTSettings, STRRTStar
-from core.task_planner import PlannerSettings
-from core.trajectory import Trajectory
-from core.verify import verify
+from core.collision.checker import CollisionChecker
+from core.io.scenario import load
+from core.model.trajectory import Trajectory
+from core.motion.query import SpaceTimeQuery
+from core.motion.shortcut import shortcut
+from core.motion.smoothing import smooth_plan
+from core.motion.space_time import PlanWorld
+from core.motion.static_paths import StaticPaths
+from core.motion.strrt import STRRTSettings, STRRTStar
+from core.planning.reachability import analyse
+from core.planning.task_planner import PlannerSettings
+from core.verify.verifier import verify
 
 
 def main():
@@ -49,7 +50,7 @@ def main():
                 arm = sc.scene.arms[a]
                 world = PlanWorld(chk, p.with_arm(a, p.trajectories[a].until(t0)), a)
                 q = SpaceTimeQuery(q0, t0, qg, arm.limits, arm.model.lower, arm.model.upper)
-                planner = STRRTStar(world, STRRTSettings(direct_first=False, improve_iterations=30))
+                planner = STRRTStar(world, STRRTSettings(improve_iterations=30))
                 res = planner.solve(q, np.random.default_rng(seed))
                 if not res.ok:
                     continue
@@ -61,7 +62,7 @@ def main():
             smooth, report = smooth_plan(plan, [sc.tasks[i] for i, _ in seq], checker=chk)
             sm_sec.append(time.perf_counter() - clock)
             verified += verify(smooth, [sc.tasks[i] for i, _ in seq]).ok
-            for r, arm in enumerate(sc.scene.arms):
+            for r in range(len(sc.scene.arms)):
                 before, after = plan.trajectories[r], smooth.trajectories[r]
                 rms_before.append(_rms_acceleration(before))
                 rms_after.append(_rms_acceleration(after))

@@ -8,11 +8,11 @@ import signal
 import sys
 import threading
 
-from .errors import CoreError
+from core.model.errors import CoreError
 
 
 def _cmd_scenarios(args) -> int:
-    from . import scenario as S
+    from core.io import scenario as S
 
     rows = []
     for name in S.builtin_names():
@@ -26,8 +26,8 @@ def _cmd_scenarios(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from . import scenario as S
-    from .reachability import analyse, format_table
+    from core.io import scenario as S
+    from core.planning.reachability import analyse, format_table
 
     sc = S.load(args.scenario)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks ({sc.source})")
@@ -36,7 +36,7 @@ def _cmd_check(args) -> int:
     status = 0
     unreachable = result.unreachable_tasks(len(sc.tasks))
     for t in unreachable:
-        why = "; ".join(f"{sc.scene.arms[a].name}: {result.reasons[(t, a)]}" for a in range(len(sc.scene.arms)))
+        why = result.why(t, [a.name for a in sc.scene.arms])
         print(f"error: task '{sc.tasks[t].name}' is reachable by no robot ({why})")
         status = 1
     if args.verbose:
@@ -47,23 +47,47 @@ def _cmd_check(args) -> int:
         status = 1
     if status == 0:
         reach = len(result.goals)
-        print(f"ok: every task reachable ({reach} of {len(sc.tasks) * len(sc.scene.arms)} task-robot pairs); rest poses clear")
+        print(
+            f"ok: every task reachable ({reach} of {len(sc.tasks) * len(sc.scene.arms)} task-robot pairs); "
+            "rest poses clear"
+        )
     return status
 
 
-class _ProgressBar:
-    """One self-rewriting line on stderr: elapsed / budget, evaluations, best makespan."""
+class _Progress:
+    """The search's progress on stderr: a tqdm bar over the time budget in a terminal; piped
+    into a log, one plain line per new best makespan and at most one every `every_s` seconds
+    otherwise (a bar's carriage returns would make a few enormous lines there)."""
 
-    def __init__(self, budget_s: float, greedy: float | None = None):
-        self.budget = budget_s
-        self.greedy = greedy
+    def __init__(self, budget_s: float, *, stream=None, every_s: float = 30.0):
+        self.stream = stream if stream is not None else sys.stderr
+        self.every_s = every_s
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.best = float("inf")
+        self.last_line = -float("inf")
+        self.bar = None
+        if self.tty:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=round(budget_s, 1), unit="s", file=self.stream, leave=True, dynamic_ncols=True,
+                            bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s {postfix}")
 
     def __call__(self, p) -> None:
-        frac = min(1.0, p.wall_s / self.budget) if self.budget > 0 else 1.0
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         best = f"{p.best:.2f} s" if p.best < float("inf") else "-"
-        print(f"\r[{bar}] {p.wall_s:5.1f}/{self.budget:.0f} s  {p.evaluation} sequences  best {best}  "
-              f"cache {p.cache_hit_rate:.0%}  pruned {p.pruned}", end="", file=sys.stderr, flush=True)
+        status = f"{p.evaluation} sequences, best {best}, cache {p.cache_hit_rate:.0%}, pruned {p.pruned}"
+        if self.bar is not None:
+            self.bar.n = min(round(p.wall_s, 1), self.bar.total)
+            self.bar.set_postfix_str(status, refresh=True)
+            return
+        improved = p.best < self.best
+        self.best = min(self.best, p.best)
+        if improved or p.wall_s - self.last_line >= self.every_s:
+            self.last_line = p.wall_s
+            print(f"{p.wall_s:7.1f} s: {status}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 INTERRUPTED_EXIT = {"SIGINT": 130, "SIGTERM": 143}
@@ -99,25 +123,28 @@ class _StopOnSignal:
 
 
 def _cmd_solve(args) -> int:
-    from . import scenario as S
-    from .solve import solve, write
+    from core.io import scenario as S
+    from core.solve import solve, write
 
     sc = S.load(args.scenario)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
           f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}", flush=True)
-    bar = _ProgressBar(args.time_limit) if args.method == "descent" and not args.quiet else None
+    bar = _Progress(args.time_limit) if args.method == "descent" and not args.quiet else None
     with _StopOnSignal() as guard:
         result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                        baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
                        max_evaluations=args.max_evaluations, stop=guard.event)
         result.interrupted = guard.name
         if bar is not None:
-            print(file=sys.stderr)
+            bar.close()
         files = write(result, args.out, rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
-    fmt = (lambda e: f"{e.makespan:.2f} s" if e is not None and e.ok else "n/a")
+    fmt = (lambda ms: f"{ms:.2f} s" if ms is not None else "n/a")
     gap = f", {result.gap:.2f}x the bound" if result.gap < float("inf") else ""
-    print(f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s{gap}; greedy {fmt(result.greedy)}; "
-          f"single arm {fmt(result.single_arm)}); {result.evaluations} sequences in {result.seconds:.1f} s")
+    print(
+        f"makespan {result.makespan:.2f} s (lower bound {result.lower_bound:.2f} s{gap}; "
+        f"greedy {fmt(result.greedy_makespan)}; "
+        f"single arm {fmt(result.single_arm_makespan)}); {result.evaluations} sequences in {result.seconds:.1f} s"
+    )
     if result.smoothing:
         print(result.smoothing)
     for n in result.notes:
@@ -139,8 +166,8 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .export import read_result
-    from .verify import verify, verify_csv
+    from core.io.export import read_result
+    from core.verify.verifier import verify, verify_csv
 
     sc, plan, summary = read_result(args.dir)
     print(f"{args.dir}: scenario {sc.name}, makespan {plan.makespan:.3f} s (summary says {summary.get('makespan')})")
@@ -167,7 +194,9 @@ def _cmd_verify(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m core", description="Multi-arm task allocation and space-time planning.")
+    parser = argparse.ArgumentParser(
+        prog="python -m core", description="Multi-arm task allocation and space-time planning."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_cmd_scenarios)
     p = sub.add_parser("check", help="load a scenario, solve IK for every task on every robot, check rest poses")

@@ -12,19 +12,29 @@ import os
 import statistics
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
-from .animation import animation_html
-from .baselines import greedy_sequence, lower_bound, single_arm_sequences
-from .errors import CoreError
-from .export import (DEFAULT_RATE_HZ, copy_scenario, finite_or_none, makespan_figure, plan_to_dict,
-                     scene_description, write_figure, write_progress_csv, write_tasks_csv, write_trajectories_csv)
-from .plan import Plan
-from .scenario import Scenario
-from .search import Progress, Search, SearchSettings
-from .sequence import Evaluation, Problem, evaluate
-from .verify import VerificationReport, verify, verify_csv
+from core.io.animation import animation_html
+from core.io.export import (
+    DEFAULT_RATE_HZ,
+    copy_scenario,
+    finite_or_none,
+    makespan_figure,
+    plan_to_dict,
+    scene_description,
+    write_figure,
+    write_progress_csv,
+    write_tasks_csv,
+    write_trajectories_csv,
+)
+from core.io.scenario import Scenario
+from core.model.errors import CoreError
+from core.model.plan import Plan
+from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.search.descent import Progress, Search, SearchSettings
+from core.search.sequence import Evaluation, Problem, evaluate
+from core.verify.verifier import VerificationReport, verify, verify_csv
 
 METHODS = ("descent", "greedy", "single-arm")
 
@@ -54,6 +64,16 @@ class SolveResult:
     @property
     def makespan(self) -> float:
         return self.plan.makespan if self.plan is not None else math.inf
+
+    @property
+    def greedy_makespan(self) -> float | None:
+        """The greedy baseline's makespan; None when it was not run or found no plan."""
+        return _complete_makespan(self.greedy)
+
+    @property
+    def single_arm_makespan(self) -> float | None:
+        """The best single arm's makespan; None when no arm reaches every task (or not run)."""
+        return _complete_makespan(self.single_arm)
 
     @property
     def gap(self) -> float:
@@ -127,7 +147,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     if stop.is_set():
         notes.append("stopped early: the best plan found by then" + (", not smoothed" if smooth and plan else ""))
     elif plan is not None and smooth:
-        from .smoothing import smooth_plan
+        from core.motion.smoothing import smooth_plan
 
         plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker)
         smoothing = srep.message()
@@ -147,7 +167,7 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
     sc = result.scenario
     ev = result.evaluation
     secs = [p.seconds for p in result.log if p.status == "complete"] or ([ev.seconds] if ev else [])
-    fig = makespan_figure(result.log, greedy=_ms(result.greedy), single_arm=_ms(result.single_arm),
+    fig = makespan_figure(result.log, greedy=result.greedy_makespan, single_arm=result.single_arm_makespan,
                           lower_bound=result.lower_bound, title=f"{sc.name}: {result.method}")
     png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
                             os.path.join(out_dir, "makespan.png") if png else None)
@@ -175,8 +195,8 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         "makespan": finite_or_none(result.makespan),
         "lower_bound": finite_or_none(result.lower_bound),
         "gap": finite_or_none(result.gap),
-        "greedy_makespan": _ms(result.greedy),
-        "single_arm_makespan": _ms(result.single_arm),
+        "greedy_makespan": result.greedy_makespan,
+        "single_arm_makespan": result.single_arm_makespan,
         "sequences_evaluated": result.evaluations if result.method == "descent" else 1,
         "mean_seconds_per_sequence": finite_or_none(statistics.fmean(secs)) if secs else None,
         "median_seconds_per_sequence": finite_or_none(statistics.median(secs)) if secs else None,
@@ -203,5 +223,5 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
     return files
 
 
-def _ms(ev: Evaluation | None) -> float | None:
+def _complete_makespan(ev: Evaluation | None) -> float | None:
     return finite_or_none(ev.makespan) if ev is not None and ev.ok else None

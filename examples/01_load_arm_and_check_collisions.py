@@ -5,9 +5,9 @@ and turn a dot into a joint goal with IK.
 """
 import numpy as np
 
-from core import scenario
-from core.collision import CollisionChecker
-from core.ik import TaskSolver
+from core.collision.checker import CollisionChecker
+from core.io import scenario
+from core.planning.ik import TaskSolver
 
 sc = scenario.load("grid-2")  # two pens, 16 dots between them
 left, right = sc.scene.arms

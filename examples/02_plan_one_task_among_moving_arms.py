@@ -10,14 +10,14 @@ velocity, acceleration and jerk every millisecond.
 """
 import numpy as np
 
-from core import scenario
-from core.collision import CollisionChecker
-from core.ik import TaskSolver
-from core.plan import Plan
-from core.static_paths import StaticPaths
-from core.task_planner import plan_task
-from core.timing import min_duration, rest_to_rest
-from core.verify import verify
+from core.collision.checker import CollisionChecker
+from core.io import scenario
+from core.model.plan import Plan
+from core.model.timing import min_duration, rest_to_rest
+from core.motion.static_paths import StaticPaths
+from core.planning.ik import TaskSolver
+from core.planning.task_planner import plan_task
+from core.verify.verifier import verify
 
 sc = scenario.load("grid-2")
 scene = sc.scene

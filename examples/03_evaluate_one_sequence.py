@@ -6,10 +6,10 @@ sequence sharing the first half reuses those plans from the prefix cache.
 
     .venv/bin/python examples/03_evaluate_one_sequence.py
 """
-from core import scenario
-from core.sequence import PrefixCache, Problem, describe, evaluate, optimistic_makespan
-from core.plan import Plan
-from core.verify import verify
+from core.io import scenario
+from core.model.plan import Plan
+from core.search.sequence import PrefixCache, Problem, describe, evaluate, optimistic_makespan
+from core.verify.verifier import verify
 
 sc = scenario.load("grid-2")
 problem = Problem.build(sc, seed=0)  # IK for every (task, robot), collision checker, path cache

@@ -5,10 +5,10 @@ Every evaluation calls back with a progress line: the anytime log the app plots.
 
     .venv/bin/python examples/04_run_the_search.py
 """
-from core import scenario
-from core.baselines import greedy_sequence, lower_bound, single_arm_sequences
-from core.search import Search, SearchSettings
-from core.sequence import Problem, describe, evaluate
+from core.io import scenario
+from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.search.descent import Search, SearchSettings
+from core.search.sequence import Problem, describe, evaluate
 
 sc = scenario.load("grid-2")
 problem = Problem.build(sc, seed=1)

@@ -1,11 +1,11 @@
 """Stipple a word with two pens and watch it in 3D: the app's pipeline without the app.
 
-1. `core.stipple` turns a word (or any image) into dots: weighted Voronoi stippling puts
+1. `core.io.stipple` turns a word (or any image) into dots: weighted Voronoi stippling puts
    more dots where the picture is dark and spreads them evenly.
-2. `core.authoring` writes those dots into a copy of the grid-2 scenario (same arms, same
+2. `core.io.authoring` writes those dots into a copy of the grid-2 scenario (same arms, same
    table): a scenario is plain data, validated by `from_dict`.
 3. `core.solve` plans it (greedy here, to stay quick) and verifies the plan independently.
-4. `core.animation` writes the plan as one HTML page: open it in a browser, offline.
+4. `core.io.animation` writes the plan as one HTML page: open it in a browser, offline.
 
     .venv/bin/python examples/05_stipple_a_word_and_watch_it.py [WORD]
 """
@@ -14,11 +14,11 @@ import sys
 
 import yaml
 
-from core import authoring
-from core.animation import animation_html
-from core.scenario import from_dict, resolve
+from core.io import authoring
+from core.io.animation import animation_html
+from core.io.scenario import from_dict, resolve
+from core.io.stipple import darkness, fit, stipple, word_image
 from core.solve import solve
-from core.stipple import darkness, fit, stipple, word_image
 
 word = sys.argv[1] if len(sys.argv) > 1 else "HI"
 picture = darkness(word_image(word))                    # (H, W) ink density in [0, 1]

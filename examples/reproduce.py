@@ -18,8 +18,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core.export import makespan_figure, write_figure  # noqa: E402
-from core.scenario import builtin_names, load  # noqa: E402
+from core.io.export import makespan_figure, write_figure  # noqa: E402
+from core.io.scenario import builtin_names, load  # noqa: E402
 from core.solve import solve  # noqa: E402
 
 

@@ -23,21 +23,21 @@ def erd_ur5_urdf() -> str:
 
 @pytest.fixture(scope="session")
 def grid2():
-    from core import scenario
+    from core.io import scenario
 
     return scenario.load("grid-2")
 
 
 @pytest.fixture(scope="session")
 def grid4():
-    from core import scenario
+    from core.io import scenario
 
     return scenario.load("grid-4")
 
 
 @pytest.fixture(scope="session")
 def bin2():
-    from core import scenario
+    from core.io import scenario
 
     return scenario.load("bin-2")
 

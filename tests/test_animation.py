@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import umsgpack
 
-from core.animation import animation_html
-from core.baselines import greedy_sequence
-from core.sequence import Problem, evaluate
+from core.io.animation import animation_html
+from core.search.baselines import greedy_sequence
+from core.search.sequence import Problem, evaluate
 
 
 def packets(html: str) -> list[dict]:
@@ -57,7 +57,7 @@ def test_page_is_self_contained_and_animates_the_whole_plan(five_dot_plan):
 
 
 def test_objects_and_goals_of_a_bin_scene(bin2):
-    from core.plan import Plan
+    from core.model.plan import Plan
 
     html = animation_html(Plan.initial(bin2.scene), bin2.tasks)
     cmds = packets(html)

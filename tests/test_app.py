@@ -9,8 +9,8 @@ from streamlit.testing.v1 import AppTest
 
 from app.editor import apply_selection, parse_upload
 from app.views import table_view
-from core import authoring as au
-from core.scenario import from_dict, resolve
+from core.io import authoring as au
+from core.io.scenario import from_dict, resolve
 
 from .conftest import ROOT
 

@@ -4,9 +4,9 @@ from collections import Counter
 
 import numpy as np
 
-from core.collision import CollisionChecker, WorldBatch
-from core.robot_model import RobotModel
-from core.scene import Arm, Scene
+from core.collision.checker import CollisionChecker, WorldBatch
+from core.model.robot_model import RobotModel
+from core.model.scene import Arm, Scene
 
 from .conftest import ROOT
 

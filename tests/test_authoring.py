@@ -5,10 +5,10 @@ import pytest
 import yaml
 from PIL import Image, ImageDraw
 
-from core import authoring as au
-from core.reachability import analyse
-from core.scenario import from_dict, resolve
-from core.stipple import darkness, fit, stipple, word_image
+from core.io import authoring as au
+from core.io.scenario import from_dict, resolve
+from core.io.stipple import darkness, fit, stipple, word_image
+from core.planning.reachability import analyse
 
 
 def data_of(name):

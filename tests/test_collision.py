@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from core.collision import CollisionChecker, WorldBatch
-from core.robot_model import RobotModel
-from core.scene import Arm, Box, Scene
-from core.transforms import pose
+from core.collision.checker import CollisionChecker, WorldBatch
+from core.model.robot_model import RobotModel
+from core.model.scene import Arm, Box, Scene
+from core.model.transforms import pose
 
 from .conftest import random_configs
 
@@ -27,7 +27,7 @@ def _random_batch(scene, n, rng, objects=False):
 
 @pytest.mark.parametrize("name,n", [("grid-2", 3000), ("bin-2", 1500)])
 def test_broad_phase_never_clears_a_colliding_state(name, n):
-    from core import scenario
+    from core.io import scenario
 
     sc = scenario.load(name)
     checker = CollisionChecker(sc.scene)

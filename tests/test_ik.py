@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from core.collision import CollisionChecker
-from core.errors import UnreachableError
-from core.ik import POSITION_TOL_M, TaskSolver, reach_bound
-from core.scene import Scene
-from core.tasks import PickPlace, Stipple
+from core.collision.checker import CollisionChecker
+from core.model.errors import UnreachableError
+from core.model.scene import Scene
+from core.model.tasks import PickPlace, Stipple
+from core.planning.ik import POSITION_TOL_M, TaskSolver, reach_bound
 
 
 def test_stipple_goal_touches_the_dot_with_the_pen_vertical(grid2):

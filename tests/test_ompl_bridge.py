@@ -1,7 +1,7 @@
 import numpy as np
 
-from core.ompl_bridge import plan_space_time_ompl, plan_static_ompl
-from core.strrt import SpaceTimeQuery
+from core.motion.ompl_bridge import plan_space_time_ompl, plan_static_ompl
+from core.motion.query import SpaceTimeQuery
 
 from .toy_world import LIMITS, ToyWorld, path_ok
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from core.errors import URDFError
-from core.robot_model import RobotModel
-from core.scenario import ARM_DIR
+from core.io.scenario import ARM_DIR
+from core.model.errors import URDFError
+from core.model.robot_model import RobotModel
 
 OWN_ARMS = [os.path.join(ARM_DIR, "pen_arm.urdf"), os.path.join(ARM_DIR, "gripper_arm.urdf")]
 

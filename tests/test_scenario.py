@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
-from core import scenario
-from core.errors import ScenarioError
-from core.tasks import PickPlace, Stipple
+from core.io import scenario
+from core.model.errors import ScenarioError
+from core.model.tasks import PickPlace, Stipple
 
 from .conftest import ROOT
 
@@ -19,7 +19,13 @@ BUILTIN = ["bin-2", "grid-2", "grid-4", "logo-large", "logo-small"]
 def test_builtin_scenarios_load():
     assert scenario.builtin_names() == BUILTIN
     counts = {n: (len(s.scene.arms), len(s.tasks)) for n in BUILTIN for s in [scenario.load(n)]}
-    assert counts == {"bin-2": (2, 6), "grid-2": (2, 16), "grid-4": (4, 16), "logo-large": (2, 31), "logo-small": (2, 31)}
+    assert counts == {
+        "bin-2": (2, 6),
+        "grid-2": (2, 16),
+        "grid-4": (4, 16),
+        "logo-large": (2, 31),
+        "logo-small": (2, 31),
+    }
 
 
 def test_grid2_geometry_as_specified(grid2):
@@ -81,14 +87,29 @@ BAD = [
     ("missing field", lambda d: d.pop("robots"), "'robots'", "is required"),
     ("wrong type", lambda d: d["robots"][0]["base"].__setitem__("xyz", [0.0, 0.0]), "robots[0].base.xyz", "3 numbers"),
     ("unknown key", lambda d: d["robots"][1].__setitem__("colour", "red"), "robots[1]", "unknown key"),
-    ("broken URDF path", lambda d: d["robots"][0].__setitem__("urdf", "arms/missing.urdf"), "robots[0].urdf", "not found"),
-    ("unknown builtin arm", lambda d: d["robots"][0].__setitem__("urdf", "builtin:octopus"), "robots[0].urdf", "builtin:pen"),
+    (
+        "broken URDF path",
+        lambda d: d["robots"][0].__setitem__("urdf", "arms/missing.urdf"),
+        "robots[0].urdf",
+        "not found",
+    ),
+    (
+        "unknown builtin arm",
+        lambda d: d["robots"][0].__setitem__("urdf", "builtin:octopus"),
+        "robots[0].urdf",
+        "builtin:pen",
+    ),
     ("rest outside limits", lambda d: d["robots"][0]["rest"].__setitem__(3, 0.5), "robots[0].rest", "joint4"),
     ("unknown task type", lambda d: d["tasks"][2].__setitem__("type", "weld"), "tasks[2].type", "stipple"),
     ("non-number", lambda d: d["tasks"][0].__setitem__("point", [0.1, "x"]), "tasks[0].point", "numbers"),
     ("duplicate task", lambda d: d["tasks"][1].__setitem__("name", d["tasks"][0]["name"]), "tasks", "used twice"),
     ("too many robots", lambda d: d["robots"].extend([d["robots"][0]] * 3), "robots", "at most 4"),
-    ("bad velocity scale", lambda d: d["robots"][0].__setitem__("velocity_scale", 2), "robots[0].velocity_scale", "(0, 1]"),
+    (
+        "bad velocity scale",
+        lambda d: d["robots"][0].__setitem__("velocity_scale", 2),
+        "robots[0].velocity_scale",
+        "(0, 1]",
+    ),
 ]
 
 
@@ -175,8 +196,8 @@ def test_cli_check_unreachable_task_exits_nonzero(tmp_path):
 def test_precedence_field_is_read_and_checked():
     import yaml as _yaml
 
-    from core.errors import ScenarioError as _SE
-    from core.scenario import from_dict, resolve
+    from core.io.scenario import from_dict, resolve
+    from core.model.errors import ScenarioError as _SE
 
     with open(resolve("grid-2")) as f:
         data = _yaml.safe_load(f)
@@ -206,15 +227,15 @@ def test_a_precedence_cycle_is_named(tmp_path):
         r = _cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
         assert r.returncode == 2
         assert "precedence" in r.stderr and "dot-00 before dot-01 before dot-00" in r.stderr, r.stderr
-    from core.scenario import precedence_cycle
+    from core.io.scenario import precedence_cycle
     assert precedence_cycle([(0, 1), (1, 2)], 3) == []
     assert precedence_cycle([(0, 1), (1, 2), (2, 1)], 3) == [1, 2, 1]
 
 
 def test_joint_limits_come_from_the_scenario_with_defaults_for_the_rest(tmp_path, erd_ur5_urdf):
-    from core.errors import ScenarioError as _SE
-    from core.limits import DEFAULT_SECONDS_TO_FULL_ACCELERATION, DEFAULT_SECONDS_TO_FULL_SPEED
-    from core.scenario import from_dict
+    from core.io.scenario import from_dict
+    from core.model.errors import ScenarioError as _SE
+    from core.model.limits import DEFAULT_SECONDS_TO_FULL_ACCELERATION, DEFAULT_SECONDS_TO_FULL_SPEED
 
     sc = from_dict(_mutate(lambda d: None))
     arm = sc.scene.arms[0]  # built-in: the datasheet

@@ -3,15 +3,15 @@ motions smoothed where possible, and the result checked by the independent verif
 import numpy as np
 import pytest
 
-from core.collision import CollisionChecker
-from core.plan import Plan
-from core.reachability import analyse
-from core.scenario import builtin_names, load
-from core.smoothing import smooth_plan
-from core.static_paths import StaticPaths
-from core.strrt import STRRTSettings
-from core.task_planner import PlannerSettings, plan_task
-from core.verify import verify
+from core.collision.checker import CollisionChecker
+from core.io.scenario import builtin_names, load
+from core.model.plan import Plan
+from core.motion.smoothing import smooth_plan
+from core.motion.static_paths import StaticPaths
+from core.motion.strrt import STRRTSettings
+from core.planning.reachability import analyse
+from core.planning.task_planner import PlannerSettings, plan_task
+from core.verify.verifier import verify
 
 # iteration budgets only: a wall-clock cap hit on a loaded CI machine would change the plan
 SETTINGS = PlannerSettings(strrt=STRRTSettings(time_limit_s=600.0))

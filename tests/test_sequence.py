@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 import yaml
 
-from core.baselines import greedy_sequence, lower_bound, single_arm_sequences
-from core.errors import CoreError
-from core.plan import Plan
-from core.scenario import load, resolve
-from core.search import MOVES, Search, SearchSettings, neighbour, random_round_robin
-from core.sequence import PrefixCache, Problem, evaluate, optimistic_makespan
+from core.io.scenario import load, resolve
+from core.model.errors import CoreError
+from core.model.plan import Plan
+from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.search.descent import MOVES, Search, SearchSettings, neighbour, random_round_robin
+from core.search.sequence import PrefixCache, Problem, evaluate, optimistic_makespan
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +122,7 @@ def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
     and every order (straight joint motions at the speed limit, no collisions)."""
     import itertools
 
-    from core.baselines import _exact_min_max, _sum_bound
+    from core.search.baselines import _exact_min_max, _sum_bound
 
     pb = five_dots
     arms = pb.scenario.scene.arms
@@ -149,7 +149,7 @@ def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
 
 
 def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
-    from core.estimate import DurationTable, estimate
+    from core.search.estimate import DurationTable, estimate
 
     pb = five_dots
     table = DurationTable.build(pb)
@@ -162,7 +162,7 @@ def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
 
 
 def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_dots):
-    from core.estimate import estimate
+    from core.search.estimate import estimate
 
     pb = five_dots
     (seq,) = [s for s in single_arm_sequences(pb) if s[0][1] == 0]
@@ -197,7 +197,7 @@ def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
 def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths():
     """Straight from one bin to the other runs into the walls: the estimate takes the static
     path the planner's guide would, so a single arm's estimate comes near its plan."""
-    from core.estimate import DurationTable, estimate
+    from core.search.estimate import DurationTable, estimate
 
     pb = Problem.build(load("bin-2"), seed=0)
     table = DurationTable.build(pb)

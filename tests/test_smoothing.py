@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from core.collision import CollisionChecker
-from core.ik import TaskSolver
-from core.limits import JointLimits
-from core.plan import Plan, TaskRecord
-from core.smoothing import SmoothingSettings, smooth_plan, smooth_trajectory
-from core.timing import min_duration, rest_to_rest
-from core.verify import verify
+from core.collision.checker import CollisionChecker
+from core.model.limits import JointLimits
+from core.model.plan import Plan, TaskRecord
+from core.model.timing import min_duration, rest_to_rest
+from core.motion.smoothing import SmoothingSettings, smooth_plan, smooth_trajectory
+from core.planning.ik import TaskSolver
+from core.verify.verifier import verify
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import time
 import pytest
 import yaml
 
-from core.scenario import resolve
+from core.io.scenario import resolve
 
 from .conftest import ROOT
 
@@ -109,7 +109,9 @@ def test_csv_at_a_chosen_rate_with_velocity_and_acceleration_columns(four_dots, 
     assert r.returncode == 0, r.stdout + r.stderr
     with open(tmp_path / "k" / "trajectories.csv") as f:
         rows = list(csv.reader(f))
-    assert len(rows[0]) == 1 + 3 * 14 and rows[0][15] == "left/joint1/velocity" and rows[0][-1].endswith("/acceleration")
+    assert (
+        len(rows[0]) == 1 + 3 * 14 and rows[0][15] == "left/joint1/velocity" and rows[0][-1].endswith("/acceleration")
+    )
     assert float(rows[2][0]) - float(rows[1][0]) == pytest.approx(0.001)
     s = json.loads((tmp_path / "k" / "summary.json").read_text())
     assert s["verified"] and s["csv"]["verified"] and s["csv"]["rate_hz"] == 1000
@@ -167,3 +169,22 @@ def test_an_interrupted_solve_writes_its_best_verified_plan(four_dots, tmp_path,
     assert s["interrupted"] == signal.Signals(sig).name and s["stopped_early"] and s["verified"], s
     assert (out / "trajectories.csv").is_file() and (out / "plan.json").is_file()
     assert f"interrupted by {signal.Signals(sig).name}" in stdout
+
+
+def test_progress_piped_into_a_log_writes_short_lines_not_a_rewritten_bar():
+    import io
+
+    from core.cli import _Progress
+    from core.search.descent import Progress
+
+    log = io.StringIO()
+    progress = _Progress(120.0, stream=log, every_s=30.0)
+    bests = [9.0, 9.0, 8.5, 8.5, 8.5, 8.5, 8.0]
+    for k, (wall, best) in enumerate(zip([1, 2, 3, 10, 40, 45, 50], bests)):
+        progress(Progress(wall, k + 1, 0, best, best, "complete", best, 0.5, 0, 0, 1.0))
+    progress.close()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue()
+    # the first best, each improvement (3 s, 50 s) and one line after 30 s without one (40 s)
+    assert [ln.split(":")[0].strip() for ln in lines] == ["1.0 s", "3.0 s", "40.0 s", "50.0 s"], lines
+    assert "7 sequences, best 8.00 s" in lines[-1]

@@ -3,8 +3,8 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.robot_model import RobotModel
-from core.sphere_cover import bounding_sphere, cover
+from core.collision.sphere_cover import bounding_sphere, cover
+from core.model.robot_model import RobotModel
 
 
 def _covered(points, centres, radii):
@@ -65,9 +65,11 @@ def test_bounding_sphere_contains_all():
 
 
 @settings(max_examples=30, deadline=None)
-@given(kind=st.sampled_from(["cylinder", "box"]), a=st.floats(0.005, 0.3), b=st.floats(0.005, 0.6), c=st.floats(0.005, 0.3))
+@given(
+    kind=st.sampled_from(["cylinder", "box"]), a=st.floats(0.005, 0.3), b=st.floats(0.005, 0.6), c=st.floats(0.005, 0.3)
+)
 def test_inner_spheres_lie_inside_the_shape(kind, a, b, c):
-    from core.sphere_cover import inner_radii
+    from core.collision.sphere_cover import inner_radii
 
     size = (a, b) if kind == "cylinder" else (a, b, c)
     centres, _ = cover(kind, size)

@@ -1,9 +1,9 @@
 import numpy as np
 
-from core.static_paths import StaticPaths
-from core.limits import JointLimits
-from core.static_planner import plan_static
-from core.timing import path_times
+from core.model.limits import JointLimits
+from core.model.timing import path_times
+from core.motion.static_paths import StaticPaths
+from core.motion.static_planner import StaticSettings, plan_static
 
 from .toy_world import ToyWorld
 
@@ -29,13 +29,13 @@ def test_rrt_connect_goes_through_the_gap():
 def test_walled_in_returns_none():
     w = ToyWorld([(4.5, 5.5, -1.0, 11.0, 0.0, 1e9)], horizon=0.0)
     s = plan_static(w, 0.0, np.array([1.0, 5.0]), np.array([9.0, 5.0]), np.zeros(2), np.full(2, 10.0),
-                    np.random.default_rng(0), __import__("core.static_planner").static_planner.StaticSettings(
+                    np.random.default_rng(0), StaticSettings(
                         max_iterations=200))
     assert s is None
 
 
 def test_cached_paths_do_not_depend_on_call_order(bin2):
-    from core.ik import TaskSolver
+    from core.planning.ik import TaskSolver
 
     solver = TaskSolver(bin2.scene, seed=0)
     a = bin2.scene.arms[0]

@@ -1,14 +1,14 @@
 import numpy as np
 import pytest
 
-from core.collision import CollisionChecker
-from core.ik import TaskSolver
-from core.plan import Plan
-from core.static_paths import StaticPaths
-from core.strrt import STRRTSettings
-from core.task_planner import PlannerSettings, PlanningError, plan_task
-from core.timing import follow, min_duration, rest_to_rest
-from core.verify import verify
+from core.collision.checker import CollisionChecker
+from core.model.plan import Plan
+from core.model.timing import follow, min_duration, rest_to_rest
+from core.motion.static_paths import StaticPaths
+from core.motion.strrt import STRRTSettings
+from core.planning.ik import TaskSolver
+from core.planning.task_planner import PlannerSettings, PlanningError, plan_task
+from core.verify.verifier import verify
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def test_tree_search_alone_plans_the_wait(g2):
     task = sc.tasks[5]
     other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 2.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
-    settings = PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=3000, improve_iterations=30,
+    settings = PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=3000, improve_iterations=30,
                                                    time_limit_s=60.0), fallback=False)
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(3), settings=settings)
     assert out.stats.direct == 0 and out.stats.iterations > 0
@@ -91,7 +91,7 @@ def test_fallback_parks_waits_and_verifies(g2):
     task = sc.tasks[5]
     other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
-    hopeless = PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=0))
+    hopeless = PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=0))
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0), settings=hopeless)
     assert out.stats.fallback and out.record.fallback and "motion" in out.stats.fallback_reason
     assert out.record.events[0][1] > other.end_time  # moved only once the other arm had parked
@@ -99,7 +99,7 @@ def test_fallback_parks_waits_and_verifies(g2):
     assert rep.ok, rep.summary()
     with pytest.raises(PlanningError) as e:
         plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0),
-                  settings=PlannerSettings(strrt=STRRTSettings(direct_first=False, max_iterations=0), fallback=False))
+                  settings=PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=0), fallback=False))
     assert e.value.task == task.name and e.value.robot == "left"
 
 
@@ -136,7 +136,7 @@ def test_a_blocked_arm_steps_back_along_its_escape_instead_of_going_to_rest(grid
     """right stands at dot-14 where left's wrist passes on its way to dot-01: right must leave
     before its next dot is free. It follows its old escape path part way, waits, and goes
     on, arriving before it could even have reached its rest pose."""
-    from core.sequence import Problem, pair_seed
+    from core.search.sequence import Problem, pair_seed
 
     pb = Problem.build(grid2, seed=0)
     name = {t.name: i for i, t in enumerate(grid2.tasks)}
@@ -161,7 +161,7 @@ def test_motions_are_checked_as_executed_forward_and_backward_in_time(g2):
     """A goal tree grows backward in time: the motion (qa, ta) -> (qb, tb) with tb < ta is
     the same executed move as (qb, tb) -> (qa, ta), and a move quicker than the limits is
     never free."""
-    from core.space_time import PlanWorld
+    from core.motion.space_time import PlanWorld
 
     sc, chk, solver = g2
     other = _occupy(sc.scene, 1, solver.solve(sc.tasks[5], 1, 5).configurations[0], 1.5)

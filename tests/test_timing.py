@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.limits import JointLimits
-from core.timing import joint_min_duration, min_duration, path_times, profiles, rest_to_rest, unit_phases
+from core.model.limits import JointLimits
+from core.model.timing import joint_min_duration, min_duration, path_times, profiles, rest_to_rest, unit_phases
 
 PANDA = JointLimits(np.array([2.175] * 4 + [2.61] * 3), np.array([15, 7.5, 10, 12.5, 15, 20, 20.0]),
                     np.array([7500, 3750, 5000, 6250, 7500, 10000, 10000.0]))
@@ -13,7 +13,8 @@ PANDA = JointLimits(np.array([2.175] * 4 + [2.61] * 3), np.array([15, 7.5, 10, 1
 
 def _ruckig_duration(d, v, a, j):
     """Time-optimal rest-to-rest duration of one joint by ruckig (an independent solver)."""
-    from ruckig import InputParameter, Result, Ruckig, Trajectory as RTrajectory
+    from ruckig import InputParameter, Result, Ruckig
+    from ruckig import Trajectory as RTrajectory
 
     inp = InputParameter(1)
     inp.current_position, inp.target_position = [0.0], [d]

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from core.errors import CoreError
-from core.limits import JointLimits
-from core.timing import rest_to_rest
-from core.trajectory import Trajectory
+from core.model.errors import CoreError
+from core.model.limits import JointLimits
+from core.model.timing import rest_to_rest
+from core.model.trajectory import Trajectory
 
 LIM = JointLimits(np.array([1.0, 2.0]), np.array([4.0, 4.0]), np.array([40.0, 40.0]))
 
@@ -49,7 +49,7 @@ def test_inconsistent_knots_are_rejected():
 
 def test_rest_to_rest_stops_at_every_waypoint_within_the_limits():
     W = np.array([[0.0, 0.0], [1.0, -0.5], [1.0, -0.5], [0.2, 1.5]])
-    from core.timing import path_times
+    from core.model.timing import path_times
     t = path_times(W, LIM)
     t[2:] += 0.4  # a wait
     t[3] += 1.0  # the last move slower than it could be

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from core.export import write_trajectories_csv
-from core.ik import TaskSolver
-from core.limits import JointLimits
-from core.plan import Plan, TaskRecord
-from core.timing import min_duration, rest_to_rest
-from core.verify import verify, verify_csv
+from core.io.export import write_trajectories_csv
+from core.model.limits import JointLimits
+from core.model.plan import Plan, TaskRecord
+from core.model.timing import min_duration, rest_to_rest
+from core.planning.ik import TaskSolver
+from core.verify.verifier import verify, verify_csv
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +19,9 @@ def _there_and_back(arm, q, t_go=0.0, hold=0.5, limits=None):
     limits = limits or arm.limits
     d = float(min_duration(q - arm.rest, limits))
     if hold == 0:
-        return rest_to_rest(np.array([t_go, t_go + d, t_go + 2 * d]), np.vstack([arm.rest, q, arm.rest]), limits), t_go + d
+        return rest_to_rest(
+            np.array([t_go, t_go + d, t_go + 2 * d]), np.vstack([arm.rest, q, arm.rest]), limits
+        ), t_go + d
     return rest_to_rest(np.array([t_go, t_go + d, t_go + d + hold, t_go + 2 * d + hold]),
                         np.vstack([arm.rest, q, q, arm.rest]), limits), t_go + d
 
@@ -77,13 +79,15 @@ def test_joint_limits_are_checked(grid2):
 
 
 def test_a_task_must_be_done_at_rest_and_held_for_its_dwell(grid2, goals):
-    from core.tasks import Stipple
+    from core.model.tasks import Stipple
 
     a = grid2.scene.arms[0]
     tr, t_touch = _there_and_back(a, goals[(0, 0)], hold=0.0)
     dot = grid2.tasks[0]
     long_dwell = Stipple(dot.name, dot.point, 0.3)
-    plan = Plan.initial(grid2.scene).with_arm(0, tr, task=TaskRecord(dot.name, "left", 0.0, t_touch, (("touch", t_touch),)))
+    plan = Plan.initial(grid2.scene).with_arm(
+        0, tr, task=TaskRecord(dot.name, "left", 0.0, t_touch, (("touch", t_touch),))
+    )
     rep = verify(plan, [long_dwell])
     assert any("dwell" in v.what for v in rep.violations), rep.summary()
     moving = TaskRecord(dot.name, "left", 0.0, t_touch - 0.05, (("touch", t_touch - 0.05),))

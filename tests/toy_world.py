@@ -3,8 +3,8 @@
 checked as the planner executes them: straight, rest to rest on their jerk-limited profile."""
 import numpy as np
 
-from core.limits import JointLimits
-from core.timing import min_duration, profiles
+from core.model.limits import JointLimits
+from core.model.timing import min_duration, profiles
 
 LIMITS = JointLimits(np.array([1.0, 1.0]), np.array([4.0, 4.0]), np.array([40.0, 40.0]))
 """Speed 1, full speed within 0.25 s, full acceleration within 0.1 s."""

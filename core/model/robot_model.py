@@ -1,0 +1,504 @@
+"""Arm kinematics and collision-shape data parsed once from a URDF, with batched numpy FK.
+
+yourdfpy only parses here: its own FK (`update_cfg`) costs ~0.4 ms per configuration, so the
+kinematic tree is flattened into arrays and evaluated for many configurations at once.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property, partial
+
+import numpy as np
+
+from core.model.errors import URDFError
+
+FilenameHandler = Callable[[str], str]
+
+_FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
+_SOA_MIN_BATCH = 48  # measured crossover of the two FK layouts (benchmarks/bench_fk.py)
+
+
+@dataclass(frozen=True)
+class CollisionShape:
+    """One collision primitive of a link, in that link's frame.
+
+    Meshes are replaced by their convex hull (conservative, and FCL checks convex shapes
+    far faster than triangle soups).
+    """
+
+    link: int
+    """Index into `RobotModel.link_names`."""
+    kind: str
+    """'box' | 'cylinder' | 'sphere' | 'convex'."""
+    origin: np.ndarray
+    """(4, 4) pose of the shape in the link frame."""
+    size: tuple[float, ...] = ()
+    """box: (x, y, z) full extents [m]; cylinder: (radius, length) [m]; sphere: (radius,)."""
+    vertices: np.ndarray | None = None
+    """convex: (V, 3) hull vertices in the shape frame [m]."""
+    faces: np.ndarray | None = None
+    """convex: (F, 3) triangle indices of the hull."""
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """Kinematic tree of one arm as flat arrays, plus its collision shapes.
+
+    Links are stored in topological order (every parent before its children), link 0 is
+    the URDF root. The base pose in the world belongs to the scene, not to the model.
+    """
+
+    name: str
+    urdf_path: str
+    joint_names: tuple[str, ...]
+    """Actuated (non-mimic, non-fixed) joints, in URDF order: the configuration vector."""
+    lower: np.ndarray
+    """(n,) position lower limits [rad or m]."""
+    upper: np.ndarray
+    """(n,) position upper limits [rad or m]."""
+    velocity: np.ndarray
+    """(n,) velocity limits [rad/s or m/s] from the URDF."""
+    link_names: tuple[str, ...]
+    parent: np.ndarray
+    """(L,) parent link index, -1 for the root."""
+    joint_origin: np.ndarray
+    """(L, 4, 4) origin of the joint that connects each link to its parent."""
+    joint_axis: np.ndarray
+    """(L, 3) unit axis of that joint, in the child frame."""
+    joint_type: np.ndarray
+    """(L,) 0 fixed, 1 revolute/continuous, 2 prismatic."""
+    joint_source: np.ndarray
+    """(L,) index into the configuration driving the joint (-1 for fixed)."""
+    joint_multiplier: np.ndarray
+    """(L,) mimic multiplier (1 for ordinary joints)."""
+    joint_offset: np.ndarray
+    """(L,) mimic offset."""
+    shapes: tuple[CollisionShape, ...] = ()
+    disabled_pairs: frozenset[tuple[int, int]] = field(default_factory=frozenset)
+    """Link pairs (i < j) never checked for self-collision: adjacent links, links welded by
+    fixed joints, and pairs disabled by an SRDF."""
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike,
+        *,
+        filename_handler: FilenameHandler | None = None,
+        srdf_path: str | os.PathLike | None = None,
+        load_collision: bool = True,
+    ) -> RobotModel:
+        """Parse a URDF (relative and `package://` mesh paths resolved by `filename_handler`,
+        yourdfpy's "magic" handler by default).
+
+        Self-collision pairs listed as `disable_collisions` in an SRDF are skipped; without
+        `srdf_path`, a file with the URDF's name and the `.srdf` suffix beside it is used.
+        """
+        import yourdfpy
+
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise URDFError(f"URDF file not found: {path}")
+        if filename_handler is None:
+            filename_handler = partial(yourdfpy.filename_handler_magic, dir=os.path.dirname(os.path.abspath(path)))
+        try:  # yourdfpy silently "recovers" from broken XML; a broken file must be an error
+            ET.parse(path)
+        except ET.ParseError as exc:
+            raise URDFError(f"cannot parse URDF {path}: not well-formed XML ({exc})") from exc
+        try:
+            urdf = yourdfpy.URDF.load(
+                path, build_scene_graph=False, load_meshes=False, filename_handler=filename_handler
+            )
+        except Exception as exc:  # yourdfpy raises many types for bad XML
+            raise URDFError(f"cannot parse URDF {path}: {exc}") from exc
+        robot = urdf.robot
+        if not robot.links:
+            raise URDFError(f"URDF {path} has no links")
+
+        joints_by_child = {j.child: j for j in robot.joints}
+        link_set = {l.name for l in robot.links}
+        for j in robot.joints:
+            for end in (j.parent, j.child):
+                if end not in link_set:
+                    raise URDFError(f"URDF {path}: joint '{j.name}' refers to unknown link '{end}'")
+            if j.type not in ("fixed", "revolute", "continuous", "prismatic"):
+                raise URDFError(f"URDF {path}: joint '{j.name}' has unsupported type '{j.type}'")
+        roots = [l.name for l in robot.links if l.name not in joints_by_child]
+        if len(roots) != 1:
+            raise URDFError(f"URDF {path}: expected one root link, found {roots}")
+
+        children: dict[str, list[str]] = {}
+        for j in robot.joints:
+            children.setdefault(j.parent, []).append(j.child)
+        order: list[str] = []
+        stack = [roots[0]]
+        while stack:
+            name = stack.pop()
+            order.append(name)
+            stack.extend(reversed(children.get(name, [])))
+        if len(order) != len(robot.links):
+            raise URDFError(f"URDF {path}: links not connected to the root (or a cycle)")
+        index = {name: i for i, name in enumerate(order)}
+
+        actuated = [j for j in robot.joints if j.type != "fixed" and j.mimic is None]
+        joint_names = tuple(j.name for j in actuated)
+        qidx = {name: i for i, name in enumerate(joint_names)}
+        lower, upper, velocity = [], [], []
+        for j in actuated:
+            lim = j.limit
+            if j.type == "continuous":
+                lo, hi = -np.pi, np.pi
+            elif lim is None or lim.lower is None or lim.upper is None:
+                raise URDFError(f"URDF {path}: joint '{j.name}' has no position limits")
+            else:
+                lo, hi = float(lim.lower), float(lim.upper)
+            vel = None if lim is None else lim.velocity
+            if vel is None or not vel > 0:
+                raise URDFError(f"URDF {path}: joint '{j.name}' has no positive velocity limit")
+            lower.append(lo)
+            upper.append(hi)
+            velocity.append(float(vel))
+
+        L = len(order)
+        parent = np.full(L, -1, dtype=np.int64)
+        origin = np.tile(np.eye(4), (L, 1, 1))
+        axis = np.zeros((L, 3))
+        jtype = np.zeros(L, dtype=np.int64)
+        source = np.full(L, -1, dtype=np.int64)
+        mult = np.ones(L)
+        offset = np.zeros(L)
+        for name, i in index.items():
+            j = joints_by_child.get(name)
+            if j is None:
+                continue
+            parent[i] = index[j.parent]
+            if j.origin is not None:
+                origin[i] = np.asarray(j.origin, dtype=float)
+            if j.type == "fixed":
+                continue
+            a = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            axis[i] = a / np.linalg.norm(a)
+            jtype[i] = _PRISMATIC if j.type == "prismatic" else _REVOLUTE
+            if j.mimic is not None:
+                if j.mimic.joint not in qidx:
+                    raise URDFError(f"URDF {path}: joint '{j.name}' mimics unknown joint '{j.mimic.joint}'")
+                source[i] = qidx[j.mimic.joint]
+                mult[i] = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
+                offset[i] = 0.0 if j.mimic.offset is None else float(j.mimic.offset)
+            else:
+                source[i] = qidx[j.name]
+
+        shapes: list[CollisionShape] = []
+        if load_collision:
+            for link in robot.links:
+                for k, col in enumerate(link.collisions):
+                    shapes.append(_shape_from_urdf(path, link.name, k, index[link.name], col, filename_handler))
+
+        disabled = set()
+        for i in range(1, L):
+            disabled.add((int(parent[i]), i))
+        if srdf_path is None and os.path.isfile(os.path.splitext(path)[0] + ".srdf"):
+            srdf_path = os.path.splitext(path)[0] + ".srdf"
+        if srdf_path is not None:
+            disabled |= _srdf_disabled_pairs(os.fspath(srdf_path), index)
+        disabled = _close_over_fixed_joints(disabled, parent, jtype)
+
+        return cls(
+            name=robot.name,
+            urdf_path=os.path.abspath(path),
+            joint_names=joint_names,
+            lower=np.array(lower),
+            upper=np.array(upper),
+            velocity=np.array(velocity),
+            link_names=tuple(order),
+            parent=parent,
+            joint_origin=origin,
+            joint_axis=axis,
+            joint_type=jtype,
+            joint_source=source,
+            joint_multiplier=mult,
+            joint_offset=offset,
+            shapes=tuple(shapes),
+            disabled_pairs=frozenset(disabled),
+        )
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    def link_index(self, name: str) -> int:
+        try:
+            return self.link_names.index(name)
+        except ValueError:
+            raise URDFError(f"robot '{self.name}' has no link '{name}'; links: {', '.join(self.link_names)}") from None
+
+    def moving_links(self) -> np.ndarray:
+        """(L,) bool: links whose pose depends on some joint (the others never move)."""
+        moving = np.zeros(len(self.link_names), dtype=bool)
+        for i in range(1, len(self.link_names)):
+            moving[i] = moving[self.parent[i]] or self.joint_type[i] != _FIXED
+        return moving
+
+    def fk(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """Poses of every link for a batch of configurations.
+
+        Args:
+            q: (..., n) joint positions.
+            base: optional (4, 4) pose of the root link in the world.
+        Returns:
+            (..., L, 4, 4) link poses (world frame if `base` is given, else root frame).
+        """
+        q = np.asarray(q, dtype=float)
+        n = self.dof
+        if q.shape[-1] != n:
+            raise ValueError(f"robot '{self.name}' expects {n} joint values, got shape {q.shape}")
+        batch = q.shape[:-1]
+        qf = q.reshape(-1, n)
+        B = qf.shape[0]
+        L = len(self.link_names)
+        out = self._fk_stacked(qf, base) if B < _SOA_MIN_BATCH else self._fk_soa(qf, base)
+        return out.reshape(batch + (L, 4, 4))
+
+    def _fk_stacked(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+        """FK with stacked (B, 3, 3) matrix products: least call overhead for small batches."""
+        B, L = qf.shape[0], len(self.link_names)
+        R = np.empty((B, L, 3, 3))
+        t = np.empty((B, L, 3))
+        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        R[:, 0] = base[:3, :3]
+        t[:, 0] = base[:3, 3]
+        A, Ks, K2s = self._local_terms
+        origin, axis = self.joint_origin, self.joint_axis
+        for i in range(1, L):
+            p = self.parent[i]
+            Rp = R[:, p]
+            t[:, i] = t[:, p] + Rp @ origin[i, :3, 3]
+            jt = self.joint_type[i]
+            if jt == _FIXED:
+                R[:, i] = Rp @ A[i]
+                continue
+            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
+            if jt == _REVOLUTE:
+                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
+                R[:, i] = Rp @ (A[i] + np.sin(v)[:, None, None] * Ks[i] + (1.0 - np.cos(v))[:, None, None] * K2s[i])
+            else:
+                R[:, i] = Rp @ A[i]
+                t[:, i] += (R[:, i] @ axis[i]) * v[:, None]
+        out = np.zeros((B, L, 4, 4))
+        out[..., :3, :3] = R
+        out[..., :3, 3] = t
+        out[..., 3, 3] = 1.0
+        return out
+
+    def _fk_soa(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+        """FK in a structure-of-arrays layout (L, 3, 3, B): for large batches numpy multiplies
+        many small matrices faster as long vector operations than as B separate products."""
+        B, L = qf.shape[0], len(self.link_names)
+        R = np.empty((L, 3, 3, B))
+        t = np.empty((L, 3, B))
+        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        R[0] = base[:3, :3, None]
+        t[0] = base[:3, 3, None]
+        A, Ks, K2s = self._local_terms
+        origin, axis = self.joint_origin, self.joint_axis
+        for i in range(1, L):
+            p = self.parent[i]
+            Rp = R[p]
+            t[i] = t[p] + np.einsum("ikb,k->ib", Rp, origin[i, :3, 3])
+            jt = self.joint_type[i]
+            if jt == _FIXED:
+                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
+                continue
+            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
+            if jt == _REVOLUTE:
+                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
+                local = A[i][:, :, None] + Ks[i][:, :, None] * np.sin(v) + K2s[i][:, :, None] * (1.0 - np.cos(v))
+                np.einsum("ikb,kjb->ijb", Rp, local, out=R[i])
+            else:
+                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
+                t[i] += np.einsum("ikb,k->ib", R[i], axis[i]) * v
+        out = np.zeros((B, L, 4, 4))
+        out[..., :3, :3] = R.transpose(3, 0, 1, 2)
+        out[..., :3, 3] = t.transpose(2, 0, 1)
+        out[..., 3, 3] = 1.0
+        return out
+
+    @cached_property
+    def link_radii(self) -> np.ndarray:
+        """(L,) radius [m] of a sphere about each link origin containing the link's collision
+        geometry (0 for links without any)."""
+        r = np.zeros(len(self.link_names))
+        for sh in self.shapes:
+            r[sh.link] = max(r[sh.link], float(np.linalg.norm(sh.origin[:3, 3])) + _bounding_radius(sh))
+        return r
+
+    @cached_property
+    def lever_arms(self) -> np.ndarray:
+        """(n,) per joint, an upper bound on how far [m] any collision geometry moves per unit
+        of that joint: ||dx|| <= sum_j lever_arms[j] |dq_j|. Motion checks step by this
+        Cartesian bound, so a thin wall cannot slip between two checked instants."""
+        n = self.dof
+        rng = np.random.default_rng(0)
+        Q = np.vstack([np.zeros(n), (self.lower + self.upper) / 2, rng.uniform(self.lower, self.upper, (512, n))])
+        P = self.fk(Q)  # (S, L, 4, 4)
+        L = len(self.link_names)
+        reach = np.zeros(n)
+        centres, radii, links = [], [], []
+        for sh in self.shapes:
+            centres.append(sh.origin[:3, 3])
+            radii.append(_bounding_radius(sh))
+            links.append(sh.link)
+        if not links:
+            return np.ones(n)
+        C = np.array(centres)
+        PL = P[:, links]  # (S, G, 4, 4)
+        pts = (PL[..., :3, :3] @ C[None, :, :, None])[..., 0] + PL[..., :3, 3]  # (S, G, 3)
+        descends = np.zeros((L, L), bool)  # descends[a, b]: link b is a or below a
+        for b in range(L):
+            a = b
+            while a >= 0:
+                descends[a, b] = True
+                a = self.parent[a]
+        for l in range(1, L):
+            j = self.joint_source[l]
+            if j < 0:
+                continue
+            mult = abs(self.joint_multiplier[l])
+            below = np.array([descends[l, g] for g in links])
+            if not below.any():
+                continue
+            if self.joint_type[l] == _PRISMATIC:
+                reach[j] += mult
+                continue
+            d = np.linalg.norm(pts[:, below] - P[:, l][:, None, :3, 3], axis=2) + np.array(radii)[below]
+            reach[j] += mult * float(d.max())
+        return reach * 1.05
+
+    @cached_property
+    def _local_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per link: joint origin rotation A, A K and A K^2 (K: skew matrix of the axis)."""
+        A = self.joint_origin[:, :3, :3].copy()
+        K = np.zeros_like(A)
+        x, y, z = self.joint_axis.T
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 0], K[:, 1, 2], K[:, 2, 0], K[:, 2, 1] = -z, y, z, -x, -y, x
+        return A, A @ K, A @ K @ K
+
+    def jacobian(self, link_poses: np.ndarray, link: int) -> np.ndarray:
+        """Geometric Jacobian of a link origin, from poses already computed by `fk`.
+
+        Args:
+            link_poses: (B, L, 4, 4) output of `fk`.
+            link: index of the end link.
+        Returns:
+            (B, 6, n): rows are linear velocity (3) then angular velocity (3), same frame as poses.
+        """
+        B = link_poses.shape[0]
+        J = np.zeros((B, 6, self.dof))
+        p_end = link_poses[:, link, :3, 3]
+        i = link
+        while i > 0:
+            t = self.joint_type[i]
+            if t != _FIXED:
+                w = link_poses[:, i, :3, :3] @ self.joint_axis[i]
+                col = self.joint_source[i]
+                m = self.joint_multiplier[i]
+                if t == _REVOLUTE:
+                    J[:, :3, col] += m * np.cross(w, p_end - link_poses[:, i, :3, 3])
+                    J[:, 3:, col] += m * w
+                else:
+                    J[:, :3, col] += m * w
+            i = self.parent[i]
+        return J
+
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        return np.clip(q, self.lower, self.upper)
+
+
+def _shape_from_urdf(path, link_name, k, link_index, col, handler) -> CollisionShape:
+    where = f"URDF {path}: link '{link_name}' collision {k}"
+    origin = np.eye(4) if col.origin is None else np.asarray(col.origin, dtype=float)
+    g = col.geometry
+    if g.box is not None:
+        return CollisionShape(link_index, "box", origin, tuple(float(v) for v in g.box.size))
+    if g.cylinder is not None:
+        return CollisionShape(link_index, "cylinder", origin, (float(g.cylinder.radius), float(g.cylinder.length)))
+    if g.sphere is not None:
+        return CollisionShape(link_index, "sphere", origin, (float(g.sphere.radius),))
+    if g.mesh is not None:
+        import trimesh
+
+        if not g.mesh.filename:
+            raise URDFError(f"{where}: a mesh without a filename")
+        quiet = logging.getLogger("yourdfpy.urdf")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)  # its own "Unable to resolve" warning: our error says more
+        try:
+            fname = handler(g.mesh.filename)
+        finally:
+            quiet.setLevel(level)
+        if not os.path.isfile(fname):
+            looked = fname if os.path.isabs(fname) else os.path.join(os.path.dirname(os.path.abspath(path)), fname)
+            raise URDFError(f"{where}: mesh file '{g.mesh.filename}' does not exist (looked for {looked}); "
+                            "without it the link would have no collision geometry")
+        try:
+            mesh = trimesh.load(fname, force="mesh")
+        except Exception as exc:
+            raise URDFError(f"{where}: cannot load mesh '{fname}': {exc}") from exc
+        if g.mesh.scale is not None:
+            mesh.apply_scale(np.broadcast_to(np.asarray(g.mesh.scale, dtype=float), (3,)))
+        hull = mesh.convex_hull
+        return CollisionShape(
+            link_index, "convex", origin, (), np.asarray(hull.vertices, float), np.asarray(hull.faces, np.int64)
+        )
+    raise URDFError(f"{where}: unsupported geometry")
+
+
+def _srdf_disabled_pairs(srdf_path: str, index: dict[str, int]) -> set[tuple[int, int]]:
+    try:
+        root = ET.parse(srdf_path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise URDFError(f"cannot read SRDF {srdf_path}: {exc}") from exc
+    pairs = set()
+    for el in root.iter("disable_collisions"):
+        a, b = el.get("link1"), el.get("link2")
+        if a in index and b in index:
+            i, j = sorted((index[a], index[b]))
+            pairs.add((i, j))
+    return pairs
+
+
+def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) -> set[tuple[int, int]]:
+    """Links welded together by fixed joints act as one body: a pair disabled for one member
+    is disabled for all of them, and welded links never collide with each other."""
+    L = len(parent)
+    body = np.arange(L)
+    for i in range(1, L):
+        if jtype[i] == _FIXED:
+            body[i] = body[parent[i]]
+    members: dict[int, list[int]] = {}
+    for i in range(L):
+        members.setdefault(int(body[i]), []).append(i)
+    body_pairs = {(int(body[a]), int(body[b])) for a, b in pairs}
+    out = set()
+    for i in range(L):
+        for j in range(i + 1, L):
+            bi, bj = int(body[i]), int(body[j])
+            if bi == bj or (bi, bj) in body_pairs or (bj, bi) in body_pairs:
+                out.add((i, j))
+    return out
+
+
+def _bounding_radius(shape: CollisionShape) -> float:
+    """Radius of a sphere about the shape origin that contains the shape [m]."""
+    if shape.kind == "box":
+        return float(np.linalg.norm(shape.size) / 2)
+    if shape.kind == "cylinder":
+        return float(np.hypot(shape.size[0], shape.size[1] / 2))
+    if shape.kind == "sphere":
+        return float(shape.size[0])
+    return float(np.linalg.norm(shape.vertices, axis=1).max())

@@ -1,0 +1,317 @@
+"""Smoothing of planned trajectories (CasADi + Ipopt), kept only where it stays executable.
+
+The planner's motions are executable as planned: straight moves from rest to rest on
+jerk-limited profiles, stopping at every waypoint of a tree-search or guide path. Between
+consecutive anchors (start, every task event and dwell end, finish, end; the arm is at
+rest at each) this solves a small QP: knots every `dt_s` with positions, velocities and
+accelerations, constant jerk in between (exact integration, so acceleration is linear and
+its knot values bound it), minimizing squared acceleration and jerk and the distance to
+the planned path, subject to the jerk, acceleration and velocity limits (velocity at knots
+and interval midpoints, then checked exactly), joint limits, rest at the fixed anchor
+positions and times, and a tube around the planned path at the same instants: the planned
+path is collision-free against the others at those instants, and the tube keeps the
+smoothed one near it. The tube widens step by step when the QP is infeasible. A stretch the
+QP cannot smooth within the limits stays as planned (still executable: there is no linear
+corner anywhere), and whatever comes out is only kept if the independent verifier passes
+the whole plan (see `smooth_plan`). Time-optimal stretches (a single quickest move) are
+left alone: nothing within the limits differs from them.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from core.collision.checker import CollisionChecker
+from core.model.limits import JointLimits
+from core.model.plan import Plan
+from core.model.tasks import Task
+from core.model.timing import min_duration
+from core.model.trajectory import Trajectory
+from core.motion.space_time import PlanWorld
+from core.verify.verifier import DEFAULT_RESOLUTION_S, verify
+
+_LIMIT_MARGIN = 0.98
+"""The QP keeps to this fraction of every limit (the exact check after it allows 1.0)."""
+
+
+@dataclass(frozen=True)
+class SmoothingSettings:
+    dt_s: float = 0.05
+    """Knot spacing of the smoothed trajectory [s]."""
+    tubes_rad: tuple[float, ...] = (0.05, 0.1, 0.2, 0.3)
+    """Tube half-widths tried in turn [rad]."""
+    limits: JointLimits | None = None
+    """Override of every arm's joint limits (tests); None: each arm's `Arm.limits`."""
+    deviation_weight: float = 1.0
+    """Weight of the squared distance to the planned path in the objective."""
+    jerk_weight: float = 1e-4
+    """Weight of the squared jerk in the objective (relative to squared acceleration)."""
+    slack_factor: float = 1.05
+    """Stretches whose duration is within this factor of the quickest single move between
+    their ends are not smoothed (nothing to gain)."""
+    repair_rounds: int = 3
+    """Times the tube is narrowed around detected collisions before giving up on a tube."""
+    repair_tube_rad: float = 0.01
+    repair_window_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class SmoothingReport:
+    smoothed: tuple[str, ...]
+    """Robots whose smoothed trajectory is in the returned plan."""
+    kept: tuple[tuple[str, str], ...]
+    """(robot, why) for robots that keep the planned trajectory."""
+    partial: tuple[tuple[str, str], ...] = ()
+    """(robot, what) for smoothed robots with some stretches still as planned."""
+
+    def message(self) -> str:
+        lines = [f"smoothed: {', '.join(self.smoothed) or 'none'}"]
+        lines += [f"  {r}: {why}" for r, why in self.partial]
+        lines += [f"kept as planned: {r} ({why})" for r, why in self.kept]
+        return "\n".join(lines)
+
+
+def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointLimits, lower: np.ndarray,
+                      upper: np.ndarray, settings: SmoothingSettings = SmoothingSettings(),
+                      collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                      ) -> tuple[Trajectory | None, str]:
+    """Smoothed copy of a planned trajectory, or (None, reason) when no stretch changed.
+
+    Args:
+        anchors: times at which the arm is at rest and must stay where and when it is.
+        collides: (T,) times and (T, n) positions -> (T,) bool; where the smoothed motion
+            collides, the tube is narrowed around those instants and the QP solved again.
+    """
+    if len(traj.times) == 1:
+        return traj, ""
+    cuts = np.unique(np.clip(np.concatenate([[traj.start_time, traj.end_time], np.asarray(anchors, float)]),
+                             traj.start_time, traj.end_time))
+    pieces, failed, smoothed = [], [], 0
+    for ta, tb in zip(cuts[:-1], cuts[1:]):
+        if tb - ta < 1e-9:
+            continue
+        part = _segment(traj, ta, tb, limits, lower, upper, settings, collides)
+        if part is None:
+            failed.append((ta, tb))
+        elif part is not False:
+            smoothed += 1
+            pieces.append(part)
+            continue
+        inner = (traj.times > ta + 1e-9) & (traj.times < tb - 1e-9)
+        t = np.concatenate([[ta], traj.times[inner], [tb]])
+        pieces.append((t, traj.at(t), traj.velocity_at(t), traj.acceleration_at(t)))
+    if smoothed == 0:
+        return None, ("no stretch could be smoothed within the limits" if failed
+                      else "nothing to smooth (every stretch is a quickest move or a wait)")
+    T, Q, V, A = [], [], [], []
+    for k, (t, q, v, a) in enumerate(pieces):
+        s0 = 0 if k == 0 else 1
+        T.append(t[s0:])
+        Q.append(q[s0:])
+        V.append(v[s0:])
+        A.append(a[s0:])
+    why = ""
+    if failed:
+        why = (f"{len(failed)} of {len(pieces)} stretches kept as planned (no smooth motion within "
+               f"{max(settings.tubes_rad):.2f} rad of the path, first at t={failed[0][0]:.2f}-{failed[0][1]:.2f} s)")
+    return Trajectory(np.concatenate(T), np.vstack(Q), np.vstack(V), np.vstack(A)), why
+
+
+def _segment(traj, ta, tb, limits, lower, upper, s: SmoothingSettings, collides):
+    """(t, q, v, a) knots of the smoothed stretch; False: nothing to smooth; None: failed."""
+    if not (traj.at_rest(ta) and traj.at_rest(tb)):
+        return None
+    inner = traj.times[(traj.times > ta + 1e-9) & (traj.times < tb - 1e-9)]
+    q_a, q_b = traj.at(ta), traj.at(tb)
+    probe = np.linspace(ta, tb, 9)
+    if np.abs(traj.at(probe) - q_a).max() < 1e-12 and np.allclose(q_a, q_b, atol=1e-12):
+        return False  # a wait
+    rests = [t for t in inner if traj.at_rest(t)]
+    if not rests and tb - ta <= s.slack_factor * float(min_duration(q_b - q_a, limits)):
+        return False  # one quickest move: nothing within the limits differs from it
+    N = max(2, int(np.ceil((tb - ta) / s.dt_s)))
+    tau = np.linspace(ta, tb, N + 1)
+    ref = traj.at(tau)
+    h = (tb - ta) / N
+    for tube in s.tubes_rad:
+        width = np.full(N + 1, tube)
+        for _ in range(s.repair_rounds + 1):
+            sol = _qp(ref, h, limits, lower, upper, width, s)
+            if sol is None:
+                break
+            cand = _exact(tau, sol, ref, limits)
+            if cand is None:
+                break
+            if collides is None:
+                return tau, cand.positions, cand.velocities, cand.accelerations
+            ts = np.linspace(ta, tb, 4 * N + 1)
+            hit = collides(ts, cand.at(ts))
+            if not hit.any():
+                return tau, cand.positions, cand.velocities, cand.accelerations
+            near = np.any(np.abs(tau[:, None] - ts[hit][None, :]) <= s.repair_window_s, axis=1)
+            width = np.where(near, np.minimum(width, s.repair_tube_rad), width)
+    return None
+
+
+def _exact(tau, acc, ref, limits: JointLimits) -> Trajectory | None:
+    """Integrate the QP's knot accelerations (N+1, n) exactly (constant jerk in between) from
+    rest at the first anchor, end exactly at rest at the second; None when the result
+    misses the second anchor or breaks a limit anywhere (checked on the pieces)."""
+    acc = acc.copy()
+    acc[0] = acc[-1] = 0.0
+    h = float(tau[1] - tau[0])
+    J = np.diff(acc, axis=0) / h
+    N1, n = ref.shape
+    q, v, a = np.zeros((N1, n)), np.zeros((N1, n)), np.zeros((N1, n))
+    q[0] = ref[0]
+    for k in range(N1 - 1):
+        j = J[k]
+        q[k + 1] = q[k] + h * (v[k] + h * (a[k] / 2 + h * j / 6))
+        v[k + 1] = v[k] + h * (a[k] + h * j / 2)
+        a[k + 1] = a[k] + h * j
+    if np.abs(q[-1] - ref[-1]).max() > 1e-6 or np.abs(v[-1]).max() > 1e-6:
+        return None
+    q[-1], v[-1], a[-1] = ref[-1], 0.0, 0.0
+    try:
+        tr = Trajectory(tau, q, v, a)
+    except Exception:
+        return None
+    tol = 1 + 1e-6
+    if np.any(tr.peak_speed() > limits.velocity * tol) or np.any(tr.peak_acceleration() > limits.acceleration * tol) \
+            or np.any(tr.peak_jerk() > limits.jerk * tol):
+        return None
+    return tr
+
+
+def _qp(ref, h, limits: JointLimits, lower, upper, tube, s: SmoothingSettings):
+    """Knot accelerations (N+1, n) of the smoothed stretch, or None if the QP has no solution."""
+    N1, n = ref.shape
+    N = N1 - 1
+    m = _LIMIT_MARGIN
+    opti = ca.Opti()
+    Q = opti.variable(N1, n)
+    V = opti.variable(N1, n)
+    A = opti.variable(N1, n)
+    J = opti.variable(N, n)
+    opti.minimize(ca.sumsqr(A) * h + s.jerk_weight * ca.sumsqr(J) * h + s.deviation_weight * ca.sumsqr(Q - ref))
+    opti.subject_to(Q[1:, :] == Q[:-1, :] + h * V[:-1, :] + h**2 / 2 * A[:-1, :] + h**3 / 6 * J)
+    opti.subject_to(V[1:, :] == V[:-1, :] + h * A[:-1, :] + h**2 / 2 * J)
+    opti.subject_to(A[1:, :] == A[:-1, :] + h * J)
+    vm = np.tile(limits.velocity * m, (N1, 1))
+    opti.subject_to(opti.bounded(-vm, V, vm))
+    mid = V[:-1, :] + h / 2 * A[:-1, :] + h**2 / 8 * J
+    opti.subject_to(opti.bounded(-vm[:-1], mid, vm[:-1]))
+    am = np.tile(limits.acceleration * m, (N1, 1))
+    opti.subject_to(opti.bounded(-am, A, am))
+    jm = np.tile(limits.jerk * m, (N, 1))
+    opti.subject_to(opti.bounded(-jm, J, jm))
+    tube = np.asarray(tube, float).reshape(-1, 1)
+    opti.subject_to(opti.bounded(np.maximum(ref - tube, lower), Q, np.minimum(ref + tube, upper)))
+    opti.subject_to(Q[0, :] == ref[0:1, :])
+    opti.subject_to(Q[-1, :] == ref[-1:, :])
+    for X in (V, A):
+        opti.subject_to(X[0, :] == 0)
+        opti.subject_to(X[-1, :] == 0)
+    opti.set_initial(Q, ref)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-10})
+    try:
+        sol = opti.solve()
+    except RuntimeError:
+        return None
+    return np.asarray(sol.value(A)).reshape(N1, n)
+
+
+def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings = SmoothingSettings(), *,
+                checker: CollisionChecker | None = None,
+                resolution_s: float = DEFAULT_RESOLUTION_S) -> tuple[Plan, SmoothingReport]:
+    """Smooth every arm's trajectory, one arm at a time against the others as they are by
+    then; keep a smoothed one only if the whole plan still passes the independent verifier
+    (robots named in a violation go back to their shortcut trajectories, one at a time).
+
+    Args:
+        checker: the planner's collision checker for the same scene; with it, the tube is
+            narrowed where a smoothed arm would touch something (far fewer rejections).
+    """
+    scene = plan.scene
+    trajs = list(plan.trajectories)
+    kept: list[tuple[str, str]] = []
+    partial: list[tuple[str, str]] = []
+    for r, arm in enumerate(scene.arms):
+        name = arm.name
+        anchors = [t for rec in plan.tasks if rec.robot == name for t in [rec.start_s, rec.finish_s]
+                   + [e for _, e in rec.events]]
+        anchors += [t for rec in plan.tasks if rec.robot == name for _, e in rec.events
+                    for t in [e + _dwell(tasks, rec.task)]]
+        for track in plan.objects:
+            anchors += [t for c in track.carries if c.arm == r for t in (c.t_pick, c.t_place)]
+        limits = arm.limits if settings.limits is None else settings.limits
+        collides = None
+        if checker is not None:
+            world = PlanWorld(checker, replace(plan, trajectories=tuple(trajs)), r, resolution_m=0.004)
+            collides = _collides(world, plan, r)
+        sm, why = smooth_trajectory(plan.trajectories[r], anchors, limits, arm.model.lower, arm.model.upper, settings,
+                                    collides)
+        if sm is None:
+            kept.append((name, why))
+        else:
+            trajs[r] = sm
+            if why:
+                partial.append((name, why))
+    candidate = replace(plan, trajectories=tuple(trajs))
+    while True:
+        rep = verify(candidate, tasks, resolution_s=resolution_s)
+        if rep.ok:
+            break
+        blamed = [r for r, a in enumerate(scene.arms) if candidate.trajectories[r] is not plan.trajectories[r]
+                  and any(a.name in v.robots for v in rep.violations)]
+        if not blamed:
+            blamed = [r for r in range(len(scene.arms)) if candidate.trajectories[r] is not plan.trajectories[r]]
+        if not blamed:
+            break
+        r = blamed[0]
+        trajs[r] = plan.trajectories[r]
+        kept.append((scene.arms[r].name, f"smoothed trajectory failed verification: {rep.violations[0]}"))
+        candidate = replace(plan, trajectories=tuple(trajs))
+    smoothed = tuple(a.name for r, a in enumerate(scene.arms) if trajs[r] is not plan.trajectories[r])
+    partial = [p for p in partial if p[0] in smoothed]
+    return candidate, SmoothingReport(smoothed, tuple(kept), tuple(partial))
+
+
+def _collides(world: PlanWorld, plan: Plan, r: int):
+    """Collision flags of arm r's candidate positions at given times, carried objects included."""
+    carries = [(m, c) for m, tr in enumerate(plan.objects) for c in tr.carries if c.arm == r]
+
+    def check(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+        hit = np.zeros(len(t), bool)
+        held = np.full(len(t), -1)
+        for k, (_m, c) in enumerate(carries):
+            held[(t >= c.t_pick) & (t < c.t_place)] = k
+        for k in np.unique(held):
+            sel = held == k
+            w = (
+                world
+                if k < 0
+                else PlanWorld(
+                    world.checker,
+                    world.plan,
+                    r,
+                    carry=(carries[k][0], carries[k][1].grasp_in_tcp),
+                    resolution_m=world.resolution_m,
+                )
+            )
+            idx = np.flatnonzero(sel)
+            # consecutive samples as short straight motions, so nothing between them is skipped
+            hit[idx] = ~w.samples_free(t[idx], q[idx])
+        return hit
+
+    return check
+
+
+def _dwell(tasks, name) -> float:
+    for t in tasks:
+        if t.name == name:
+            return float(t.dwell_s)
+    return 0.0

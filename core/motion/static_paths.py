@@ -1,0 +1,133 @@
+"""Cached collision-free paths of one arm in the static scene (table, bins; no other arm).
+
+The same pairs of configurations (rest, task goals) come back in every sequence the search
+evaluates, and the hard part of most motions is static (reaching into a bin, around the
+table edge). So each path is planned once, with a seed derived from the user's seed and
+the query itself (the result does not depend on the order of the calls), and the
+space-time planner tries it first, as quickly as the joint limits allow (stopping at each
+waypoint) after the shortest wait that works.
+"""
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+from core.collision.checker import CollisionChecker, WorldBatch
+from core.model.scene import Scene
+from core.motion.space_time import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, carried_reach, motion_fractions
+from core.motion.static_planner import StaticSettings, plan_static
+
+
+class SoloWorld:
+    """`SpaceTimeChecker` of one arm alone with the static obstacles and the objects resting
+    where `layout` says (time is ignored), optionally carrying one object."""
+
+    horizon = 0.0
+
+    def __init__(self, scene: Scene, arm: int, carry: tuple[int, np.ndarray] | None = None,
+                 layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M):
+        """
+        Args:
+            carry: (object index, (4, 4) object pose in the TCP frame).
+            layout: per scene object its resting (4, 4) world pose, or None when it is not
+                resting anywhere (carried by another arm); None: no objects at all.
+        """
+        keep = [m for m in range(len(scene.objects))
+                if (carry is not None and m == carry[0]) or (layout is not None and layout[m] is not None)]
+        self.arm = scene.arms[arm]
+        self.checker = CollisionChecker(Scene((self.arm,), scene.obstacles, tuple(scene.objects[m] for m in keep)))
+        self.carried = keep.index(carry[0]) if carry is not None else -1
+        self.grasp = carry[1] if carry is not None else None
+        self.poses = (
+            np.stack([np.eye(4) if m == (carry[0] if carry else -1) else layout[m] for m in keep]) if keep else None
+        )
+        self.resolution_m = resolution_m
+        self.lever, self.radii = carried_reach(self.arm, scene.objects[carry[0]] if carry else None,
+                                               carry[1] if carry else None)
+
+    def states_free(self, q, t=None) -> np.ndarray:
+        q = np.atleast_2d(q)
+        poses = holder = None
+        if self.poses is not None:
+            poses = np.broadcast_to(self.poses, (len(q),) + self.poses.shape).copy()
+            holder = np.full((len(q), len(self.poses)), -1, np.int64)
+            if self.carried >= 0:
+                poses[:, self.carried] = self.arm.tcp_pose(q) @ self.grasp
+                holder[:, self.carried] = 0
+        return ~self.checker.check(WorldBatch((q,), poses, holder))
+
+    def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
+        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
+        edge, _, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
+        free = self.states_free(qa[edge] + s[:, None] * (qb - qa)[edge])
+        ok = np.ones(len(qa), bool)
+        np.logical_and.at(ok, edge, free)
+        return ok
+
+    def blocked_times(self, q, t0, t1) -> np.ndarray:
+        return np.zeros(0) if self.states_free(q[None])[0] else np.array([t0])
+
+
+class StaticPaths:
+    """Per arm (and carried object), static paths between configurations, planned once."""
+
+    def __init__(self, scene: Scene, *, seed: int = 0, settings: StaticSettings | None = None,
+                 resolution_m: float = DEFAULT_RESOLUTION_M, final_resolution_m: float = FINAL_RESOLUTION_M):
+        self.final_resolution_m = final_resolution_m
+        self.scene = scene
+        self.seed = seed
+        self.settings = settings or StaticSettings()
+        self.resolution_m = resolution_m
+        self._worlds: dict = {}
+        self._cache: dict = {}
+        self.planned = 0
+        self.hits = 0
+
+    def world(self, arm: int, carry: tuple[int, np.ndarray] | None = None,
+              layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float | None = None) -> SoloWorld:
+        res = self.resolution_m if resolution_m is None else resolution_m
+        key = (arm, _obj_key(carry), _layout_key(layout), res)
+        if key not in self._worlds:
+            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res)
+        return self._worlds[key]
+
+    def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
+             layout: tuple[np.ndarray | None, ...] | None = None) -> np.ndarray | None:
+        """(K, n) path from qa to qb free of the static scene and of the resting objects in
+        `layout` (see `SoloWorld`), or None if none was found."""
+        key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout))
+        if key in self._cache:
+            self.hits += 1
+            return self._cache[key]
+        world = self.world(arm, carry, layout)
+        self.planned += 1
+        a = self.scene.arms[arm]
+        rng = np.random.default_rng(
+            [self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")]
+        )
+        p = plan_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
+        if p is not None and not self._fine_ok(arm, carry, layout, p):
+            # planned at the coarse step; a guide that grazes at the final step is planned again there
+            fine = self.world(arm, carry, layout, self.final_resolution_m)
+            p = plan_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
+        self._cache[key] = p
+        return p
+
+    def _fine_ok(self, arm, carry, layout, p) -> bool:
+        if self.final_resolution_m >= self.resolution_m:
+            return True
+        fine = self.world(arm, carry, layout, self.final_resolution_m)
+        return bool(fine.motions_free(p[:-1], None, p[1:], None).all())
+
+
+def _layout_key(layout):
+    return None if layout is None else tuple(None if p is None else _digest(p) for p in layout)
+
+
+def _obj_key(obj):
+    return None if obj is None else (obj[0], _digest(obj[1]))
+
+
+def _digest(x: np.ndarray) -> bytes:
+    return np.round(np.asarray(x, float), 6).tobytes()

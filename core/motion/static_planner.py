@@ -1,0 +1,103 @@
+"""Collision-free paths in a scene that no longer moves (every other arm parked).
+
+This is the planner behind the fallback that makes sequence evaluation complete: once the
+others have parked at rest poses that block nobody, the arm's problem is static. A compact
+RRT-Connect with batched edge checks; our own rather than OMPL's because OMPL's Python
+bindings give no way to seed one planner instance, and every plan must follow the user's
+seed. `benchmarks/bench_planner.py` compares it with OMPL's RRTConnect on the same queries.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.motion.space_time import SpaceTimeChecker
+
+
+@dataclass(frozen=True)
+class StaticSettings:
+    max_iterations: int = 4000
+    step_rad: float = 0.4
+    """Longest tree edge, largest joint change [rad]."""
+    goal_bias: float = 0.05
+    shortcut_iterations: int = 10
+
+
+def plan_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q_goal: np.ndarray,
+                lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator,
+                settings: StaticSettings = StaticSettings()) -> np.ndarray | None:
+    """(K, n) waypoints from q_start to q_goal, free in the world frozen at `t_frozen`, or None."""
+    T = np.array([t_frozen])
+
+    def free_edges(A, B):
+        n = len(A)
+        return world.motions_free(A, np.full(n, t_frozen), B, np.full(n, t_frozen))
+
+    qs, qg = np.asarray(q_start, float), np.asarray(q_goal, float)
+    if not (world.states_free(qs[None], T)[0] and world.states_free(qg[None], T)[0]):
+        return None
+    if free_edges(qs[None], qg[None])[0]:
+        return np.vstack([qs, qg])
+    trees = [([qs], [-1]), ([qg], [-1])]
+    step = settings.step_rad
+    for it in range(settings.max_iterations):
+        a, b = trees[it % 2], trees[1 - it % 2]
+        x = qg if (it % 2 == 0 and rng.random() < settings.goal_bias) else rng.uniform(lower, upper)
+        new = _extend(a, x, step, free_edges)
+        if new is None:
+            continue
+        # connect the other tree toward the new node
+        target = a[0][new]
+        while True:
+            got = _extend(b, target, step, free_edges)
+            if got is None:
+                break
+            if np.allclose(b[0][got], target):
+                pa, pb = _chain(a, new), _chain(b, got)
+                path = pa + pb[::-1][1:] if it % 2 == 0 else pb + pa[::-1][1:]
+                path = np.array(path)
+                return _simplify(path, free_edges, rng, settings.shortcut_iterations)
+    return None
+
+
+def _extend(tree, x, step, free_edges):
+    nodes, parents = tree
+    Q = np.asarray(nodes)
+    i = int(np.argmin(np.max(np.abs(Q - x), axis=1)))
+    d = float(np.max(np.abs(Q[i] - x)))
+    q = x if d <= step else Q[i] + (x - Q[i]) * (step / d)
+    if not free_edges(Q[i][None], q[None])[0]:
+        return None
+    nodes.append(np.array(q))
+    parents.append(i)
+    return len(nodes) - 1
+
+
+def _chain(tree, i):
+    nodes, parents = tree
+    out = []
+    while i >= 0:
+        out.append(nodes[i])
+        i = parents[i]
+    return out[::-1]
+
+
+def _simplify(path, free_edges, rng, iterations):
+    """Greedy: from each kept waypoint jump to the farthest one in direct sight (all
+    candidates in one batched check); then a few random shortcuts."""
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        js = np.arange(len(path) - 1, i, -1)
+        free = free_edges(np.broadcast_to(path[i], (len(js), path.shape[1])), path[js])
+        i = int(js[int(np.argmax(free))]) if free.any() else i + 1
+        out.append(path[i])
+    path = np.array(out)
+    for _ in range(iterations):
+        if len(path) < 3:
+            break
+        i = int(rng.integers(0, len(path) - 2))
+        j = int(rng.integers(i + 2, len(path)))
+        if free_edges(path[i][None], path[j][None])[0]:
+            path = np.vstack([path[: i + 1], path[j:]])
+    return path

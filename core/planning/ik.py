@@ -1,0 +1,219 @@
+"""Inverse kinematics: turn a task into joint goals for one arm.
+
+Batched damped least squares from many seeds at once (the rest pose first, then random
+configurations from the caller's seed), projected onto the joint limits each step. Among
+the converged, collision-free solutions the one the arm reaches soonest from its rest pose
+is kept, so the same seed always gives the same goal.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.collision.checker import CollisionChecker, WorldBatch
+from core.model.errors import UnreachableError
+from core.model.scene import Arm, Scene
+from core.model.tasks import PickPlace, Task, ToolTarget
+from core.model.transforms import rotation_log
+
+POSITION_TOL_M = 1e-4
+ANGLE_TOL_RAD = 1e-3
+
+
+@dataclass(frozen=True)
+class TaskGoal:
+    """Joint goals of one task on one arm."""
+
+    task: str
+    arm: str
+    configurations: tuple[np.ndarray, ...]
+    """One (n,) configuration per pose of the task, in order (stipple: dot; pick-place: pick, place)."""
+    alternative: int = 0
+    """Which grasp alternative of the task was chosen (pick-place)."""
+
+
+def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
+                 enough: int = 12) -> np.ndarray:
+    """Run DLS IK from every seed, stopping once `enough` seeds have converged.
+
+    Args:
+        seeds: (S, n) start configurations.
+    Returns:
+        (k, n) converged solutions within joint limits (k may be 0).
+    """
+    model = arm.model
+    q = model.clip(np.array(seeds, dtype=float))
+    z_goal = target.rotation[:, 2]
+    damping = 1e-3
+    done = np.zeros(len(q), dtype=bool)
+    last_best = np.inf
+    for it in range(max_iter):
+        P = arm.fk(q)
+        T = P[:, arm.tcp_link]
+        e = np.empty((len(q), 6))
+        e[:, :3] = target.position - T[:, :3, 3]
+        if target.free_yaw:
+            e[:, 3:] = _axis_error(T[:, :3, 2], z_goal)
+        else:
+            e[:, 3:] = rotation_log(target.rotation @ np.swapaxes(T[:, :3, :3], 1, 2))
+        pos_err = np.linalg.norm(e[:, :3], axis=1)
+        ang_err = np.linalg.norm(e[:, 3:], axis=1)
+        done = (pos_err < POSITION_TOL_M) & (ang_err < ANGLE_TOL_RAD)
+        if done.all() or done.sum() >= enough:
+            break
+        if it % 40 == 39:
+            # no seed has come within 1 cm and the best one stopped improving: give up early
+            best = float(pos_err.min())
+            if not done.any() and best > 0.01 and best > 0.9 * last_best:
+                break
+            last_best = best
+        J = model.jacobian(P, arm.tcp_link)
+        JJt = J @ np.swapaxes(J, 1, 2) + damping * np.eye(6)
+        dq = np.einsum("bji,bj->bi", J, np.linalg.solve(JJt, e[..., None])[..., 0])
+        scale = np.minimum(1.0, 0.4 / np.maximum(np.abs(dq).max(axis=1), 1e-12))
+        dq *= scale[:, None]
+        dq[done] = 0.0
+        q = model.clip(q + dq)
+    return q[done]
+
+
+def _axis_error(z: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
+    """Rotation vector (B, 3) turning axes z (B, 3) onto z_goal (3,), well-defined at 180 deg."""
+    c = np.cross(z, z_goal)
+    s = np.linalg.norm(c, axis=1)
+    cos = z @ z_goal
+    angle = np.arctan2(s, cos)
+    axis = np.where(s[:, None] > 1e-9, c / np.maximum(s, 1e-12)[:, None], _perpendicular(z_goal))
+    return axis * angle[:, None]
+
+
+def _perpendicular(v: np.ndarray) -> np.ndarray:
+    a = np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    p = np.cross(v, a)
+    return p / np.linalg.norm(p)
+
+
+def reach_bound(arm: Arm) -> tuple[np.ndarray, float]:
+    """An upper bound on how far the TCP can get from a fixed point of the arm.
+
+    Returns the world position of the first moving link's origin (it lies on the first
+    joint axis, so it never moves) and the sum of the joint offsets from there to the TCP.
+    """
+    model = arm.model
+    moving = model.moving_links()
+    chain = []
+    i = arm.tcp_link
+    while i > 0:
+        chain.append(i)
+        i = model.parent[i]
+    chain.reverse()
+    first = next(l for l in chain if moving[l])
+    after = chain[chain.index(first) + 1 :]
+    total = float(sum(np.linalg.norm(model.joint_origin[l][:3, 3]) for l in after))
+    anchor = arm.fk(arm.rest)[first, :3, 3]
+    return anchor, total
+
+
+class TaskSolver:
+    """Solves tasks for the arms of one scene, each arm checked alone with the static scene
+    (obstacles and resting objects); conflicts between arms are the planner's business."""
+
+    def __init__(self, scene: Scene, *, seed: int = 0, n_seeds: int = 48):
+        self.scene = scene
+        self.seed = seed
+        self.n_seeds = n_seeds
+        self._solo = [CollisionChecker(Scene((a,), scene.obstacles, scene.objects)) for a in scene.arms]
+
+    def solve(self, task: Task, arm_index: int, task_index: int = 0, *, posture: np.ndarray | None = None
+              ) -> TaskGoal:
+        """Joint goals of `task` for arm `arm_index`, or `UnreachableError` saying why.
+
+        Args:
+            posture: (n,) a working posture of the arm: the solution reached soonest from it
+                (and back) is kept, and IK starts from it first. Without it, the rest pose.
+        """
+        arm = self.scene.arms[arm_index]
+        home = arm.rest if posture is None else np.asarray(posture, float)
+        rng = np.random.default_rng([self.seed, arm_index, task_index])
+        first = [arm.rest] if posture is None else [home, arm.rest]
+        seeds = np.vstack(first + [rng.uniform(arm.model.lower, arm.model.upper,
+                                               (self.n_seeds - len(first), arm.model.dof))])
+        anchor, reach = reach_bound(arm)
+        alternatives = task.targets()
+        for poses in alternatives:
+            for t in poses:
+                d = float(np.linalg.norm(t.position - anchor))
+                if d > reach:
+                    raise UnreachableError(
+                        task.name,
+                        arm.name,
+                        f"the target is {d:.3f} m from the shoulder; the arm reaches at most {reach:.3f} m",
+                    )
+        best, best_cost, reasons = None, np.inf, []
+        vel = arm.velocity_limits
+        for alt, poses in enumerate(alternatives):
+            sols = []
+            for k, t in enumerate(poses):
+                Q = solve_target(arm, t, seeds)
+                if len(Q) == 0:
+                    reasons.append("no IK solution within the joint limits")
+                    break
+                Q = self._collision_free(task, arm_index, Q, k, alt, reasons)
+                if len(Q) == 0:
+                    break
+                sols.append(Q)
+            if len(sols) != len(poses):
+                continue
+            # cheapest chain home -> pose 1 -> ... -> home, in the slowest joint's time
+            cost = np.zeros(1)
+            prev = home[None]
+            choice = []
+            for Q in sols:
+                step = np.max(np.abs(Q[None, :, :] - prev[:, None, :]) / vel, axis=2)  # (prev, new)
+                total = cost[:, None] + step
+                j = np.argmin(total, axis=0)
+                choice.append(j)
+                cost = total[j, np.arange(len(Q))]
+                prev = Q
+            back = cost + np.max(np.abs(prev - home) / vel, axis=1)
+            k = int(np.argmin(back))
+            if back[k] < best_cost:
+                path = [k]
+                for j in reversed(choice[1:]):
+                    path.append(int(j[path[-1]]))
+                path.reverse()
+                best_cost = float(back[k])
+                best = TaskGoal(task.name, arm.name, tuple(sols[i][path[i]] for i in range(len(sols))), alt)
+        if best is None:
+            raise UnreachableError(task.name, arm.name, _summarize(reasons))
+        return best
+
+    def _collision_free(self, task, arm_index, Q, pose_index, alt, reasons) -> np.ndarray:
+        checker = self._solo[arm_index]
+        B = len(Q)
+        scene = self.scene
+        poses = holder = None
+        if scene.objects:
+            poses = np.broadcast_to(np.stack([o.pose for o in scene.objects]), (B, len(scene.objects), 4, 4)).copy()
+            holder = np.full((B, len(scene.objects)), -1, np.int64)
+            if isinstance(task, PickPlace):
+                m = scene.object_index(task.object)
+                poses[:, m] = task.start if pose_index == 0 else task.goal
+                holder[:, m] = 0
+        batch = WorldBatch((Q,), poses, holder)
+        hit = checker.check(batch)
+        if hit.all():
+            c = checker.contacts(WorldBatch((Q[:1],), None if poses is None else poses[:1],
+                                            None if holder is None else holder[:1]))
+            reasons.append(f"every IK solution collides ({c[0] if c else 'collision'})")
+        return Q[~hit]
+
+
+def _summarize(reasons: list[str]) -> str:
+    seen = []
+    for r in reasons:
+        if r not in seen:
+            seen.append(r)
+    return "; ".join(seen) if seen else "no solution"
+

@@ -1,0 +1,422 @@
+"""Plan one (task, robot) pair into a plan: the task's motions, then the escape to rest.
+
+Every other trajectory of the plan is a fixed, moving obstacle. The arm's previous escape
+path is dropped and the arm sets off from where it finished its last task. When the
+space-time planner cannot solve a motion within its budget, the safe fallback that the
+method's assumption guarantees takes over: keep the old escape path to the rest pose, wait
+there until every other arm has parked, then move along static collision-free paths.
+Every motion is a chain of jerk-limited rest-to-rest moves (`core.model.timing`), so whatever
+this returns is within the arm's joint limits as it stands.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from core.collision.checker import CollisionChecker
+from core.model.errors import PlanningError
+from core.model.plan import Carry, Plan, TaskRecord
+from core.model.tasks import PickPlace, Task
+from core.model.timing import min_duration, path_times, rest_to_rest
+from core.model.transforms import invert
+from core.motion.direct import Candidates
+from core.motion.planner import plan_motion
+from core.motion.query import GoalRegion, SpaceTimeQuery
+from core.motion.shortcut import shortcut
+from core.motion.space_time import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, PlanWorld, hold_free
+from core.motion.static_paths import StaticPaths
+from core.motion.static_planner import StaticSettings, plan_static
+from core.motion.strrt import STRRTSettings
+from core.planning.ik import TaskGoal
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    strrt: STRRTSettings = field(default_factory=STRRTSettings)
+    direct_motions: bool = True
+    """Try the direct motions (`core.motion.direct`) before growing trees; False leaves
+    every motion to ST-RRT* (for tests and benchmarks)."""
+    static: StaticSettings = field(default_factory=StaticSettings)
+    shortcut_iterations: int = 30
+    resolution_m: float = DEFAULT_RESOLUTION_M
+    """Motion-check step of the search [m]."""
+    final_resolution_m: float = FINAL_RESOLUTION_M
+    """Step of the final check of every returned motion [m] (finer than the verifier's)."""
+    fallback: bool = True
+    """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
+
+
+@dataclass(frozen=True)
+class TaskStats:
+    seconds: float
+    iterations: int
+    """ST-RRT* iterations over all motions of the pair."""
+    direct: int
+    """Motions solved by a direct move, without growing trees."""
+    motions: int
+    fallback: bool
+    fallback_reason: str = ""
+    timed_out: bool = False
+    """Some motion hit the wall-clock cap (then the result depends on machine speed)."""
+    refined: int = 0
+    """Motions planned again at the final resolution after a grazing contact."""
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    plan: Plan
+    record: TaskRecord
+    stats: TaskStats
+
+
+@dataclass(frozen=True)
+class _Segment:
+    q: np.ndarray
+    hold_s: float
+    kind: str  # 'touch' | 'pick' | 'place'
+    carried: bool
+
+
+@dataclass
+class _Counts:
+    """What planning one pair took, added up over its motions."""
+
+    iterations: int = 0
+    direct: int = 0
+    motions: int = 0
+    refined: int = 0
+    timed_out: bool = False
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """Everything planning one (task, robot) pair needs, fixed for the pair."""
+
+    plan: Plan
+    """The plan the pair is added to (every other arm a moving obstacle)."""
+    checker: CollisionChecker
+    task: Task
+    arm: int
+    segs: tuple[_Segment, ...]
+    obj: int | None
+    """Index of the object a pick-and-place moves (None for stippling)."""
+    grasp: np.ndarray | None
+    """(4, 4) object pose in the TCP frame while carried."""
+    rng: np.random.Generator
+    t_min: float
+    settings: PlannerSettings
+    paths: StaticPaths | None
+    counts: _Counts
+
+    @property
+    def a(self):
+        return self.checker.scene.arms[self.arm]
+
+    def carry(self, seg: _Segment | None):
+        return (self.obj, self.grasp) if seg is not None and seg.carried else None
+
+
+@dataclass(frozen=True)
+class _Motion:
+    """One motion to plan: from (q0, t0) to q1, arriving no earlier than t_min, the goal then
+    free for hold_s (or for good: an escape)."""
+
+    q0: np.ndarray
+    t0: float
+    q1: np.ndarray
+    t_min: float
+    hold_s: float
+    forever: bool
+    what: str
+    """Names the motion in failures: 'the motion to the pick pose'."""
+    carry: tuple | None = None
+
+
+class _Failed(Exception):
+    """A motion of the pair could not be planned; `segment` is the leg it belongs to (the
+    number of segments for the escape), set by the segment loop."""
+
+    def __init__(self, reason: str, segment: int | None = None):
+        super().__init__(reason)
+        self.reason = reason
+        self.segment = segment
+
+
+def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal, arm: int, *,
+              rng: np.random.Generator, t_min: float = 0.0, paths: StaticPaths | None = None,
+              settings: PlannerSettings = PlannerSettings()) -> TaskOutcome:
+    """Add (task, arm) to `plan`; the task must finish no earlier than `t_min`.
+
+    Args:
+        paths: cache of static paths to try first (shared across the tasks of a search).
+    """
+    clock = time.perf_counter()
+    segs, obj, grasp = _segments(checker, task, goal, arm)
+    ctx = _Pair(plan, checker, task, arm, tuple(segs), obj, grasp, rng, t_min, settings, paths, _Counts())
+    try:
+        new_plan, record = _plan_normal(ctx)
+        fb, why = False, ""
+    except _Failed as e:
+        if not settings.fallback:
+            raise PlanningError(task.name, ctx.a.name, e.reason) from None
+        new_plan, record = _plan_fallback(ctx)
+        fb, why = True, e.reason
+    c = ctx.counts
+    return TaskOutcome(new_plan, record, TaskStats(time.perf_counter() - clock, c.iterations, c.direct, c.motions,
+                                                   fb, why, c.timed_out, c.refined))
+
+
+def _segments(checker, task, goal, arm):
+    a = checker.scene.arms[arm]
+    if isinstance(task, PickPlace):
+        q_pick, q_place = goal.configurations
+        grasp = invert(a.tcp_pose(q_pick)) @ task.start
+        obj = checker.scene.object_index(task.object)
+        return (
+            [_Segment(q_pick, task.dwell_s, "pick", False), _Segment(q_place, task.dwell_s, "place", True)],
+            obj,
+            grasp,
+        )
+    return [_Segment(goal.configurations[0], task.dwell_s, "touch", False)], None, None
+
+
+def _plan_normal(ctx: _Pair):
+    """The task's motions in order, then the escape: first with direct motions only; when one
+    fails, again with the goal before it asked to stay free long enough for the failed motion
+    to get under way (the usual reason: another arm arrives right after); then with the
+    ST-RRT* tree search allowed."""
+    a, segs = ctx.a, ctx.segs
+    extra = [0.0] * (len(segs) + 1)
+    passes = [False, False, True]
+    while passes:
+        tree = passes.pop(0)
+        try:
+            return _plan_motions(ctx, extra, tree)
+        except _Failed as exc:
+            failure = exc
+            k = exc.segment or 0
+            if k > 0 and extra[k - 1] == 0.0:
+                q_next = segs[k].q if k < len(segs) else a.rest
+                extra[k - 1] = float(min_duration(q_next - segs[k - 1].q, a.limits))
+            elif not tree and passes and not passes[0]:
+                passes.pop(0)  # nothing to ask of the motion before: the second direct pass would repeat the first
+    raise _Failed(failure.reason)
+
+
+def _legs(ctx: _Pair, work: Plan, traj, t_cur: float, q_cur: np.ndarray, leg):
+    """The one segment loop: each task segment, then the escape to rest (`seg` None).
+
+    `leg(k, seg, work, t_cur, q_cur)` returns the waypoint times and configurations of leg k
+    (stopping at each); this loop adds the dwells, records the events, chains the moves and,
+    after the last segment, hands the object over. A `_Failed` from leg k is tagged with k.
+    Returns the whole trajectory, the finish time, the events and the carries.
+    """
+    a, segs = ctx.a, ctx.segs
+    events, t_pick, carries, finish = [], None, {}, t_cur
+    for k, seg in enumerate(list(segs) + [None]):
+        try:
+            t, q = leg(k, seg, work, t_cur, q_cur)
+        except _Failed as exc:
+            raise _Failed(exc.reason, k) from None
+        if seg is not None:
+            events.append((seg.kind, float(t[-1])))
+            if seg.hold_s > 0:
+                t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
+        traj = traj.then(rest_to_rest(t, q, a.limits))
+        t_cur, q_cur = traj.end_time, (seg.q if seg is not None else a.rest)
+        if seg is not None and seg.kind == "pick":
+            t_pick = t_cur
+        if seg is not None and k == len(segs) - 1:
+            finish = t_cur
+            carries = _carries(a, ctx.arm, ctx.obj, ctx.grasp, t_pick, finish, segs)
+            work = work.with_arm(ctx.arm, traj, carries=carries)
+    return traj, finish, events, carries
+
+
+def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
+    a, arm, plan, settings = ctx.a, ctx.arm, ctx.plan, ctx.settings
+    t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
+    traj = plan.trajectories[arm].until(t_start)
+    work = plan.with_arm(arm, traj, escape_from=None)
+
+    def leg(k, seg, work, t_cur, q_cur):
+        if seg is None:  # the escape to the rest pose, from where the task finished
+            world = PlanWorld(ctx.checker, work, arm, resolution_m=settings.resolution_m)
+            found = _solve(ctx, world, _Motion(q_cur, t_cur, a.rest, 0.0, 0.0, True, "the escape to the rest pose"),
+                           tree=tree)
+            if found is None:
+                raise _Failed("the escape to the rest pose: no direct motion")
+            return found
+        carry = ctx.carry(seg)
+        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
+        last = k == len(ctx.segs) - 1
+        m = _Motion(q_cur, t_cur, seg.q, ctx.t_min if last else 0.0, seg.hold_s + extra[k], False,
+                    f"the motion to the {seg.kind} pose", carry)
+        has_escape = k == 0 and plan.escape_from[arm] is not None
+        found = _solve(ctx, world, m, tree=False, midway=not has_escape)
+        if found is None and k == 0:
+            found = _back_along_escape(ctx, world, t_start, m)
+        if found is None and not tree:
+            raise _Failed(f"{m.what}: no direct motion")
+        return found if found is not None else _solve(ctx, world, m)
+
+    full, finish, events, carries = _legs(ctx, work, traj, t_start, traj.at(t_start), leg)
+    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events))
+    return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _back_along_escape(ctx: _Pair, world: PlanWorld, t_start: float, m: _Motion, stops: int = 8):
+    """Head back along the old escape path towards the rest pose (the others have kept clear
+    of it, and of the rest pose after it), stopping at the first of `stops` points along it
+    (the last one: rest) from which waiting and a direct motion work. A step back usually
+    lets the other arm pass: far sooner than the whole way to rest and out again, which was
+    the only option before (grid-2, 12 sequences: mean makespan 10.6 -> 6.3 s, no more
+    planning time). The step back is a motion of its own (from rest to rest at the stop),
+    timed under the limits and checked like any other."""
+    plan, arm = ctx.plan, ctx.arm
+    old = plan.trajectories[arm]
+    if plan.escape_from[arm] is None or old.end_time <= t_start + 1e-9:
+        return None
+    knots = old.rest_knots()
+    way = old.positions[knots[old.times[knots] >= t_start - 1e-9]]
+    if len(way) < 2:
+        return None
+    way = way[np.concatenate([[True], np.linalg.norm(np.diff(way, axis=0), axis=1) > 1e-9])]
+    step = np.linalg.norm(np.diff(way, axis=0), axis=1)
+    if len(way) < 2 or step.sum() <= 1e-9:
+        return None
+    cum = np.concatenate([[0.0], np.cumsum(step)])
+    limits = ctx.a.limits
+    for f in np.arange(1, stops + 1) / stops:
+        k = min(int(np.searchsorted(cum, f * cum[-1], side="right")) - 1, len(step) - 1)
+        p = way[k] + (f * cum[-1] - cum[k]) / step[k] * (way[k + 1] - way[k])
+        path = np.vstack([way[: k + 1], p[None]]) if np.linalg.norm(p - way[k]) > 1e-9 else way[: k + 1]
+        times = path_times(path, limits, t_start)
+        if not world.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
+            continue
+        found = _solve(ctx, world, replace(m, q0=path[-1], t0=float(times[-1])), tree=False, midway=False)
+        if found is None:
+            continue
+        fine = world.refined(ctx.settings.final_resolution_m)
+        if fine.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
+            return np.concatenate([times, found[0][1:]]), np.vstack([path, found[1][1:]])
+    return None
+
+
+def _solve(ctx: _Pair, world: PlanWorld, m: _Motion, *, tree: bool = True, midway: bool = True):
+    """Space-time motion (times, positions), shortcut; with tree=False only the direct
+    motions are tried and None is returned when they fail.
+
+    The search checks motions at `settings.resolution_m`; the motion it returns is checked
+    again at the finer `settings.final_resolution_m` (below the verifier's step), and planned
+    again at that resolution in the rare case a grazing contact slipped through."""
+    found = _attempt(ctx, world, m, tree, midway)
+    if found is None:
+        return None
+    fine = world.refined(ctx.settings.final_resolution_m)
+    if _motion_ok(fine, *found, m.hold_s, m.forever):
+        return found
+    ctx.counts.refined += 1
+    again = _attempt(ctx, fine, m, False, midway)
+    return again if again is not None or not tree else _attempt(ctx, fine, m, tree, midway)
+
+
+def _motion_ok(world, t, q, hold_s, forever) -> bool:
+    if not world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all():
+        return False
+    return hold_free(world, q[-1], float(t[-1]), hold_s, forever)
+
+
+def _attempt(ctx: _Pair, world: PlanWorld, m: _Motion, tree: bool, midway: bool):
+    a, arm, paths, settings = ctx.a, ctx.arm, ctx.paths, ctx.settings
+    q0, t0, q1, carry = m.q0, m.t0, m.q1, m.carry
+    guides, detours = [], []
+    if paths is not None:  # static paths, planned (once, cached) only when the planner gets to them
+        def guide(t):
+            return lambda: paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry))
+
+        def via_rest():
+            layout = _layout(world.plan, max(t0, world.horizon), carry)
+            g1 = paths.path(arm, q0, a.rest, carry, layout)
+            g2 = paths.path(arm, a.rest, q1, carry, layout) if g1 is not None else None
+            return np.vstack([g1, g2[1:]]) if g2 is not None else None
+
+        # objects resting now, and where they rest once the others are done
+        guides = [guide(t) for t in dict.fromkeys([t0, max(t0, world.horizon)])]
+        # through the rest pose, a place to wait that blocks nobody (carrying: with the object)
+        if not (np.allclose(q0, a.rest) or np.allclose(q1, a.rest)):
+            detours = [via_rest]
+    query = SpaceTimeQuery(q0, t0, q1, a.limits, a.model.lower, a.model.upper, t_min=m.t_min, hold_s=m.hold_s,
+                           hold_forever=m.forever)
+    candidates = Candidates(tuple(guides), tuple(detours), midway) if settings.direct_motions else None
+    goal = GoalRegion(world, query)
+    res = plan_motion(world, query, ctx.rng, settings.strrt if tree else replace(settings.strrt, max_iterations=0),
+                      candidates, goal)
+    c = ctx.counts
+    c.iterations += res.iterations
+    c.timed_out |= res.timed_out
+    if not res.ok and not tree:
+        return None
+    c.motions += 1
+    c.direct += int(res.direct)
+    if not res.ok:
+        raise _Failed(f"{m.what}: {res.reason}")
+    if res.direct:  # a straight or static-guide motion after a wait: nothing left to cut
+        return res.times, res.positions
+    return shortcut(world, res.times, res.positions, a.limits, rng=ctx.rng, iterations=settings.shortcut_iterations,
+                    t_min=m.t_min, goal_valid=goal.valid)
+
+
+def _layout(plan: Plan, t: float, carry) -> tuple[np.ndarray | None, ...] | None:
+    """Where each object rests at time t (None: in some arm's hand, or the one `carry`ed)."""
+    if not plan.objects:
+        return None
+    poses, holder = plan.objects_at(np.array([t]))
+    return tuple(None if (holder[0, m] >= 0 or (carry is not None and m == carry[0])) else poses[0, m]
+                 for m in range(len(plan.objects)))
+
+
+def _carries(a, arm, obj, grasp, t_pick, t_place, segs):
+    if obj is None:
+        return {}
+    place_pose = a.tcp_pose(segs[-1].q) @ grasp
+    return {obj: Carry(arm, float(t_pick), float(t_place), grasp, place_pose)}
+
+
+def _plan_fallback(ctx: _Pair):
+    """Old escape path to rest, wait until everything is parked, then static paths."""
+    a, arm, plan, settings, segs = ctx.a, ctx.arm, ctx.plan, ctx.settings, ctx.segs
+    traj = plan.trajectories[arm]
+    others_end = max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0)
+
+    def leg(k, seg, work, t_cur, q_cur):
+        q_to = seg.q if seg is not None else a.rest
+        what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
+        carry = ctx.carry(seg)
+        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
+        if not world.states_free(q_to[None], np.array([t_cur]))[0]:
+            raise PlanningError(ctx.task.name, a.name, f"{what} is in collision even with every other arm parked")
+        world = world.refined(settings.final_resolution_m)
+        path = ctx.paths.path(arm, q_cur, q_to, carry, _layout(work, t_cur, carry)) if ctx.paths is not None else None
+        if path is not None:
+            n = len(path) - 1
+            if not world.motions_free(path[:-1], np.full(n, t_cur), path[1:], np.full(n, t_cur)).all():
+                path = None
+        if path is None:
+            path = plan_static(world, t_cur, q_cur, q_to, a.model.lower, a.model.upper, ctx.rng, settings.static)
+        if path is None:
+            raise PlanningError(ctx.task.name, a.name,
+                                f"no collision-free path to {what} even with every other arm parked")
+        path = path[np.concatenate([[True], np.abs(np.diff(path, axis=0)).max(axis=1) > 1e-12])]
+        times = path_times(path, a.limits, t_cur)
+        if seg is not None and k == len(segs) - 1 and times[-1] < ctx.t_min:
+            times = times + (ctx.t_min - times[-1])
+        return times, path
+
+    t_cur = max(traj.end_time, others_end, plan.end_time)
+    full, finish, events, carries = _legs(ctx, plan, traj, t_cur, a.rest, leg)
+    t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
+    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), fallback=True)
+    return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record

@@ -1,0 +1,5 @@
+"""Which robot does which task, in which order: sequence evaluation with its prefix cache,
+the duration estimate, the greedy and single-arm baselines, and the descent search.
+
+Sees plans only as makespans and trajectories.
+"""

@@ -1,0 +1,354 @@
+"""Greedy descent with random restarts over serialized sequences, anytime.
+
+Start from a random round-robin feasible sequence; propose neighbours (SwapRobot,
+SwapTwoElements, ReverseSubtour with equal probability, rejected and redrawn when they
+break feasibility or the user's precedence); accept a better one; restart from a new random
+sequence when `patience` neighbours in a row brought nothing.
+
+Two things go beyond the paper's method, both driven by `estimate` (a microsecond timing of
+a sequence with collisions ignored, exact where the arms keep apart): a fresh random start
+is first polished by a descent over estimates, and a neighbour whose estimate does not beat
+the current makespan is skipped instead of planned (`SearchSettings.polish_iterations`,
+`SearchSettings.screen`; 0 and False give the paper's search). Neighbours are proposed in
+batches of `batch` from the one seeded random stream and evaluated (serially or on
+`workers` processes) against the current makespan as the pruning bound; the best improving
+one of a batch is taken. Nothing depends on timing or on the number of workers except how
+far the search gets, so with an evaluation budget the result is identical for any workers.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from core.model.errors import CoreError
+from core.search.estimate import DurationTable, estimate
+from core.search.sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
+
+MOVES = ("swap-robot", "swap-two", "reverse-subtour")
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    time_limit_s: float = 60.0
+    max_evaluations: int | None = None
+    """Evaluation budget (the reproducible one); None: only the time limit."""
+    patience: int = 24
+    """Neighbours in a row without improvement before a restart."""
+    batch: int = 4
+    """Neighbours proposed and evaluated together (fixed, so workers do not change results)."""
+    workers: int = 1
+    max_restarts: int | None = None
+    perturb_probability: float = 0.5
+    """Chance that a restart perturbs the best sequence (a few random moves) instead of
+    drawing a fresh random round-robin one (iterated local search)."""
+    perturb_moves: int = 4
+    screen: bool = True
+    """Skip neighbours whose quick estimate (`estimate`: collisions ignored, the planner's
+    direct-motion timing) does not beat the current makespan, instead of planning them. The
+    estimate is exact where the arms keep apart and optimistic where they meet, so what it
+    skips would almost never have been better; the planner's time goes to the rest."""
+    screen_tries: int = 8
+    """Neighbours drawn per evaluated one, at most, before the batch goes out smaller."""
+    polish_iterations: int = 5000
+    """A fresh random round-robin start is first improved by a descent over estimates with
+    the same moves, this many neighbours long (about 0.2 s for 16 tasks; 0: the paper's
+    plain random start). Where the arms keep apart the estimate is the makespan, so this
+    alone often finds a plan better than hours of blind descent would."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One line of the anytime log, after each evaluation."""
+
+    wall_s: float
+    evaluation: int
+    restart: int
+    current: float
+    """Makespan of the current sequence of the descent [s]."""
+    best: float
+    """Best makespan so far [s]."""
+    status: str
+    """Of this evaluation: 'complete' | 'pruned' | 'failed'."""
+    makespan: float
+    """Of this evaluation (inf unless complete)."""
+    cache_hit_rate: float
+    pruned: int
+    """Evaluations stopped early so far."""
+    screened: int
+    """Neighbours skipped on their estimate so far (never planned)."""
+    seconds: float
+    """Time this evaluation took."""
+
+
+@dataclass
+class SearchResult:
+    best: Evaluation | None
+    log: list[Progress] = field(default_factory=list)
+    evaluations: int = 0
+    restarts: int = 0
+    stopped: str = ""
+    """Why the search ended: 'time limit' | 'evaluation budget' | 'stopped' | 'restarts'."""
+    complete: list[Evaluation] = field(default_factory=list)
+    """The best few complete evaluations, best first (a fallback if the best fails verification)."""
+
+    @property
+    def seconds_per_sequence(self) -> list[float]:
+        return [p.seconds for p in self.log]
+
+
+def random_round_robin(problem: Problem, rng: np.random.Generator) -> tuple[Pair, ...]:
+    """Robots in turn, each taking a random remaining task it can reach whose predecessors
+    (the user's precedence) are already taken."""
+    for _ in range(1000):
+        remaining = set(range(problem.n_tasks))
+        seq: list[Pair] = []
+        r = int(rng.integers(problem.n_robots))
+        idle = 0
+        while remaining:
+            done = set(range(problem.n_tasks)) - remaining
+            options = sorted(t for t in remaining if r in problem.robots_for(t) and problem.ready(t, done))
+            if options:
+                t = int(options[int(rng.integers(len(options)))])
+                seq.append((t, r))
+                remaining.discard(t)
+                idle = 0
+            else:
+                idle += 1
+            r = (r + 1) % problem.n_robots
+            if idle > problem.n_robots:
+                break
+        if not remaining and problem.feasible(tuple(seq)):
+            return tuple(seq)
+    raise CoreError("no feasible round-robin sequence found: the precedence and which robot reaches which task "
+                    "leave no order")
+
+
+def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator) -> tuple[tuple[Pair, ...], str]:
+    """A feasible neighbour and the move that made it."""
+    n = len(seq)
+    for _ in range(200):
+        move = MOVES[int(rng.integers(3))]
+        s = list(seq)
+        if move == "swap-robot":
+            k = int(rng.integers(n))
+            t, r = s[k]
+            others = [x for x in problem.robots_for(t) if x != r]
+            if not others:
+                continue
+            s[k] = (t, int(others[int(rng.integers(len(others)))]))
+        elif n >= 2:
+            i, j = sorted(int(x) for x in rng.choice(n, 2, replace=False))
+            if move == "swap-two":
+                s[i], s[j] = s[j], s[i]
+            else:
+                s[i : j + 1] = s[i : j + 1][::-1]
+        else:
+            continue
+        cand = tuple(s)
+        if cand != seq and problem.feasible(cand):
+            return cand, move
+    return seq, "none"
+
+
+# ---------------------------------------------------------------------- parallel evaluation
+_WORKER: dict = {}
+
+
+def _init_worker(problem: Problem) -> None:
+    # out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
+    # to the group reach only the main process, which stops the search and keeps its best;
+    # the pool still ends its workers when the search is done
+    os.setpgrp()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
+    _WORKER["problem"] = problem
+    _WORKER["cache"] = PrefixCache()
+
+
+def _evaluate_in_worker(args):
+    seq, bound = args
+    cache = _WORKER["cache"]
+    h, l = cache.hits, cache.lookups
+    ev = evaluate(_WORKER["problem"], seq, cache=cache, bound=bound)
+    return ev, cache.hits - h, cache.lookups - l
+
+
+class Search:
+    """Anytime greedy descent; `run()` blocks, `stop()` (from another thread) ends it after
+    the evaluation under way, keeping the best plan."""
+
+    def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
+                 callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
+                 stop: threading.Event | None = None):
+        """
+        Args:
+            starts: sequences the first descents start from (for instance the greedy one)
+                before the random round-robin restarts.
+            stop: an event shared with the caller; setting it is `stop()`.
+        """
+        self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
+        self.problem = problem
+        self.settings = settings
+        self.seed = seed
+        self.callback = callback
+        self._stop = stop if stop is not None else threading.Event()
+        self.cache = PrefixCache()
+        self.table = DurationTable.build(problem) if settings.screen or settings.polish_iterations else None
+        self.screened = 0
+        self._hits = 0
+        self._lookups = 0
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def run(self) -> SearchResult:
+        s = self.settings
+        rng = np.random.default_rng([self.seed, 7])
+        result = SearchResult(None)
+        clock = time.perf_counter()
+        pool = None
+        if s.workers > 1:
+            pool = mp.get_context("fork").Pool(s.workers, initializer=_init_worker, initargs=(self.problem,))
+        best_ms, pruned = math.inf, 0
+        try:
+            while True:
+                if s.max_restarts is not None and result.restarts > s.max_restarts:
+                    result.stopped = "restarts"
+                    break
+                why = self._should_stop(result, clock)
+                if why:
+                    result.stopped = why
+                    break
+                if result.restarts < len(self.starts):
+                    current = self.starts[result.restarts]
+                elif result.best is not None and rng.random() < s.perturb_probability:
+                    current = self._perturbed(result.best.sequence, rng)
+                else:
+                    current = self._polished(random_round_robin(self.problem, rng), rng)
+                (ev,) = self._evaluate([current], math.inf, pool)
+                best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
+                if not ev.ok:
+                    result.restarts += 1
+                    continue
+                current_ms = ev.makespan
+                stall = 0
+                while stall < s.patience:
+                    why = self._should_stop(result, clock)
+                    if why:
+                        break
+                    cands, skipped = self._neighbours(current, current_ms, rng)
+                    if not cands:
+                        stall += s.batch
+                        continue
+                    budget_left = (s.max_evaluations - result.evaluations) if s.max_evaluations else len(cands)
+                    cands = cands[: max(budget_left, 0)]
+                    evs = self._evaluate(cands, current_ms, pool)
+                    better = None
+                    for e in evs:
+                        best_ms, pruned = self._record(result, e, clock, current_ms, best_ms, pruned)
+                        if e.ok and e.makespan < current_ms and (better is None or e.makespan < better.makespan):
+                            better = e
+                    if better is not None:
+                        current, current_ms, stall = better.sequence, better.makespan, 0
+                        self._mark_current(result, current_ms)
+                    else:
+                        stall += len(cands) + skipped // s.screen_tries
+                result.restarts += 1
+        finally:
+            if pool is not None:
+                pool.terminate()
+        return result
+
+    # ------------------------------------------------------------------ helpers
+    def _neighbours(self, current, current_ms, rng) -> tuple[list[tuple[Pair, ...]], int]:
+        """Up to `batch` neighbours worth planning, and how many were skipped on their estimate."""
+        s = self.settings
+        cands: list[tuple[Pair, ...]] = []
+        skipped = 0
+        for _ in range(s.batch * (s.screen_tries if s.screen else 1)):
+            cand, _ = neighbour(self.problem, current, rng)
+            if s.screen and estimate(self.table, cand) >= current_ms:
+                skipped += 1
+                continue
+            cands.append(cand)
+            if len(cands) == s.batch:
+                break
+        self.screened += skipped
+        return cands, skipped
+
+    def _polished(self, seq, rng):
+        """Greedy descent over estimates (equal ones accepted, to drift along plateaus)."""
+        if self.table is None or self.settings.polish_iterations <= 0:
+            return seq
+        best = estimate(self.table, seq)
+        for _ in range(self.settings.polish_iterations):
+            cand, _ = neighbour(self.problem, seq, rng)
+            e = estimate(self.table, cand)
+            if e <= best:
+                seq, best = cand, e
+        return seq
+
+    def _perturbed(self, seq, rng):
+        for _ in range(self.settings.perturb_moves):
+            seq, _ = neighbour(self.problem, seq, rng)
+        return seq
+
+    def _should_stop(self, result: SearchResult, clock: float) -> str:
+        s = self.settings
+        if self._stop.is_set():
+            return "stopped"
+        if s.max_evaluations is not None and result.evaluations >= s.max_evaluations:
+            return "evaluation budget"
+        if time.perf_counter() - clock >= s.time_limit_s:
+            return "time limit"
+        return ""
+
+    def _evaluate(self, seqs, bound, pool) -> list[Evaluation]:
+        if pool is None:
+            out = []
+            for q in seqs:
+                out.append(evaluate(self.problem, q, cache=self.cache, bound=bound))
+                if self._stop.is_set():
+                    break
+            self._hits, self._lookups = self.cache.hits, self.cache.lookups
+            return out
+        res = pool.map(_evaluate_in_worker, [(q, bound) for q in seqs])
+        for _, h, l in res:
+            self._hits += h
+            self._lookups += l
+        return [r[0] for r in res]
+
+    def _record(self, result, ev, clock, current_ms, best_ms, pruned):
+        result.evaluations += 1
+        if ev.status == "pruned":
+            pruned += 1
+        if ev.ok:
+            result.complete.append(ev)
+            result.complete.sort(key=lambda e: e.makespan)
+            del result.complete[5:]
+            if ev.makespan < best_ms:
+                best_ms = ev.makespan
+                result.best = ev
+        cur = ev.makespan if math.isinf(current_ms) else current_ms
+        p = Progress(time.perf_counter() - clock, result.evaluations, result.restarts, cur, best_ms, ev.status,
+                     ev.makespan, self._hits / self._lookups if self._lookups else 0.0, pruned, self.screened,
+                     ev.seconds)
+        result.log.append(p)
+        if self.callback is not None:
+            self.callback(p)
+        return best_ms, pruned
+
+    @staticmethod
+    def _mark_current(result, current_ms):
+        """A batch's accepted neighbour becomes the current sequence as of the batch's last
+        log line (the lines are written as the evaluations come back)."""
+        if result.log:
+            result.log[-1] = replace(result.log[-1], current=current_ms)

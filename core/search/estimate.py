@@ -1,0 +1,130 @@
+"""Quick makespan estimates of sequences, collisions ignored, to start and steer the search.
+
+A full evaluation plans every pair (about half a second for 16 stipple dots); this model
+times a sequence in microseconds: each task's motions are straight joint motions, rest to
+rest, timed exactly as the planner times its direct motions (`timing.min_duration`), plus
+the dwells, and each pair finishes no earlier than the one before it. Where the arms stay
+out of each other's way that is what the planner produces, so the estimate ranks sequences
+well; where they meet it is optimistic. A motion whose straight line runs into the static
+scene (a bin wall) is timed along the static path the planner's guide would take
+(`StaticPaths`, planned once and shared with the planner), carrying the object where the
+task does; without that, bin picking was estimated at about half its planned makespan. With
+`bound=True` the table holds the quickest motions any plan could make
+(`timing.joint_min_duration`, straight, the lower bound's timing).
+
+The search screens neighbours with it: one whose estimate does not beat the current
+makespan is not worth half a second of planning.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.model.tasks import PickPlace
+from core.model.timing import joint_min_duration, min_duration, path_times
+from core.model.transforms import invert
+from core.search.sequence import Pair, Problem
+
+
+@dataclass(frozen=True)
+class DurationTable:
+    """Estimated task durations for every (robot, previous task, task)."""
+
+    first: np.ndarray
+    """(R, N) from the rest pose to task j done [s] (inf where robot r cannot do j)."""
+    step: np.ndarray
+    """(R, N, N) from the end of task i to task j done [s]."""
+
+    @staticmethod
+    def build(problem: Problem, *, bound: bool = False) -> DurationTable:
+        """Args:
+            bound: time motions as the quickest any motion between the two rest states can
+                be (the lower bound's timing, as `Problem.motion_time`); False: as the
+                planner's direct motions."""
+        scene = problem.scenario.scene
+        R, N = problem.n_robots, problem.n_tasks
+        first = np.full((R, N), math.inf)
+        step = np.full((R, N, N), math.inf)
+        timing = joint_min_duration if bound else min_duration
+        for r, arm in enumerate(scene.arms):
+            mine = [j for j in range(N) if (j, r) in problem.reach.goals]
+            if not mine:
+                continue
+            confs = [problem.reach.goals[(j, r)].configurations for j in mine]
+            move = (
+                (lambda qa, qb, carry=None, limits=arm.limits: timing(qb - qa, limits))
+                if bound
+                else _StaticTiming(problem, r)
+            )
+            # within each task: its own motions (pick -> place, carrying the object) and dwells
+            inner = np.array([sum(float(move(c[k][None], c[k + 1][None], _carry(problem, j, r, c))[0])
+                                  for k in range(len(c) - 1)) + len(c) * problem.scenario.tasks[j].dwell_s
+                              for j, c in zip(mine, confs)])
+            starts = np.stack([c[0] for c in confs])  # (M, n)
+            ends = np.stack([c[-1] for c in confs])
+            idx = np.array(mine)
+            first[r, idx] = move(np.broadcast_to(arm.rest, starts.shape), starts) + inner
+            M = len(mine)
+            hop = move(np.repeat(ends, M, axis=0), np.tile(starts, (M, 1))).reshape(M, M)
+            step[r, idx[:, None], idx[None, :]] = hop + inner[None, :]
+        return DurationTable(first, step)
+
+
+class _StaticTiming:
+    """Durations of motions of one arm as its direct motions would take them: straight where
+    the straight line is free of the static scene, else along the cached static path,
+    stopping at its waypoints (optimistic about other arms and the objects' layout)."""
+
+    def __init__(self, problem: Problem, arm: int):
+        self.problem, self.arm = problem, arm
+        self.limits = problem.scenario.scene.arms[arm].limits
+
+    def __call__(self, qa: np.ndarray, qb: np.ndarray, carry=None) -> np.ndarray:
+        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
+        out = np.asarray(min_duration(qb - qa, self.limits), float).copy()
+        moving = np.flatnonzero(out > 0)
+        if len(moving) == 0:
+            return out
+        paths = self.problem.paths
+        world = paths.world(self.arm, carry, _static_layout(self.problem, carry))
+        free = world.motions_free(qa[moving], None, qb[moving], None)
+        for e in moving[~free]:
+            path = paths.path(self.arm, qa[e], qb[e], carry, _static_layout(self.problem, carry))
+            if path is not None:
+                out[e] = path_times(path, self.limits)[-1]
+        return out
+
+
+def _static_layout(problem: Problem, carry):
+    """No resting objects (they move during a plan), only the carried one, if any."""
+    objects = problem.scenario.scene.objects
+    if not objects or carry is None:
+        return None
+    return tuple(None for _ in objects)
+
+
+def _carry(problem: Problem, task: int, robot: int, confs) -> tuple[int, np.ndarray] | None:
+    """(object, grasp in the TCP frame) a pick-and-place task carries from its pick pose."""
+    t = problem.scenario.tasks[task]
+    if not isinstance(t, PickPlace):
+        return None
+    arm = problem.scenario.scene.arms[robot]
+    return problem.scenario.scene.object_index(t.object), invert(arm.tcp_pose(confs[0])) @ t.start
+
+
+def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:
+    """Estimated makespan of `seq` (inf if a robot cannot do its task)."""
+    R = table.first.shape[0]
+    last = [-1] * R
+    free = [0.0] * R
+    finish = 0.0
+    first, step = table.first, table.step
+    for t, r in seq:
+        p = last[r]
+        d = first[r, t] if p < 0 else step[r, p, t]
+        finish = max(finish, free[r] + d)
+        free[r] = finish
+        last[r] = t
+    return float(finish)

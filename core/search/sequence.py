@@ -1,0 +1,248 @@
+"""Serialized sequences of (task, robot) pairs and their evaluation into plans.
+
+A sequence lists every task once with the robot that does it; its order is a precedence:
+each pair finishes no earlier than the one before it. `evaluate` plans the pairs one by
+one with the space-time planner (every earlier trajectory fixed, an escape path after each
+task, dropped when that robot's next task is planned). Two things make many evaluations
+cheap:
+
+* a prefix cache: the plan after the first m pairs depends only on those m pairs (each
+  pair's random seed is derived from the user's seed and the prefix up to it), so a
+  sequence sharing a prefix with one evaluated before starts from that plan;
+* an optimistic bound: every motion as quick as any motion between two rest states can be
+  under the joint limits (`timing.joint_min_duration`), no collisions, no waiting except
+  for the precedence. As soon as it cannot beat a given makespan, the evaluation stops (it
+  can never prune a sequence that would have been better: every planned motion respects
+  the same limits and every task is done at rest).
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from core.collision.checker import CollisionChecker
+from core.io.scenario import Scenario, precedence_cycle
+from core.model.errors import CoreError
+from core.model.plan import Plan
+from core.model.timing import joint_min_duration
+from core.motion.static_paths import StaticPaths
+from core.planning.reachability import Reachability, analyse
+from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, plan_task
+
+Pair = tuple[int, int]
+"""(task index, robot index)."""
+
+
+@dataclass
+class Problem:
+    """Everything a sequence evaluation needs, built once per scenario and seed."""
+
+    scenario: Scenario
+    reach: Reachability
+    checker: CollisionChecker
+    paths: StaticPaths
+    seed: int = 0
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
+    precedence: tuple[tuple[int, int], ...] = ()
+    """(before, after) task indices the user wants kept in order (stacking)."""
+
+    @staticmethod
+    def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
+              precedence: tuple[tuple[int, int], ...] = ()) -> Problem:
+        reach = analyse(scenario, seed=seed, posture=True)
+        missing = reach.unreachable_tasks(len(scenario.tasks))
+        if missing:
+            arms = [a.name for a in scenario.scene.arms]
+            names = ", ".join(f"{scenario.tasks[i].name} ({reach.why(i, arms) or 'unreachable'})" for i in missing)
+            raise CoreError(f"no robot can do: {names}")
+        pairs = tuple(precedence) + tuple(scenario.precedence)
+        cycle = precedence_cycle(pairs, len(scenario.tasks))
+        if cycle:
+            raise CoreError("the precedence contradicts itself: "
+                            + " before ".join(scenario.tasks[i].name for i in cycle))
+        settings = settings or PlannerSettings()
+        return Problem(scenario, reach, CollisionChecker(scenario.scene), _static_paths(scenario, seed, settings),
+                       seed, settings, pairs)
+
+    def with_fresh_paths(self) -> Problem:
+        """The same problem with an empty static-path cache (to time planning from cold)."""
+        return replace(self, paths=_static_paths(self.scenario, self.seed, self.settings))
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.scenario.tasks)
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.scenario.scene.arms)
+
+    def robots_for(self, task: int) -> list[int]:
+        return self.reach.arms_for(task)
+
+    def ready(self, task: int, done: set[int]) -> bool:
+        """Whether every task the precedence puts before `task` is in `done`."""
+        return all(a in done for a, b in self.precedence if b == task)
+
+    def feasible(self, seq: tuple[Pair, ...]) -> bool:
+        """Every task once, each by a robot that reaches it, user precedence kept."""
+        tasks = [t for t, _ in seq]
+        if sorted(tasks) != list(range(self.n_tasks)):
+            return False
+        if any((t, r) not in self.reach.goals for t, r in seq):
+            return False
+        pos = {t: k for k, t in enumerate(tasks)}
+        return all(pos[a] < pos[b] for a, b in self.precedence)
+
+    def motion_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
+        """Optimistic duration of `task` from rest at configuration q_from (the quickest
+        motions between rest states the joint limits allow, plus dwells) and the
+        configuration it ends in."""
+        arm = self.scenario.scene.arms[robot]
+        t = 0.0
+        q = q_from
+        dwell = self.scenario.tasks[task].dwell_s
+        for goal in self.reach.goals[(task, robot)].configurations:
+            t += float(joint_min_duration(goal - q, arm.limits)) + dwell
+            q = goal
+        return t, q
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    sequence: tuple[Pair, ...]
+    status: str
+    """'complete' | 'pruned' | 'failed'."""
+    makespan: float
+    """Makespan of the plan (inf unless complete)."""
+    plan: Plan | None = None
+    reused: int = 0
+    """Pairs taken from the prefix cache."""
+    planned: int = 0
+    """Pairs planned in this evaluation."""
+    seconds: float = 0.0
+    stopped_at: int | None = None
+    """Pruned or failed: index of the pair where the evaluation stopped."""
+    reason: str = ""
+    fallbacks: int = 0
+    task_stats: tuple[TaskStats, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "complete"
+
+
+@dataclass
+class _Entry:
+    plan: Plan
+    t_lb: float
+    fallbacks: int
+
+
+class PrefixCache:
+    """Plans after each evaluated prefix (least recently used ones dropped beyond `capacity`)."""
+
+    def __init__(self, capacity: int = 20000):
+        self.capacity = capacity
+        self._d: OrderedDict[tuple[Pair, ...], _Entry] = OrderedDict()
+        self.lookups = 0
+        self.hits = 0
+        """Pairs served from the cache / pairs asked for."""
+
+    def longest(self, seq: tuple[Pair, ...]) -> tuple[int, _Entry | None]:
+        for m in range(len(seq), 0, -1):
+            e = self._d.get(seq[:m])
+            if e is not None:
+                self._d.move_to_end(seq[:m])
+                return m, e
+        return 0, None
+
+    def put(self, prefix: tuple[Pair, ...], entry: _Entry) -> None:
+        self._d[prefix] = entry
+        self._d.move_to_end(prefix)
+        while len(self._d) > self.capacity:
+            self._d.popitem(last=False)
+
+    @property
+    def hit_rate(self) -> float:
+        return self.hits / self.lookups if self.lookups else 0.0
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+
+def pair_seed(seed: int, prefix: tuple[Pair, ...]) -> np.random.Generator:
+    """The random stream of the last pair of `prefix`: a function of the seed and the prefix
+    only, which is what makes cached prefixes sound."""
+    h = hashlib.sha1(repr((seed, prefix)).encode()).digest()
+    return np.random.default_rng([seed, int.from_bytes(h[:8], "little")])
+
+
+def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[Pair, ...]) -> float:
+    """Lower bound on the makespan of `plan` extended by the pairs `rest`."""
+    scene = problem.scenario.scene
+    q = []
+    t = []
+    for r, arm in enumerate(scene.arms):
+        e = plan.escape_from[r]
+        q.append(plan.trajectories[r].at(e) if e is not None else arm.rest)
+        t.append(e if e is not None else 0.0)
+    finish = t_lb
+    for task, r in rest:
+        dur, q[r] = problem.motion_time(r, q[r], task)
+        finish = max(finish, t[r] + dur)
+        t[r] = finish
+    return max(finish, plan.makespan)
+
+
+def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache | None = None,
+             bound: float = math.inf) -> Evaluation:
+    """Plan `sequence`; stop early when its makespan cannot get below `bound`."""
+    clock = time.perf_counter()
+    seq = tuple((int(t), int(r)) for t, r in sequence)
+    if not problem.feasible(seq):
+        raise CoreError("infeasible sequence: every task once, by a robot that reaches it, precedence kept")
+    m, entry = cache.longest(seq) if cache is not None else (0, None)
+    if cache is not None:
+        cache.lookups += len(seq)
+        cache.hits += m
+    plan, t_lb, fallbacks = (entry.plan, entry.t_lb, entry.fallbacks) if entry else (
+        Plan.initial(problem.scenario.scene), 0.0, 0)
+    stats = []
+    for k in range(m, len(seq)):
+        lb = optimistic_makespan(problem, plan, t_lb, seq[k:])
+        if lb >= bound:
+            return Evaluation(seq, "pruned", math.inf, None, m, k - m, time.perf_counter() - clock, k,
+                              f"optimistic makespan {lb:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
+        task, r = seq[k]
+        try:
+            out = plan_task(plan, problem.checker, problem.scenario.tasks[task], problem.reach.goals[(task, r)], r,
+                            rng=pair_seed(problem.seed, seq[: k + 1]), t_min=t_lb, paths=problem.paths,
+                            settings=problem.settings)
+        except PlanningError as exc:
+            return Evaluation(seq, "failed", math.inf, None, m, k - m, time.perf_counter() - clock, k, str(exc),
+                              fallbacks, tuple(stats))
+        plan, t_lb = out.plan, out.record.finish_s
+        fallbacks += int(out.stats.fallback)
+        stats.append(out.stats)
+        if cache is not None:
+            cache.put(seq[: k + 1], _Entry(plan, t_lb, fallbacks))
+    if plan.makespan >= bound:
+        return Evaluation(seq, "pruned", math.inf, None, m, len(seq) - m, time.perf_counter() - clock, len(seq),
+                          f"makespan {plan.makespan:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
+    return Evaluation(seq, "complete", plan.makespan, plan, m, len(seq) - m, time.perf_counter() - clock, None, "",
+                      fallbacks, tuple(stats))
+
+
+def _static_paths(scenario: Scenario, seed: int, settings: PlannerSettings) -> StaticPaths:
+    return StaticPaths(scenario.scene, seed=seed, settings=settings.static, resolution_m=settings.resolution_m,
+                       final_resolution_m=settings.final_resolution_m)
+
+
+def describe(problem: Problem, seq: tuple[Pair, ...]) -> list[str]:
+    """Human-readable pairs: 'dot-03@left'."""
+    return [f"{problem.scenario.tasks[t].name}@{problem.scenario.scene.arms[r].name}" for t, r in seq]
