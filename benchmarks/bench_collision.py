@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.joint_motions import motion_free, motions_free
 from core.io import scenario
 from core.planning.reachability import analyse
 
@@ -72,16 +73,16 @@ def main() -> None:
         def edges():
             nonlocal free_edges
             free_edges = sum(
-                checker.check_motion(0, a, b, resolution_rad=0.05, others=others) for a, b in zip(starts, ends)
+                motion_free(checker, 0, a, b, resolution_rad=0.05, others=others) for a, b in zip(starts, ends)
             )
 
         t_edge = timed(edges, 1)
         samples = sum(int(np.ceil(np.max(np.abs(b - a)) / 0.05)) for a, b in zip(starts, ends))
         print(f"  edge checks (0.05 rad resolution)  : {t_edge / 200 * 1e3:8.2f} ms/edge  ({200 / t_edge:7.0f} edges/s,"
               f" {samples / 200:.0f} samples/edge, {free_edges} of 200 free)")
-        ok = checker.check_motions(0, starts, ends, resolution_rad=0.05, others=others)
+        ok = motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others)
         assert int(ok.sum()) == free_edges
-        t_batch = timed(lambda: checker.check_motions(0, starts, ends, resolution_rad=0.05, others=others))
+        t_batch = timed(lambda: motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others))
         print(
             f"  same 200 edges in one batched call : {t_batch / 200 * 1e3:8.2f} ms/edge  ({200 / t_batch:7.0f} edges/s,"
             f" {t_edge / t_batch:.1f}x)"

@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
+from core.collision.worlds import PlanWorld
 from core.io.scenario import load
 from core.model.plan import Plan
 from core.motion.ompl_bridge import plan_space_time_ompl
 from core.motion.query import SpaceTimeQuery
-from core.motion.space_time import PlanWorld
 from core.motion.strrt import STRRTSettings, STRRTStar
 from core.search.descent import random_round_robin
 from core.search.sequence import PrefixCache, Problem, evaluate

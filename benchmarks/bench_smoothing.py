@@ -18,16 +18,16 @@ import numpy as np
 
 from benchmarks.bench_planner import random_sequence, run_sequence
 from core.collision.checker import CollisionChecker
+from core.collision.worlds import PlanWorld
 from core.io.scenario import load
 from core.model.trajectory import Trajectory
 from core.motion.query import SpaceTimeQuery
 from core.motion.shortcut import shortcut
-from core.motion.smoothing import smooth_plan
-from core.motion.space_time import PlanWorld
 from core.motion.static_paths import StaticPaths
 from core.motion.strrt import STRRTSettings, STRRTStar
 from core.planning.reachability import analyse
 from core.planning.task_planner import PlannerSettings
+from core.smooth_plan import smooth_plan
 from core.verify.verifier import verify
 
 

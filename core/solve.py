@@ -147,7 +147,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     if stop.is_set():
         notes.append("stopped early: the best plan found by then" + (", not smoothed" if smooth and plan else ""))
     elif plan is not None and smooth:
-        from core.motion.smoothing import smooth_plan
+        from core.smooth_plan import smooth_plan
 
         plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker)
         smoothing = srep.message()

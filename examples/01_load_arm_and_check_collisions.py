@@ -6,6 +6,7 @@ and turn a dot into a joint goal with IK.
 import numpy as np
 
 from core.collision.checker import CollisionChecker
+from core.collision.joint_motions import motion_free
 from core.io import scenario
 from core.planning.ik import TaskSolver
 
@@ -34,4 +35,4 @@ for a, arm in enumerate(sc.scene.arms):
 
 # a straight joint motion from rest to that goal, checked every 0.02 rad
 q_goal = solver.solve(dot, 0, 5).configurations[0]
-print("rest -> goal motion is free:", checker.check_motion(0, rest[0], q_goal, resolution_rad=0.02))
+print("rest -> goal motion is free:", motion_free(checker, 0, rest[0], q_goal, resolution_rad=0.02))

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.joint_motions import motion_free, motions_free
 from core.model.robot_model import RobotModel
 from core.model.scene import Arm, Box, Scene
 from core.model.transforms import pose
@@ -89,8 +90,8 @@ def test_check_arm_and_motion(grid2):
     q_goal[1] = 1.6  # into the table
     assert not checker.check_arm(0, rest[0][None])[0]
     assert checker.check_arm(0, q_goal[None])[0]
-    assert checker.check_motion(0, rest[0], rest[0] + 0.05)
-    assert not checker.check_motion(0, rest[0], q_goal, resolution_rad=0.05)
+    assert motion_free(checker, 0, rest[0], rest[0] + 0.05)
+    assert not motion_free(checker, 0, rest[0], q_goal, resolution_rad=0.05)
     # the other arm moving along with the samples: a callable of the motion fraction
     seen = []
 
@@ -98,7 +99,7 @@ def test_check_arm_and_motion(grid2):
         seen.append(len(s))
         return [None, np.broadcast_to(rest[1], (len(s), 7))]
 
-    assert checker.check_motion(0, rest[0], rest[0] + 0.1, resolution_rad=0.01, others=others)
+    assert motion_free(checker, 0, rest[0], rest[0] + 0.1, resolution_rad=0.01, others=others)
     assert seen == [10]
 
 
@@ -161,7 +162,7 @@ def test_batched_motions_match_one_by_one(grid2):
     b = a + rng.normal(scale=0.4, size=a.shape)
     b = np.clip(b, model.lower, model.upper)
     others = [None, sc.arms[1].rest]
-    batched = checker.check_motions(0, a, b, resolution_rad=0.03, others=others)
-    single = np.array([checker.check_motion(0, x, y, resolution_rad=0.03, others=others) for x, y in zip(a, b)])
+    batched = motions_free(checker, 0, a, b, resolution_rad=0.03, others=others)
+    single = np.array([motion_free(checker, 0, x, y, resolution_rad=0.03, others=others) for x, y in zip(a, b)])
     np.testing.assert_array_equal(batched, single)
     assert 0 < batched.sum() < len(a)

@@ -23,10 +23,16 @@ def test_stipple_goal_touches_the_dot_with_the_pen_vertical(grid2):
         assert solo.check_configuration([q]) == []
 
 
-def test_same_seed_same_goal_other_seed_may_differ(grid2):
-    a = TaskSolver(grid2.scene, seed=3).solve(grid2.tasks[7], 1, 7)
-    b = TaskSolver(grid2.scene, seed=3).solve(grid2.tasks[7], 1, 7)
-    np.testing.assert_array_equal(a.configurations[0], b.configurations[0])
+def test_same_seed_same_goal_other_seeds_other_goals(grid2):
+    task = grid2.tasks[7]
+    goals = {}
+    for seed in range(4):
+        a = TaskSolver(grid2.scene, seed=seed).solve(task, 1, 7).configurations[0]
+        b = TaskSolver(grid2.scene, seed=seed).solve(task, 1, 7).configurations[0]
+        np.testing.assert_array_equal(a, b)  # deterministic per seed
+        goals[seed] = a
+    # the seed really drives the restarts: a 7-joint arm has many ways to touch one dot
+    assert len({tuple(np.round(q, 6)) for q in goals.values()}) >= 3
 
 
 def test_unreachable_dot_is_reported_with_robot_and_reason(grid2):

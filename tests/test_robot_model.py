@@ -135,3 +135,40 @@ def test_custom_filename_handler(tmp_path, erd_panda_urdf):
 
     RobotModel.from_urdf(erd_panda_urdf, filename_handler=handler)
     assert calls and all(c.startswith("package://") for c in calls)
+
+
+def _geometry_displacement(model, q0, q1):
+    """(S,) worst displacement of any collision geometry between q0 and q1 (S, n): centre
+    shift plus bounding radius times rotation angle, per shape, worst shape."""
+    from core.model.collision_shapes import bounding_radius
+
+    P0, P1 = model.fk(q0), model.fk(q1)
+    worst = np.zeros(len(q0))
+    for sh in model.shapes:
+        c = sh.origin[:3, 3]
+        a = (P0[:, sh.link, :3, :3] @ c) + P0[:, sh.link, :3, 3]
+        b = (P1[:, sh.link, :3, :3] @ c) + P1[:, sh.link, :3, 3]
+        tr = np.einsum("sij,sij->s", P0[:, sh.link, :3, :3], P1[:, sh.link, :3, :3])
+        ang = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+        worst = np.maximum(worst, np.linalg.norm(b - a, axis=1) + bounding_radius(sh) * ang)
+    return worst
+
+
+@pytest.mark.parametrize("which", ["pen", "gripper", "panda", "ur5"])
+def test_lever_arms_bound_how_far_the_geometry_moves(which, erd_panda_urdf, erd_ur5_urdf):
+    """`lever_arms` is estimated from 514 configurations times 1.05; the motion checks rely
+    on it as an upper bound. Checked here on 20,000 other configurations and small steps in
+    random directions (each joint alone and all together): the geometry never moves more
+    than the bound says."""
+    path = {"pen": OWN_ARMS[0], "gripper": OWN_ARMS[1], "panda": erd_panda_urdf, "ur5": erd_ur5_urdf}[which]
+    model = RobotModel.from_urdf(path)
+    lever = model.lever_arms
+    rng = np.random.default_rng(2024)
+    q = rng.uniform(model.lower, model.upper, (20000, model.dof))
+    h = 1e-5
+    steps = [np.eye(model.dof)[j] for j in range(model.dof)] + [rng.normal(size=model.dof) for _ in range(3)]
+    for dq in steps:
+        dq = h * dq / np.abs(dq).max()
+        moved = _geometry_displacement(model, q, q + dq)
+        bound = np.abs(dq) @ lever
+        assert moved.max() <= bound * (1 + 1e-6), (which, dq, moved.max(), bound)

@@ -6,11 +6,11 @@ import pytest
 from core.collision.checker import CollisionChecker
 from core.io.scenario import builtin_names, load
 from core.model.plan import Plan
-from core.motion.smoothing import smooth_plan
 from core.motion.static_paths import StaticPaths
 from core.motion.strrt import STRRTSettings
 from core.planning.reachability import analyse
 from core.planning.task_planner import PlannerSettings, plan_task
+from core.smooth_plan import smooth_plan
 from core.verify.verifier import verify
 
 # iteration budgets only: a wall-clock cap hit on a loaded CI machine would change the plan

@@ -5,8 +5,9 @@ from core.collision.checker import CollisionChecker
 from core.model.limits import JointLimits
 from core.model.plan import Plan, TaskRecord
 from core.model.timing import min_duration, rest_to_rest
-from core.motion.smoothing import SmoothingSettings, smooth_plan, smooth_trajectory
+from core.motion.smoothing import SmoothingSettings, smooth_trajectory
 from core.planning.ik import TaskSolver
+from core.smooth_plan import smooth_plan
 from core.verify.verifier import verify
 
 

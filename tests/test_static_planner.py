@@ -43,6 +43,7 @@ def test_cached_paths_do_not_depend_on_call_order(bin2):
     one, two = StaticPaths(bin2.scene, seed=4), StaticPaths(bin2.scene, seed=4)
     p1 = [one.path(0, a.rest, g) for g in goals]
     p2 = [two.path(0, a.rest, g) for g in reversed(goals)][::-1]
+    assert all(p is not None and len(p) >= 2 for p in p1 + p2)  # found, so there is something to compare
     for x, y in zip(p1, p2):
         np.testing.assert_array_equal(x, y)
     assert one.path(0, a.rest, goals[0]) is p1[0] and one.hits == 1

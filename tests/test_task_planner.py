@@ -161,7 +161,7 @@ def test_motions_are_checked_as_executed_forward_and_backward_in_time(g2):
     """A goal tree grows backward in time: the motion (qa, ta) -> (qb, tb) with tb < ta is
     the same executed move as (qb, tb) -> (qa, ta), and a move quicker than the limits is
     never free."""
-    from core.motion.space_time import PlanWorld
+    from core.collision.worlds import PlanWorld
 
     sc, chk, solver = g2
     other = _occupy(sc.scene, 1, solver.solve(sc.tasks[5], 1, 5).configurations[0], 1.5)

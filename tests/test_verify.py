@@ -44,6 +44,9 @@ def test_two_arms_on_the_same_dot_collide_and_the_report_says_who_and_when(grid2
     rep = verify(plan, [])
     hits = [v for v in rep.violations if v.kind == "collision" and "robot-robot" in v.what]
     assert hits and "left:" in hits[0].what and "right:" in hits[0].what
+    # typed: the robots and the pair of geometries, not just text
+    assert hits[0].robots == ("left", "right") and hits[0].pair[0].startswith("left:")
+    assert hits[0].pair[1].startswith("right:")
     assert 0.0 < hits[0].time_s <= max(t0, t1) + 0.5
 
 
@@ -53,7 +56,8 @@ def test_pen_through_the_table_is_reported(grid2, goals):
     q[1] += 0.4  # lean further forward: the tool goes below the paper
     tr, _ = _there_and_back(a, q)
     rep = verify(Plan.initial(grid2.scene).with_arm(0, tr), [])
-    assert any(v.kind == "collision" and "table" in v.what for v in rep.violations), rep.summary()
+    assert any(v.kind == "collision" and v.pair is not None and "table" in v.pair and v.robots == ("left",)
+               for v in rep.violations), rep.summary()
 
 
 @pytest.mark.parametrize("kind", ["velocity", "acceleration", "jerk"])

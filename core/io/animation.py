@@ -20,8 +20,8 @@ from meshcat.servers.tree import SceneTree, find_node
 from meshcat.visualizer import Visualizer
 from scipy.spatial.transform import Rotation
 
+from core.model.collision_shapes import CollisionShape
 from core.model.plan import Plan
-from core.model.robot_model import CollisionShape
 from core.model.tasks import PickPlace, Stipple
 
 ARM_COLOURS = (0x4C72B0, 0xDD8452, 0x55A868, 0xC44E52)

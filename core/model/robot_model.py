@@ -5,7 +5,6 @@ kinematic tree is flattened into arrays and evaluated for many configurations at
 """
 from __future__ import annotations
 
-import logging
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
@@ -14,34 +13,13 @@ from functools import cached_property, partial
 
 import numpy as np
 
+from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
 
 FilenameHandler = Callable[[str], str]
 
 _FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
 _SOA_MIN_BATCH = 48  # measured crossover of the two FK layouts (benchmarks/bench_fk.py)
-
-
-@dataclass(frozen=True)
-class CollisionShape:
-    """One collision primitive of a link, in that link's frame.
-
-    Meshes are replaced by their convex hull (conservative, and FCL checks convex shapes
-    far faster than triangle soups).
-    """
-
-    link: int
-    """Index into `RobotModel.link_names`."""
-    kind: str
-    """'box' | 'cylinder' | 'sphere' | 'convex'."""
-    origin: np.ndarray
-    """(4, 4) pose of the shape in the link frame."""
-    size: tuple[float, ...] = ()
-    """box: (x, y, z) full extents [m]; cylinder: (radius, length) [m]; sphere: (radius,)."""
-    vertices: np.ndarray | None = None
-    """convex: (V, 3) hull vertices in the shape frame [m]."""
-    faces: np.ndarray | None = None
-    """convex: (F, 3) triangle indices of the hull."""
 
 
 @dataclass(frozen=True)
@@ -196,7 +174,7 @@ class RobotModel:
         if load_collision:
             for link in robot.links:
                 for k, col in enumerate(link.collisions):
-                    shapes.append(_shape_from_urdf(path, link.name, k, index[link.name], col, filename_handler))
+                    shapes.append(shape_from_urdf(path, link.name, k, index[link.name], col, filename_handler))
 
         disabled = set()
         for i in range(1, L):
@@ -204,7 +182,7 @@ class RobotModel:
         if srdf_path is None and os.path.isfile(os.path.splitext(path)[0] + ".srdf"):
             srdf_path = os.path.splitext(path)[0] + ".srdf"
         if srdf_path is not None:
-            disabled |= _srdf_disabled_pairs(os.fspath(srdf_path), index)
+            disabled |= srdf_disabled_pairs(os.fspath(srdf_path), index)
         disabled = _close_over_fixed_joints(disabled, parent, jtype)
 
         return cls(
@@ -334,7 +312,7 @@ class RobotModel:
         geometry (0 for links without any)."""
         r = np.zeros(len(self.link_names))
         for sh in self.shapes:
-            r[sh.link] = max(r[sh.link], float(np.linalg.norm(sh.origin[:3, 3])) + _bounding_radius(sh))
+            r[sh.link] = max(r[sh.link], float(np.linalg.norm(sh.origin[:3, 3])) + bounding_radius(sh))
         return r
 
     @cached_property
@@ -351,7 +329,7 @@ class RobotModel:
         centres, radii, links = [], [], []
         for sh in self.shapes:
             centres.append(sh.origin[:3, 3])
-            radii.append(_bounding_radius(sh))
+            radii.append(bounding_radius(sh))
             links.append(sh.link)
         if not links:
             return np.ones(n)
@@ -419,59 +397,6 @@ class RobotModel:
         return np.clip(q, self.lower, self.upper)
 
 
-def _shape_from_urdf(path, link_name, k, link_index, col, handler) -> CollisionShape:
-    where = f"URDF {path}: link '{link_name}' collision {k}"
-    origin = np.eye(4) if col.origin is None else np.asarray(col.origin, dtype=float)
-    g = col.geometry
-    if g.box is not None:
-        return CollisionShape(link_index, "box", origin, tuple(float(v) for v in g.box.size))
-    if g.cylinder is not None:
-        return CollisionShape(link_index, "cylinder", origin, (float(g.cylinder.radius), float(g.cylinder.length)))
-    if g.sphere is not None:
-        return CollisionShape(link_index, "sphere", origin, (float(g.sphere.radius),))
-    if g.mesh is not None:
-        import trimesh
-
-        if not g.mesh.filename:
-            raise URDFError(f"{where}: a mesh without a filename")
-        quiet = logging.getLogger("yourdfpy.urdf")
-        level = quiet.level
-        quiet.setLevel(logging.ERROR)  # its own "Unable to resolve" warning: our error says more
-        try:
-            fname = handler(g.mesh.filename)
-        finally:
-            quiet.setLevel(level)
-        if not os.path.isfile(fname):
-            looked = fname if os.path.isabs(fname) else os.path.join(os.path.dirname(os.path.abspath(path)), fname)
-            raise URDFError(f"{where}: mesh file '{g.mesh.filename}' does not exist (looked for {looked}); "
-                            "without it the link would have no collision geometry")
-        try:
-            mesh = trimesh.load(fname, force="mesh")
-        except Exception as exc:
-            raise URDFError(f"{where}: cannot load mesh '{fname}': {exc}") from exc
-        if g.mesh.scale is not None:
-            mesh.apply_scale(np.broadcast_to(np.asarray(g.mesh.scale, dtype=float), (3,)))
-        hull = mesh.convex_hull
-        return CollisionShape(
-            link_index, "convex", origin, (), np.asarray(hull.vertices, float), np.asarray(hull.faces, np.int64)
-        )
-    raise URDFError(f"{where}: unsupported geometry")
-
-
-def _srdf_disabled_pairs(srdf_path: str, index: dict[str, int]) -> set[tuple[int, int]]:
-    try:
-        root = ET.parse(srdf_path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise URDFError(f"cannot read SRDF {srdf_path}: {exc}") from exc
-    pairs = set()
-    for el in root.iter("disable_collisions"):
-        a, b = el.get("link1"), el.get("link2")
-        if a in index and b in index:
-            i, j = sorted((index[a], index[b]))
-            pairs.add((i, j))
-    return pairs
-
-
 def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) -> set[tuple[int, int]]:
     """Links welded together by fixed joints act as one body: a pair disabled for one member
     is disabled for all of them, and welded links never collide with each other."""
@@ -491,14 +416,3 @@ def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) 
             if bi == bj or (bi, bj) in body_pairs or (bj, bi) in body_pairs:
                 out.add((i, j))
     return out
-
-
-def _bounding_radius(shape: CollisionShape) -> float:
-    """Radius of a sphere about the shape origin that contains the shape [m]."""
-    if shape.kind == "box":
-        return float(np.linalg.norm(shape.size) / 2)
-    if shape.kind == "cylinder":
-        return float(np.hypot(shape.size[0], shape.size[1] / 2))
-    if shape.kind == "sphere":
-        return float(shape.size[0])
-    return float(np.linalg.norm(shape.vertices, axis=1).max())

@@ -13,25 +13,20 @@ path is collision-free against the others at those instants, and the tube keeps 
 smoothed one near it. The tube widens step by step when the QP is infeasible. A stretch the
 QP cannot smooth within the limits stays as planned (still executable: there is no linear
 corner anywhere), and whatever comes out is only kept if the independent verifier passes
-the whole plan (see `smooth_plan`). Time-optimal stretches (a single quickest move) are
+the whole plan (`core.smooth_plan`). Time-optimal stretches (a single quickest move) are
 left alone: nothing within the limits differs from them.
 """
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from core.collision.checker import CollisionChecker
 from core.model.limits import JointLimits
-from core.model.plan import Plan
-from core.model.tasks import Task
 from core.model.timing import min_duration
 from core.model.trajectory import Trajectory
-from core.motion.space_time import PlanWorld
-from core.verify.verifier import DEFAULT_RESOLUTION_S, verify
 
 _LIMIT_MARGIN = 0.98
 """The QP keeps to this fraction of every limit (the exact check after it allows 1.0)."""
@@ -56,22 +51,6 @@ class SmoothingSettings:
     """Times the tube is narrowed around detected collisions before giving up on a tube."""
     repair_tube_rad: float = 0.01
     repair_window_s: float = 0.2
-
-
-@dataclass(frozen=True)
-class SmoothingReport:
-    smoothed: tuple[str, ...]
-    """Robots whose smoothed trajectory is in the returned plan."""
-    kept: tuple[tuple[str, str], ...]
-    """(robot, why) for robots that keep the planned trajectory."""
-    partial: tuple[tuple[str, str], ...] = ()
-    """(robot, what) for smoothed robots with some stretches still as planned."""
-
-    def message(self) -> str:
-        lines = [f"smoothed: {', '.join(self.smoothed) or 'none'}"]
-        lines += [f"  {r}: {why}" for r, why in self.partial]
-        lines += [f"kept as planned: {r} ({why})" for r, why in self.kept]
-        return "\n".join(lines)
 
 
 def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointLimits, lower: np.ndarray,
@@ -222,96 +201,3 @@ def _qp(ref, h, limits: JointLimits, lower, upper, tube, s: SmoothingSettings):
     except RuntimeError:
         return None
     return np.asarray(sol.value(A)).reshape(N1, n)
-
-
-def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings = SmoothingSettings(), *,
-                checker: CollisionChecker | None = None,
-                resolution_s: float = DEFAULT_RESOLUTION_S) -> tuple[Plan, SmoothingReport]:
-    """Smooth every arm's trajectory, one arm at a time against the others as they are by
-    then; keep a smoothed one only if the whole plan still passes the independent verifier
-    (robots named in a violation go back to their shortcut trajectories, one at a time).
-
-    Args:
-        checker: the planner's collision checker for the same scene; with it, the tube is
-            narrowed where a smoothed arm would touch something (far fewer rejections).
-    """
-    scene = plan.scene
-    trajs = list(plan.trajectories)
-    kept: list[tuple[str, str]] = []
-    partial: list[tuple[str, str]] = []
-    for r, arm in enumerate(scene.arms):
-        name = arm.name
-        anchors = [t for rec in plan.tasks if rec.robot == name for t in [rec.start_s, rec.finish_s]
-                   + [e for _, e in rec.events]]
-        anchors += [t for rec in plan.tasks if rec.robot == name for _, e in rec.events
-                    for t in [e + _dwell(tasks, rec.task)]]
-        for track in plan.objects:
-            anchors += [t for c in track.carries if c.arm == r for t in (c.t_pick, c.t_place)]
-        limits = arm.limits if settings.limits is None else settings.limits
-        collides = None
-        if checker is not None:
-            world = PlanWorld(checker, replace(plan, trajectories=tuple(trajs)), r, resolution_m=0.004)
-            collides = _collides(world, plan, r)
-        sm, why = smooth_trajectory(plan.trajectories[r], anchors, limits, arm.model.lower, arm.model.upper, settings,
-                                    collides)
-        if sm is None:
-            kept.append((name, why))
-        else:
-            trajs[r] = sm
-            if why:
-                partial.append((name, why))
-    candidate = replace(plan, trajectories=tuple(trajs))
-    while True:
-        rep = verify(candidate, tasks, resolution_s=resolution_s)
-        if rep.ok:
-            break
-        blamed = [r for r, a in enumerate(scene.arms) if candidate.trajectories[r] is not plan.trajectories[r]
-                  and any(a.name in v.robots for v in rep.violations)]
-        if not blamed:
-            blamed = [r for r in range(len(scene.arms)) if candidate.trajectories[r] is not plan.trajectories[r]]
-        if not blamed:
-            break
-        r = blamed[0]
-        trajs[r] = plan.trajectories[r]
-        kept.append((scene.arms[r].name, f"smoothed trajectory failed verification: {rep.violations[0]}"))
-        candidate = replace(plan, trajectories=tuple(trajs))
-    smoothed = tuple(a.name for r, a in enumerate(scene.arms) if trajs[r] is not plan.trajectories[r])
-    partial = [p for p in partial if p[0] in smoothed]
-    return candidate, SmoothingReport(smoothed, tuple(kept), tuple(partial))
-
-
-def _collides(world: PlanWorld, plan: Plan, r: int):
-    """Collision flags of arm r's candidate positions at given times, carried objects included."""
-    carries = [(m, c) for m, tr in enumerate(plan.objects) for c in tr.carries if c.arm == r]
-
-    def check(t: np.ndarray, q: np.ndarray) -> np.ndarray:
-        hit = np.zeros(len(t), bool)
-        held = np.full(len(t), -1)
-        for k, (_m, c) in enumerate(carries):
-            held[(t >= c.t_pick) & (t < c.t_place)] = k
-        for k in np.unique(held):
-            sel = held == k
-            w = (
-                world
-                if k < 0
-                else PlanWorld(
-                    world.checker,
-                    world.plan,
-                    r,
-                    carry=(carries[k][0], carries[k][1].grasp_in_tcp),
-                    resolution_m=world.resolution_m,
-                )
-            )
-            idx = np.flatnonzero(sel)
-            # consecutive samples as short straight motions, so nothing between them is skipped
-            hit[idx] = ~w.samples_free(t[idx], q[idx])
-        return hit
-
-    return check
-
-
-def _dwell(tasks, name) -> float:
-    for t in tasks:
-        if t.name == name:
-            return float(t.dwell_s)
-    return 0.0

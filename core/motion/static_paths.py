@@ -13,60 +13,9 @@ import hashlib
 
 import numpy as np
 
-from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, SoloWorld
 from core.model.scene import Scene
-from core.motion.space_time import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, carried_reach, motion_fractions
 from core.motion.static_planner import StaticSettings, plan_static
-
-
-class SoloWorld:
-    """`SpaceTimeChecker` of one arm alone with the static obstacles and the objects resting
-    where `layout` says (time is ignored), optionally carrying one object."""
-
-    horizon = 0.0
-
-    def __init__(self, scene: Scene, arm: int, carry: tuple[int, np.ndarray] | None = None,
-                 layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M):
-        """
-        Args:
-            carry: (object index, (4, 4) object pose in the TCP frame).
-            layout: per scene object its resting (4, 4) world pose, or None when it is not
-                resting anywhere (carried by another arm); None: no objects at all.
-        """
-        keep = [m for m in range(len(scene.objects))
-                if (carry is not None and m == carry[0]) or (layout is not None and layout[m] is not None)]
-        self.arm = scene.arms[arm]
-        self.checker = CollisionChecker(Scene((self.arm,), scene.obstacles, tuple(scene.objects[m] for m in keep)))
-        self.carried = keep.index(carry[0]) if carry is not None else -1
-        self.grasp = carry[1] if carry is not None else None
-        self.poses = (
-            np.stack([np.eye(4) if m == (carry[0] if carry else -1) else layout[m] for m in keep]) if keep else None
-        )
-        self.resolution_m = resolution_m
-        self.lever, self.radii = carried_reach(self.arm, scene.objects[carry[0]] if carry else None,
-                                               carry[1] if carry else None)
-
-    def states_free(self, q, t=None) -> np.ndarray:
-        q = np.atleast_2d(q)
-        poses = holder = None
-        if self.poses is not None:
-            poses = np.broadcast_to(self.poses, (len(q),) + self.poses.shape).copy()
-            holder = np.full((len(q), len(self.poses)), -1, np.int64)
-            if self.carried >= 0:
-                poses[:, self.carried] = self.arm.tcp_pose(q) @ self.grasp
-                holder[:, self.carried] = 0
-        return ~self.checker.check(WorldBatch((q,), poses, holder))
-
-    def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
-        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
-        edge, _, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
-        free = self.states_free(qa[edge] + s[:, None] * (qb - qa)[edge])
-        ok = np.ones(len(qa), bool)
-        np.logical_and.at(ok, edge, free)
-        return ok
-
-    def blocked_times(self, q, t0, t1) -> np.ndarray:
-        return np.zeros(0) if self.states_free(q[None])[0] else np.array([t0])
 
 
 class StaticPaths:

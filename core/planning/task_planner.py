@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from core.collision.checker import CollisionChecker
+from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, PlanWorld
 from core.model.errors import PlanningError
 from core.model.plan import Carry, Plan, TaskRecord
 from core.model.tasks import PickPlace, Task
@@ -25,7 +26,7 @@ from core.motion.direct import Candidates
 from core.motion.planner import plan_motion
 from core.motion.query import GoalRegion, SpaceTimeQuery
 from core.motion.shortcut import shortcut
-from core.motion.space_time import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, PlanWorld, hold_free
+from core.motion.space_time import hold_free
 from core.motion.static_paths import StaticPaths
 from core.motion.static_planner import StaticSettings, plan_static
 from core.motion.strrt import STRRTSettings
