@@ -133,7 +133,7 @@ def _cmd_solve(args) -> int:
     with _StopOnSignal() as guard:
         result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                        baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
-                       max_evaluations=args.max_evaluations, stop=guard.event)
+                       max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray)
         result.interrupted = guard.name
         if bar is not None:
             bar.close()
@@ -211,6 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-evaluations", type=int, default=None, help="evaluation budget (reproducible)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes evaluating sequences in parallel")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="evaluate sequences on Ray: alone, a local instance; 'auto' or HOST:PORT, an existing "
+                        "cluster (`ray start --head`); --workers then counts actors (default: one per CPU)")
     p.add_argument("--out", default="result", help="output directory (default: ./result)")
     p.add_argument("--no-baselines", action="store_true", help="skip the greedy and single-arm baselines")
     p.add_argument("--no-smooth", action="store_true", help="keep the planned trajectories as they are (no smoothing)")

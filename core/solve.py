@@ -84,8 +84,10 @@ class SolveResult:
 def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
           baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
           callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
-          stop: threading.Event | None = None) -> SolveResult:
+          stop: threading.Event | None = None, ray_address: str | None = None) -> SolveResult:
     """Args:
+        ray_address: evaluate the search's sequences on Ray ('local', 'auto', 'HOST:PORT'; see
+            `core.search.ray_pool`), with `workers` actors (1: one per CPU of the cluster).
         stop: set from another thread or a signal handler to end the run early: the
             evaluation under way finishes, nothing new starts, and the best plan found so
             far is verified and returned (smoothing is skipped then).
@@ -116,7 +118,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
         # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
         search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
-                                                max_evaluations=max_evaluations), seed=seed, callback=callback,
+                                                max_evaluations=max_evaluations, ray_address=ray_address),
+                        seed=seed, callback=callback,
                         stop=stop)
         if search_hook is not None:
             search_hook(search)

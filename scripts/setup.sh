@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Create .venv and install the pinned requirements (add "dev" for the test tools).
+# Create .venv and install the pinned requirements: "dev" adds the test tools and Ray,
+# "cluster" adds Ray only (for `solve --ray` on a cluster machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -8,7 +9,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 if [ "${1:-}" = "dev" ]; then
-  .venv/bin/python -m pip install --quiet -r requirements-dev.txt
+  .venv/bin/python -m pip install --quiet -r requirements-dev.txt -r requirements-cluster.txt
+elif [ "${1:-}" = "cluster" ]; then
+  .venv/bin/python -m pip install --quiet -r requirements-cluster.txt
 else
   .venv/bin/python -m pip install --quiet -r requirements.txt
 fi

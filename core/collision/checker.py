@@ -68,6 +68,10 @@ class CollisionChecker:
         self._request = fcl.CollisionRequest()
         self._focus_cache: dict = {None: self.model.pairs}
 
+    def __reduce__(self):
+        # FCL objects do not pickle: a checker travels as its scene and is rebuilt (Ray workers)
+        return (CollisionChecker, (self.scene,))
+
     def _tables_for(self, focus: int | None) -> dict[str, PairTable]:
         if focus not in self._focus_cache:
             t = self.model.pairs

@@ -45,6 +45,11 @@ class SearchSettings:
     batch: int = 4
     """Neighbours proposed and evaluated together (fixed, so workers do not change results)."""
     workers: int = 1
+    """Processes evaluating sequences in parallel on this machine (with `ray_address`: Ray
+    actors; 1 there means one per CPU of the cluster)."""
+    ray_address: str | None = None
+    """Evaluate on Ray: 'local' starts an instance here, 'auto' or 'HOST:PORT' joins a
+    cluster (`core.search.ray_pool`); None: this machine's processes."""
     max_restarts: int | None = None
     perturb_probability: float = 0.5
     """Chance that a restart perturbs the best sequence (a few random moves) instead of
@@ -181,6 +186,28 @@ def _evaluate_in_worker(args):
     return ev, cache.hits - h, cache.lookups - l
 
 
+class _ProcessPool:
+    """Worker processes on this machine (forked, so the problem is not pickled), with the
+    same `map` / `close` as `RayPool`."""
+
+    def __init__(self, problem: Problem, workers: int):
+        self._pool = mp.get_context("fork").Pool(workers, initializer=_init_worker, initargs=(problem,))
+
+    def map(self, items):
+        return self._pool.map(_evaluate_in_worker, items)
+
+    def close(self) -> None:
+        self._pool.terminate()
+
+
+def _pool(problem: Problem, s: SearchSettings):
+    if s.ray_address is not None:
+        from core.search.ray_pool import RayPool
+
+        return RayPool(problem, address=s.ray_address, workers=s.workers if s.workers > 1 else None)
+    return _ProcessPool(problem, s.workers) if s.workers > 1 else None
+
+
 class Search:
     """Anytime greedy descent; `run()` blocks, `stop()` (from another thread) ends it after
     the evaluation under way, keeping the best plan."""
@@ -214,9 +241,7 @@ class Search:
         rng = np.random.default_rng([self.seed, 7])
         result = SearchResult(None)
         clock = time.perf_counter()
-        pool = None
-        if s.workers > 1:
-            pool = mp.get_context("fork").Pool(s.workers, initializer=_init_worker, initargs=(self.problem,))
+        pool = _pool(self.problem, s)
         best_ms, pruned = math.inf, 0
         try:
             while True:
@@ -264,7 +289,7 @@ class Search:
                 result.restarts += 1
         finally:
             if pool is not None:
-                pool.terminate()
+                pool.close()
         return result
 
     # ------------------------------------------------------------------ helpers
@@ -320,7 +345,7 @@ class Search:
                     break
             self._hits, self._lookups = self.cache.hits, self.cache.lookups
             return out
-        res = pool.map(_evaluate_in_worker, [(q, bound) for q in seqs])
+        res = pool.map([(q, bound) for q in seqs])
         for _, h, l in res:
             self._hits += h
             self._lookups += l

@@ -1,0 +1,99 @@
+"""Sequence evaluations on a Ray cluster, for when one machine's cores are not enough.
+
+The problem goes to the cluster once (`ray.put`); each worker is an actor holding it and its
+own prefix cache, so only sequences and evaluations travel. An evaluation depends only on
+the problem, the sequence and the bound (every pair draws its random stream from the seed
+and its prefix), so which actor evaluates what changes nothing: the search gets the same
+results as serially, in the same order. Ray is an optional extra
+(`requirements-cluster.txt`); it is imported only when asked for.
+"""
+from __future__ import annotations
+
+import os
+import socket
+
+from core.model.errors import CoreError
+from core.search.sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
+
+LOCAL = "local"
+"""`address` that starts a private Ray instance on this machine (and stops it afterwards)."""
+
+
+class _Worker:
+    """One actor: the problem, fetched once, and a prefix cache of its own."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self.cache = PrefixCache()
+
+    def evaluate(self, seq: tuple[Pair, ...], bound: float) -> tuple[Evaluation, int, int]:
+        h, lookups = self.cache.hits, self.cache.lookups
+        ev = evaluate(self.problem, seq, cache=self.cache, bound=bound)
+        return ev, self.cache.hits - h, self.cache.lookups - lookups
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A HOST:PORT head that does not answer is an error at once (Ray itself would retry for
+    minutes); 'auto' and other forms are left to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.removeprefix("ray://") or "127.0.0.1", int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise CoreError(f"cannot reach the Ray cluster at '{address}': {exc} (is `ray start --head` running "
+                        "there, and is that its port?)") from None
+
+
+class RayPool:
+    """Evaluates batches of sequences on Ray actors, results in the order asked.
+
+    Args:
+        address: `LOCAL` (or None) starts a Ray instance here with `workers` CPUs; anything
+            else is passed to `ray.init(address=...)`: 'auto' for the cluster this machine
+            belongs to (started with `ray start --head`), or 'HOST:PORT' of its head.
+        workers: actors to start; None: one per CPU the cluster offers.
+    """
+
+    def __init__(self, problem: Problem, *, address: str | None = LOCAL, workers: int | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise CoreError("--ray needs Ray: install it with `bash scripts/setup.sh cluster` "
+                            "(requirements-cluster.txt)") from None
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            local = address in (None, LOCAL)
+            if not local:
+                _check_reachable(address)
+            try:
+                if local:
+                    ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+                             logging_level="ERROR", log_to_driver=False)
+                else:
+                    ray.init(address=address, logging_level="ERROR", log_to_driver=False)
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise CoreError(f"cannot reach the Ray cluster at '{address}': {exc}") from None
+            self._started = True
+        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        ref = ray.put(problem)
+        actor = ray.remote(num_cpus=1)(_Worker)
+        self._actors = [actor.remote(ref) for _ in range(n)]
+
+    @property
+    def size(self) -> int:
+        return len(self._actors)
+
+    def map(self, items: list[tuple[tuple[Pair, ...], float]]) -> list[tuple[Evaluation, int, int]]:
+        """(evaluation, cache hits, cache lookups) per (sequence, bound), in order."""
+        futures = [self._actors[k % len(self._actors)].evaluate.remote(seq, bound)
+                   for k, (seq, bound) in enumerate(items)]
+        return self._ray.get(futures)
+
+    def close(self) -> None:
+        for a in self._actors:
+            self._ray.kill(a)
+        self._actors = []
+        if self._started:
+            self._ray.shutdown()
