@@ -207,7 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("solve", help="find a low-makespan plan and write it to a directory")
     p.add_argument("scenario", help="a built-in scenario name or the path of a scenario file")
     p.add_argument("--method", choices=["descent", "greedy", "single-arm"], default="descent")
-    p.add_argument("--time-limit", type=float, default=60.0, help="search budget in seconds (descent)")
+    p.add_argument("--time-limit", type=float, default=60.0,
+                   help="the descent's whole wall-clock budget [s]: baselines, search, smoothing, verification "
+                        "and files (what does not fit is skipped and said)")
     p.add_argument("--max-evaluations", type=int, default=None, help="evaluation budget (reproducible)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes evaluating sequences in parallel")

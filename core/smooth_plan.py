@@ -36,8 +36,8 @@ class SmoothingReport:
 
 
 def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings = SmoothingSettings(), *,
-                checker: CollisionChecker | None = None,
-                resolution_s: float = DEFAULT_RESOLUTION_S) -> tuple[Plan, SmoothingReport]:
+                checker: CollisionChecker | None = None, resolution_s: float = DEFAULT_RESOLUTION_S,
+                deadline: float | None = None) -> tuple[Plan, SmoothingReport]:
     """Smooth every arm's trajectory, one arm at a time against the others as they are by
     then; keep a smoothed one only if the whole plan still passes the independent verifier
     (robots named in a violation go back to their shortcut trajectories, one at a time).
@@ -45,6 +45,7 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
     Args:
         checker: the planner's collision checker for the same scene; with it, the tube is
             narrowed where a smoothed arm would touch something (far fewer rejections).
+        deadline: `time.perf_counter()` after which no more stretches are smoothed.
     """
     scene = plan.scene
     trajs = list(plan.trajectories)
@@ -64,7 +65,7 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
             world = PlanWorld(checker, replace(plan, trajectories=tuple(trajs)), r, resolution_m=0.004)
             collides = _collides(world, plan, r)
         sm, why = smooth_trajectory(plan.trajectories[r], anchors, limits, arm.model.lower, arm.model.upper, settings,
-                                    collides)
+                                    collides, deadline)
         if sm is None:
             kept.append((name, why))
         else:

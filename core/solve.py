@@ -60,6 +60,8 @@ class SolveResult:
     """The run was stopped early (`stop` set): the best plan found by then."""
     interrupted: str = ""
     """Set by the caller: the signal that stopped the run ('SIGINT', 'SIGTERM'), for the files."""
+    deadline: float | None = None
+    """`time.perf_counter()` by which a descent's budget is used up (what `write` may skip after)."""
 
     @property
     def makespan(self) -> float:
@@ -86,6 +88,9 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
           callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
           stop: threading.Event | None = None, ray_address: str | None = None) -> SolveResult:
     """Args:
+        time_limit_s: for the descent, the whole wall-clock budget: the baselines, the search,
+            verification, smoothing and the files `write` then writes all fit in it (to a few
+            percent); what did not fit is skipped and said in `notes`.
         ray_address: evaluate the search's sequences on Ray ('local', 'auto', 'HOST:PORT'; see
             `core.search.ray_pool`), with `workers` actors (1: one per CPU of the cluster).
         stop: set from another thread or a signal handler to end the run early: the
@@ -96,6 +101,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     if method not in METHODS:
         raise CoreError(f"unknown method '{method}'; choose one of: {', '.join(METHODS)}")
     clock = time.perf_counter()
+    deadline = clock + time_limit_s if method == "descent" else None
+    notes: list[str] = []
     problem = Problem.build(scenario, seed=seed)
     lb = lower_bound(problem)
     greedy = single = None
@@ -117,7 +124,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         # every descent starts from a random round-robin sequence polished over estimates, or
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
         # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
-        search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
+        search_s = _search_budget(deadline, greedy, scenario, notes)
+        search = Search(problem, SearchSettings(time_limit_s=search_s, workers=workers,
                                                 max_evaluations=max_evaluations, ray_address=ray_address),
                         seed=seed, callback=callback,
                         stop=stop)
@@ -131,7 +139,6 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         candidates = [greedy] if greedy else []
     else:
         candidates = [single] if single else []
-    notes = []
     if method == "descent":  # the baselines are sequences too: never return worse than them
         candidates += [e for e in (greedy, single) if e is not None and e.ok]
     candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
@@ -152,13 +159,32 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     elif plan is not None and smooth:
         from core.smooth_plan import smooth_plan
 
-        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker)
+        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, deadline=deadline)
         smoothing = srep.message()
         report = verify(plan, scenario.tasks)
     if chosen is None:
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
-                       time.perf_counter() - clock, smoothing, notes, stop.is_set())
+                       time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline)
+
+
+def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, notes: list[str]) -> float:
+    """Seconds the search may take so that verification, smoothing and the files still fit
+    before `deadline`: what is left, less three verifications of a plan like the greedy one
+    (candidates, after smoothing, the CSV) and a second for the files, at most a quarter
+    of what is left."""
+    left = deadline - time.perf_counter()
+    per_verify = 0.5
+    if greedy is not None and greedy.ok:
+        t = time.perf_counter()
+        verify(greedy.plan, scenario.tasks)
+        per_verify = time.perf_counter() - t
+        left -= per_verify
+    reserve = min(3 * per_verify + 1.0, 0.25 * max(left, 0.0))
+    budget = max(left - reserve, 0.0)
+    if budget <= 0.0:
+        notes.append("the baselines used up the time budget: no search")
+    return budget
 
 
 def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ,
@@ -172,9 +198,12 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
     secs = [p.seconds for p in result.log if p.status == "complete"] or ([ev.seconds] if ev else [])
     fig = makespan_figure(result.log, greedy=result.greedy_makespan, single_arm=result.single_arm_makespan,
                           lower_bound=result.lower_bound, title=f"{sc.name}: {result.method}")
+    late = result.deadline is not None and time.perf_counter() > result.deadline
     png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
-                            os.path.join(out_dir, "makespan.png") if png else None)
+                            os.path.join(out_dir, "makespan.png") if png and not late else None)
     notes = list(result.notes) + ([png_note] if png_note else [])
+    if png and late:
+        notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
     files = []
     csv_report = None
     if result.plan is not None:
@@ -222,7 +251,7 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
     files.insert(0, "summary.json")
     files.insert(1, os.path.basename(copy_scenario(sc.source, out_dir)))
     write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
-    files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not png_note else [])
+    files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not late and not png_note else [])
     return files
 
 

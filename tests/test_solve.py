@@ -188,3 +188,29 @@ def test_progress_piped_into_a_log_writes_short_lines_not_a_rewritten_bar():
     # the first best, each improvement (3 s, 50 s) and one line after 30 s without one (40 s)
     assert [ln.split(":")[0].strip() for ln in lines] == ["1.0 s", "3.0 s", "40.0 s", "50.0 s"], lines
     assert "7 sequences, best 8.00 s" in lines[-1]
+
+
+def test_the_time_limit_is_the_whole_wall_clock(grid2, tmp_path):
+    """Baselines, search, verification, smoothing and the files fit in the budget (to the
+    5% + 5 s the issue allows for the last verification and files)."""
+    from core.solve import solve, write
+
+    t0 = time.perf_counter()
+    r = solve(grid2, time_limit_s=8.0, seed=0)
+    write(r, str(tmp_path / "b"), png=False)
+    took = time.perf_counter() - t0
+    assert r.evaluations > 0 and r.report.ok
+    assert took <= 8.0 * 1.05 + 5.0, took
+
+
+def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_path):
+    from core.solve import solve, write
+
+    r = solve(grid2, time_limit_s=0.1, seed=0)
+    assert r.evaluations == 0 and r.plan is not None and r.report.ok  # the better baseline, verified
+    assert any("no search" in n for n in r.notes), r.notes
+    assert "time budget was used up" in r.smoothing or "out of time" in r.smoothing, r.smoothing
+    files = write(r, str(tmp_path / "c"), png=True)
+    assert "makespan.png" not in files
+    summary = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert any("makespan.png skipped" in n for n in summary["notes"]), summary["notes"]

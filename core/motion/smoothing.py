@@ -18,6 +18,7 @@ left alone: nothing within the limits differs from them.
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -55,24 +56,29 @@ class SmoothingSettings:
 
 def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointLimits, lower: np.ndarray,
                       upper: np.ndarray, settings: SmoothingSettings = SmoothingSettings(),
-                      collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-                      ) -> tuple[Trajectory | None, str]:
+                      collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                      deadline: float | None = None) -> tuple[Trajectory | None, str]:
     """Smoothed copy of a planned trajectory, or (None, reason) when no stretch changed.
 
     Args:
         anchors: times at which the arm is at rest and must stay where and when it is.
         collides: (T,) times and (T, n) positions -> (T,) bool; where the smoothed motion
             collides, the tube is narrowed around those instants and the QP solved again.
+        deadline: `time.perf_counter()` after which no further stretch is smoothed (the rest
+            stays as planned, still executable).
     """
     if len(traj.times) == 1:
         return traj, ""
     cuts = np.unique(np.clip(np.concatenate([[traj.start_time, traj.end_time], np.asarray(anchors, float)]),
                              traj.start_time, traj.end_time))
-    pieces, failed, smoothed = [], [], 0
+    pieces, failed, smoothed, late = [], [], 0, 0
     for ta, tb in zip(cuts[:-1], cuts[1:]):
         if tb - ta < 1e-9:
             continue
-        part = _segment(traj, ta, tb, limits, lower, upper, settings, collides)
+        if deadline is not None and time.perf_counter() > deadline:
+            part, late = False, late + 1  # out of time: as planned
+        else:
+            part = _segment(traj, ta, tb, limits, lower, upper, settings, collides)
         if part is None:
             failed.append((ta, tb))
         elif part is not False:
@@ -83,7 +89,8 @@ def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointL
         t = np.concatenate([[ta], traj.times[inner], [tb]])
         pieces.append((t, traj.at(t), traj.velocity_at(t), traj.acceleration_at(t)))
     if smoothed == 0:
-        return None, ("no stretch could be smoothed within the limits" if failed
+        return None, ("out of time before any stretch was smoothed" if late and not failed else
+                      "no stretch could be smoothed within the limits" if failed
                       else "nothing to smooth (every stretch is a quickest move or a wait)")
     T, Q, V, A = [], [], [], []
     for k, (t, q, v, a) in enumerate(pieces):
@@ -96,6 +103,8 @@ def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointL
     if failed:
         why = (f"{len(failed)} of {len(pieces)} stretches kept as planned (no smooth motion within "
                f"{max(settings.tubes_rad):.2f} rad of the path, first at t={failed[0][0]:.2f}-{failed[0][1]:.2f} s)")
+    if late:
+        why += ("; " if why else "") + f"{late} stretches not tried: the time budget was used up"
     return Trajectory(np.concatenate(T), np.vstack(Q), np.vstack(V), np.vstack(A)), why
 
 

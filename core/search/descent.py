@@ -266,7 +266,7 @@ class Search:
                 current_ms = ev.makespan
                 stall = 0
                 while stall < s.patience:
-                    why = self._should_stop(result, clock)
+                    why = self._should_stop(result, clock, s.batch)
                     if why:
                         break
                     cands, skipped = self._neighbours(current, current_ms, rng)
@@ -326,13 +326,20 @@ class Search:
             seq, _ = neighbour(self.problem, seq, rng)
         return seq
 
-    def _should_stop(self, result: SearchResult, clock: float) -> str:
+    def _should_stop(self, result: SearchResult, clock: float, upcoming: int = 1) -> str:
+        """Why to stop before evaluating `upcoming` more sequences ('' to go on): also when
+        they would probably end after the time limit (the median of the recent evaluations'
+        durations, in rounds of `workers`), so the search ends within its budget."""
         s = self.settings
         if self._stop.is_set():
             return "stopped"
         if s.max_evaluations is not None and result.evaluations >= s.max_evaluations:
             return "evaluation budget"
-        if time.perf_counter() - clock >= s.time_limit_s:
+        elapsed = time.perf_counter() - clock
+        recent = [p.seconds for p in result.log[-8:]]
+        rounds = -(-upcoming // max(s.workers, 1))
+        expected = float(np.median(recent)) * rounds if recent else 0.0
+        if elapsed >= s.time_limit_s or (s.max_evaluations is None and elapsed + expected > s.time_limit_s):
             return "time limit"
         return ""
 

@@ -1,0 +1,59 @@
+"""Does `--time-limit T` hold for the whole run? Wall-clock of `solve` + `write` (baselines,
+search, verification, smoothing, every file) against T, on the built-in scenarios and on
+the 128-dot stippled word of issue 13 (the size where the baselines alone take seconds).
+
+    .venv/bin/python -m benchmarks.bench_budget [--limits 20 60] [--scenarios grid-2 bin-2 word-128]
+
+The target is T + 5% + 5 s (the last verification and the files may run past T).
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import yaml
+
+from core.io import authoring
+from core.io.scenario import from_dict, load, resolve
+from core.io.stipple import darkness, fit, stipple, word_image
+from core.solve import solve, write
+
+
+def word_scenario(n_dots: int = 128, word: str = "ROBOT", width_m: float = 0.45):
+    """The issue's drawing: `word` stippled into `n_dots` dots in front of grid-2's pens."""
+    picture = darkness(word_image(word))
+    unit = stipple(picture, n_dots, seed=0)
+    h, w = picture.shape
+    dots = fit(unit, centre=(0.0, 0.35), width_m=width_m, aspect=w / h)
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data = authoring.with_dots(data, dots)
+    data["name"] = f"word-{n_dots}"
+    return from_dict(data)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--limits", type=float, nargs="+", default=[20.0, 60.0])
+    ap.add_argument("--scenarios", nargs="+", default=["grid-2", "bin-2", "word-128"])
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    print(f"{'scenario':10s} {'T [s]':>6s} {'wall [s]':>9s} {'target [s]':>10s} {'ratio':>6s} "
+          f"{'sequences':>9s}  notes")
+    for name in args.scenarios:
+        sc = word_scenario(int(name.split("-")[1])) if name.startswith("word-") else load(name)
+        for T in args.limits:
+            t0 = time.perf_counter()
+            r = solve(sc, time_limit_s=T, seed=0, workers=args.workers)
+            with tempfile.TemporaryDirectory() as d:
+                write(r, d)
+            wall = time.perf_counter() - t0
+            target = T * 1.05 + 5.0
+            notes = "; ".join(r.notes) or "-"
+            print(f"{name:10s} {T:6.0f} {wall:9.1f} {target:10.1f} {wall / target:6.2f} {r.evaluations:9d}  {notes}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
