@@ -16,7 +16,7 @@ from core.collision.worlds import PlanWorld
 from core.model.plan import Plan
 from core.model.tasks import Task
 from core.motion.smoothing import SmoothingSettings, smooth_trajectory
-from core.verify.verifier import DEFAULT_RESOLUTION_S, verify
+from core.verify.verifier import DEFAULT_RESOLUTION_S, VerificationReport, verify
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,9 @@ class SmoothingReport:
     """(robot, why) for robots that keep the planned trajectory."""
     partial: tuple[tuple[str, str], ...] = ()
     """(robot, what) for smoothed robots with some stretches still as planned."""
+    verification: VerificationReport | None = None
+    """The verifier's report on the returned plan; None when nothing changed (the plan is
+    the one given, whose report the caller has)."""
 
     def message(self) -> str:
         lines = [f"smoothed: {', '.join(self.smoothed) or 'none'}"]
@@ -73,7 +76,8 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
             if why:
                 partial.append((name, why))
     candidate = replace(plan, trajectories=tuple(trajs))
-    while True:
+    rep = None
+    while any(trajs[r] is not plan.trajectories[r] for r in range(len(trajs))):
         rep = verify(candidate, tasks, resolution_s=resolution_s)
         if rep.ok:
             break
@@ -89,7 +93,9 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
         candidate = replace(plan, trajectories=tuple(trajs))
     smoothed = tuple(a.name for r, a in enumerate(scene.arms) if trajs[r] is not plan.trajectories[r])
     partial = [p for p in partial if p[0] in smoothed]
-    return candidate, SmoothingReport(smoothed, tuple(kept), tuple(partial))
+    if rep is None:
+        candidate = plan  # nothing changed: the very plan given
+    return candidate, SmoothingReport(smoothed, tuple(kept), tuple(partial), rep)
 
 
 def _collides(world: PlanWorld, plan: Plan, r: int):

@@ -13,7 +13,7 @@ import statistics
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from core.io.animation import animation_html
 from core.io.export import (
@@ -102,7 +102,9 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         raise CoreError(f"unknown method '{method}'; choose one of: {', '.join(METHODS)}")
     clock = time.perf_counter()
     deadline = clock + time_limit_s if method == "descent" else None
+    after_smoothing = 0.0
     notes: list[str] = []
+    verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
     problem = Problem.build(scenario, seed=seed)
     lb = lower_bound(problem)
     greedy = single = None
@@ -114,6 +116,12 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         for seq in single_arm_sequences(problem):
             if stop.is_set():
                 break
+            # a descent keeps at least half its budget for the search: a plan a single arm
+            # would take as long as greedy to plan is skipped past that point
+            est = greedy.seconds if greedy is not None else 0.0
+            if deadline is not None and time.perf_counter() + est > clock + 0.5 * time_limit_s:
+                notes.append("single-arm baseline skipped: it would have used more than half the time budget")
+                break
             evs.append(evaluate(problem, seq))
         evs = [e for e in evs if e.ok]
         single = min(evs, key=lambda e: e.makespan) if evs else None
@@ -124,17 +132,22 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         # every descent starts from a random round-robin sequence polished over estimates, or
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
         # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
-        search_s = _search_budget(deadline, greedy, scenario, notes)
-        search = Search(problem, SearchSettings(time_limit_s=search_s, workers=workers,
-                                                max_evaluations=max_evaluations, ray_address=ray_address),
-                        seed=seed, callback=callback,
-                        stop=stop)
-        if search_hook is not None:
-            search_hook(search)
-        res = search.run()
-        log, evaluations = res.log, res.evaluations
-        hit_rate = log[-1].cache_hit_rate if log else 0.0
-        candidates = list(res.complete)
+        search_s, after_smoothing = _search_budget(deadline, greedy, scenario, notes, verified, smooth)
+        candidates = []
+        if search_s > 0:
+            t_init = time.perf_counter()
+            search = Search(problem, SearchSettings(time_limit_s=search_s, workers=workers,
+                                                    max_evaluations=max_evaluations, ray_address=ray_address),
+                            seed=seed, callback=callback, stop=stop)
+            # its estimate table counts against its budget (seconds on bin-2: static paths)
+            search.settings = replace(search.settings,
+                                      time_limit_s=max(search_s - (time.perf_counter() - t_init), 0.0))
+            if search_hook is not None:
+                search_hook(search)
+            res = search.run()
+            log, evaluations = res.log, res.evaluations
+            hit_rate = log[-1].cache_hit_rate if log else 0.0
+            candidates = list(res.complete)
     elif method == "greedy":
         candidates = [greedy] if greedy else []
     else:
@@ -144,7 +157,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
     chosen, report = None, None
     for ev in candidates:
-        rep = verify(ev.plan, scenario.tasks)
+        rep = verified.get(id(ev)) or verify(ev.plan, scenario.tasks)
         if rep.ok:
             chosen, report = ev, rep
             break
@@ -159,32 +172,38 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     elif plan is not None and smooth:
         from core.smooth_plan import smooth_plan
 
-        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, deadline=deadline)
+        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker,
+                                 deadline=deadline - after_smoothing if deadline is not None else None)
         smoothing = srep.message()
-        report = verify(plan, scenario.tasks)
+        if srep.verification is not None:
+            report = srep.verification
     if chosen is None:
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
                        time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline)
 
 
-def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, notes: list[str]) -> float:
-    """Seconds the search may take so that verification, smoothing and the files still fit
-    before `deadline`: what is left, less three verifications of a plan like the greedy one
-    (candidates, after smoothing, the CSV) and a second for the files, at most a quarter
-    of what is left."""
+def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, notes: list[str],
+                   verified: dict, smooth: bool) -> tuple[float, float]:
+    """(seconds the search may take, seconds to keep after smoothing) so that everything after
+    the search fits before `deadline`: the verification of the chosen plan, smoothing (a
+    tenth of the budget at most), its verification, the CSV's and the files. A verification
+    is timed on the greedy plan (whose report is kept); the reserve is at most 40% of what
+    is left."""
     left = deadline - time.perf_counter()
+    total = max(left, 0.0)
     per_verify = 0.5
     if greedy is not None and greedy.ok:
         t = time.perf_counter()
-        verify(greedy.plan, scenario.tasks)
+        verified[id(greedy)] = verify(greedy.plan, scenario.tasks)
         per_verify = time.perf_counter() - t
         left -= per_verify
-    reserve = min(3 * per_verify + 1.0, 0.25 * max(left, 0.0))
+    after_smoothing = 2 * per_verify + 1.0
+    reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * max(left, 0.0))
     budget = max(left - reserve, 0.0)
     if budget <= 0.0:
         notes.append("the baselines used up the time budget: no search")
-    return budget
+    return budget, after_smoothing
 
 
 def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ,
@@ -218,6 +237,9 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
             f.write(animation_html(result.plan, sc.tasks))
         files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
+    from_file = os.path.isfile(sc.source)
+    if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
+        notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
     problem_names = [(t.name) for t in sc.tasks]
     plan_ok = bool(result.report is not None and result.report.ok and result.plan is not None)
     summary = {
@@ -249,7 +271,8 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2)
     files.insert(0, "summary.json")
-    files.insert(1, os.path.basename(copy_scenario(sc.source, out_dir)))
+    if from_file:
+        files.insert(1, os.path.basename(copy_scenario(sc.source, out_dir)))
     write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
     files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not late and not png_note else [])
     return files

@@ -214,3 +214,20 @@ def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_pat
     assert "makespan.png" not in files
     summary = json.loads((tmp_path / "c" / "summary.json").read_text())
     assert any("makespan.png skipped" in n for n in summary["notes"]), summary["notes"]
+
+
+def test_a_scenario_built_in_memory_is_written_without_its_file(tmp_path):
+    import yaml
+
+    from core.io.scenario import from_dict
+    from core.solve import solve, write
+
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data["tasks"] = data["tasks"][:2]
+    sc = from_dict(data)  # no file behind it
+    r = solve(sc, method="greedy", seed=0)
+    files = write(r, str(tmp_path / "m"), png=False)
+    assert "scenario.yaml" not in files and "plan.json" in files
+    summary = json.loads((tmp_path / "m" / "summary.json").read_text())
+    assert summary["verified"] and any("not read from a file" in n for n in summary["notes"])
