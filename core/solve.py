@@ -132,16 +132,20 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         # every descent starts from a random round-robin sequence polished over estimates, or
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
         # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
-        search_s, after_smoothing = _search_budget(deadline, greedy, scenario, notes, verified, smooth)
         candidates = []
-        if search_s > 0:
-            t_init = time.perf_counter()
-            search = Search(problem, SearchSettings(time_limit_s=search_s, workers=workers,
+        search_s = 0.0
+        if deadline - time.perf_counter() >= max(2.0, 0.2 * time_limit_s):
+            search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
                                                     max_evaluations=max_evaluations, ray_address=ray_address),
                             seed=seed, callback=callback, stop=stop)
-            # its estimate table counts against its budget (seconds on bin-2: static paths)
-            search.settings = replace(search.settings,
-                                      time_limit_s=max(search_s - (time.perf_counter() - t_init), 0.0))
+            # what the search may take is decided after its estimate table is built (seconds
+            # on bin-2, for the static paths), so the table counts against the budget
+            search_s, after_smoothing = _search_budget(deadline, greedy, scenario, notes, verified, smooth)
+            search.settings = replace(search.settings, time_limit_s=search_s)
+        else:
+            notes.append("the baselines used up the time budget: no search")
+            after_smoothing = 1.0
+        if search_s > 0:
             if search_hook is not None:
                 search_hook(search)
             res = search.run()
