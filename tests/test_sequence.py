@@ -176,7 +176,7 @@ def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_d
     assert len(cands) == 4 and skipped == 0
 
 
-@pytest.mark.parametrize("name,count", [("five", 16), ("grid-2", 4), ("bin-2", 2)])
+@pytest.mark.parametrize("name,count", [("five", 16), ("grid-2", 4), ("bin-2", 2), ("grid-4", 2), ("logo-small", 1)])
 def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
     """Every motion of every plan respects the joint limits and stops at each task pose, so no
     planned makespan, of random sequences or of a short search's best, is below the bound."""
@@ -188,10 +188,34 @@ def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
         ev = evaluate(pb, random_round_robin(pb, rng))
         assert ev.ok
         makespans.append(ev.makespan)
-    if name != "bin-2":
+    if name in ("five", "grid-2"):  # a search's best, where it is quick
         best = Search(pb, SearchSettings(max_evaluations=8, time_limit_s=600), seed=1).run().best
         makespans.append(best.makespan)
     assert lb > 0 and all(lb <= m + 1e-9 for m in makespans), (lb, makespans)
+
+
+def test_the_tree_bound_is_what_informs_on_a_dense_drawing(grid2):
+    """40 dots close together: the cheapest way into each dot is a tiny hop, but the arms'
+    paths still have to span every dot: the tree bound is well above the sum of cheapest
+    hops, and it is what `lower_bound` reports at this size."""
+    import yaml
+
+    from core.io import authoring
+    from core.io.scenario import from_dict, resolve
+    from core.io.stipple import darkness, fit, stipple, word_image
+    from core.search.baselines import _sum_bound, _tree_bound
+
+    picture = darkness(word_image("HI"))
+    dots = fit(stipple(picture, 40, seed=0), centre=(0.0, 0.35), width_m=0.3,
+               aspect=picture.shape[1] / picture.shape[0])
+    with open(resolve("grid-2")) as f:
+        data = authoring.with_dots(yaml.safe_load(f), dots)
+    pb = Problem.build(from_dict(data), seed=0)
+    tree, cheap = _tree_bound(pb), _sum_bound(pb)
+    assert tree > 1.05 * cheap, (tree, cheap)
+    assert lower_bound(pb) == pytest.approx(tree)
+    ev = evaluate(pb, greedy_sequence(pb))
+    assert ev.ok and tree <= ev.makespan
 
 
 def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths():

@@ -9,12 +9,18 @@
   own time-optimal profile (`timing.joint_min_duration`; nothing is quicker), dwells
   included, each arm starting from rest at its rest pose: with one or two arms and up to
   `EXACT_MAX_TASKS` tasks, the exact best min-max split and order (a subset DP over each
-  arm's open tour from rest); otherwise the slowest task's quickest reach from rest, and
-  the sum over tasks of the cheapest way in, shared by R arms at best.
+  arm's open tour from rest); otherwise the best of: the slowest task's quickest reach from
+  rest; the sum over tasks of the cheapest way in, shared by R arms at best; and the tree
+  bound: the arms' paths from their rests, joined at one root, form a spanning tree of the
+  tasks, so together they take at least a minimum spanning tree of the hops (each hop at
+  its quickest over the arms and both directions), again shared by R arms at best. For
+  dense drawings the tree is the tight one (128 stippled dots on grid-2: 5.25 s against
+  4.56 s for the cheapest ways in).
 """
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse.csgraph import minimum_spanning_tree
 
 from core.search.estimate import DurationTable
 from core.search.sequence import Pair, Problem
@@ -66,7 +72,7 @@ def single_arm_sequences(problem: Problem) -> list[tuple[Pair, ...]]:
 
 def lower_bound(problem: Problem) -> float:
     """A makespan no plan can beat (see the module docstring)."""
-    simple = _sum_bound(problem)
+    simple = max(_sum_bound(problem), _tree_bound(problem))
     if problem.n_robots <= 2 and problem.n_tasks <= EXACT_MAX_TASKS:
         return max(simple, _exact_min_max(problem))
     return simple
@@ -103,6 +109,32 @@ def _exact_min_max(problem: Problem) -> float:
     full = len(tours[0]) - 1
     masks = np.arange(full + 1)
     return float(np.min(np.maximum(tours[0][masks], tours[1][full ^ masks])))
+
+
+def _tree_bound(problem: Problem) -> float:
+    """Minimum spanning tree over the tasks plus a root joined to each task by its quickest
+    reach from rest (see the module docstring), over the number of arms."""
+    table = DurationTable.build(problem, bound=True)
+    N, R = problem.n_tasks, problem.n_robots
+    hop = table.step.min(axis=0)  # (N, N): end of task i -> task j done, quickest arm
+    hop = np.minimum(hop, hop.T)  # an edge of the tree may be used in either direction
+    graph = np.zeros((N + 1, N + 1))
+    graph[0, 1:] = table.first.min(axis=0)
+    graph[1:, 1:] = hop
+    graph[~np.isfinite(graph)] = 0.0  # no arm makes that hop: not an edge
+    np.fill_diagonal(graph, 0.0)
+    # scipy reads 0 as "no edge": a free hop (two tasks at one pose) becomes a tiny one
+    off = ~np.eye(N + 1, dtype=bool)
+    graph[off & (graph == 0.0) & _finite_edges(table, N)] = 1e-12
+    return float(minimum_spanning_tree(graph).sum()) / R
+
+
+def _finite_edges(table: DurationTable, N: int) -> np.ndarray:
+    ok = np.zeros((N + 1, N + 1), bool)
+    ok[0, 1:] = np.isfinite(table.first.min(axis=0))
+    hop = table.step.min(axis=0)
+    ok[1:, 1:] = np.isfinite(np.minimum(hop, hop.T))
+    return ok | ok.T
 
 
 def _sum_bound(problem: Problem) -> float:
