@@ -328,8 +328,8 @@ class Search:
 
     def _should_stop(self, result: SearchResult, clock: float, upcoming: int = 1) -> str:
         """Why to stop before evaluating `upcoming` more sequences ('' to go on): also when
-        they would probably end after the time limit (the median of the recent evaluations'
-        durations, in rounds of `workers`), so the search ends within its budget."""
+        they could end after the time limit (the longest of the recent evaluations, in rounds
+        of `workers`), so the search ends within its budget."""
         s = self.settings
         if self._stop.is_set():
             return "stopped"
@@ -338,7 +338,7 @@ class Search:
         elapsed = time.perf_counter() - clock
         recent = [p.seconds for p in result.log[-8:]]
         rounds = -(-upcoming // max(s.workers, 1))
-        expected = float(np.median(recent)) * rounds if recent else 0.0
+        expected = max(recent) * rounds if recent else 0.0
         if elapsed >= s.time_limit_s or (s.max_evaluations is None and elapsed + expected > s.time_limit_s):
             return "time limit"
         return ""
