@@ -39,6 +39,23 @@ def timed(fn, repeats=3) -> float:
     return best
 
 
+def compiled_against_numpy(name, sc, checker, batch) -> None:
+    """The compiled first level against the numpy reference, same states, same process."""
+    ref = CollisionChecker(sc.scene, compiled=False)
+    assert np.array_equal(checker.check(batch), ref.check(batch))
+    t_new = timed(lambda: checker.check(batch, focus=0), 5)
+    t_old = timed(lambda: ref.check(batch, focus=0), 5)
+    starts, ends = batch.q[0][:200], batch.q[0][200:400]
+    others = [q[0] for q in batch.q]
+    assert np.array_equal(motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others),
+                          motions_free(ref, 0, starts, ends, resolution_rad=0.05, others=others))
+    e_new = timed(lambda: motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others))
+    e_old = timed(lambda: motions_free(ref, 0, starts, ends, resolution_rad=0.05, others=others))
+    print(f"  compiled first level vs numpy      : one arm vs the others {t_old / 2000 * 1e6:.1f} -> "
+          f"{t_new / 2000 * 1e6:.1f} us/state ({t_old / t_new:.2f}x); batched edges {e_old / 200 * 1e3:.2f} -> "
+          f"{e_new / 200 * 1e3:.2f} ms/edge ({e_old / e_new:.2f}x); same verdicts")
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     for name in ("grid-2", "grid-4"):
@@ -58,6 +75,7 @@ def main() -> None:
         assert np.array_equal(hit[:n_ref], checker.check(ref_batch, broad_phase=False))
         us_fast, us_ref = t_fast / 2000 * 1e6, t_ref / n_ref * 1e6
         print(f"{name}: {R} arms, {hit.mean() * 100:.1f}% of states in collision")
+        compiled_against_numpy(name, sc, checker, batch)
         print(f"  full-scene state check, batch 2000 : {us_fast:8.1f} us/state  ({1e6 / us_fast:9.0f} states/s)")
         print(f"    of which free / colliding states : {t_free:8.1f} / {t_col:.1f} us/state")
         print(f"  same states, FCL alone             : {us_ref:8.1f} us/state  ({1e6 / us_ref:9.0f} states/s)")

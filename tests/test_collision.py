@@ -166,3 +166,20 @@ def test_batched_motions_match_one_by_one(grid2):
     single = np.array([motion_free(checker, 0, x, y, resolution_rad=0.03, others=others) for x, y in zip(a, b)])
     np.testing.assert_array_equal(batched, single)
     assert 0 < batched.sum() < len(a)
+
+
+@pytest.mark.parametrize("name", ["grid-2", "grid-4", "bin-2"])
+def test_compiled_first_level_agrees_with_the_numpy_reference(name):
+    """The compiled loops pass on exactly the candidates the dense numpy level does: same
+    verdicts and the same named contacts, whole scene and one arm against the others."""
+    from core.io import scenario
+
+    sc = scenario.load(name)
+    fast, ref = CollisionChecker(sc.scene), CollisionChecker(sc.scene, compiled=False)
+    assert fast.compiled and not ref.compiled
+    batch = _random_batch(sc.scene, 600, np.random.default_rng(21), objects=True)
+    for focus in (None, 0):
+        np.testing.assert_array_equal(fast.check(batch, focus=focus), ref.check(batch, focus=focus))
+        assert set(fast.contacts(batch, focus=focus)) == set(ref.contacts(batch, focus=focus))
+    hit = fast.check(batch)
+    assert 0 < hit.sum() < len(hit)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from core.collision.kernels import sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
 from core.model.scene import Scene
 
@@ -62,15 +63,21 @@ class CollisionChecker:
     `core.collision.worlds`).
     """
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, *, compiled: bool = True):
+        """
+        Args:
+            compiled: the first level's compiled loops (`core.collision.kernels`); False
+                runs the numpy reference (the benchmark's baseline, the tests' oracle).
+        """
         self.scene = scene
+        self.compiled = compiled
         self.model = CollisionModel.from_scene(scene)
         self._request = fcl.CollisionRequest()
         self._focus_cache: dict = {None: self.model.pairs}
 
     def __reduce__(self):
         # FCL objects do not pickle: a checker travels as its scene and is rebuilt (Ray workers)
-        return (CollisionChecker, (self.scene,))
+        return (_rebuild, (self.scene, self.compiled))
 
     def _tables_for(self, focus: int | None) -> dict[str, PairTable]:
         if focus not in self._focus_cache:
@@ -234,7 +241,11 @@ class CollisionChecker:
         ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus)
         C = self._link_points(link_poses, self.model.geoms_by_link, self.model.bound_centre)
         out = {}
-        if len(tables["arm-arm"]):
+        t = tables["arm-arm"]
+        r = self.model.bound_radius
+        if len(t) and self.compiled:
+            out["arm-arm"] = sphere_pair_candidates(C, t.a, t.b, (r[t.a] + r[t.b]) ** 2)
+        elif len(t):  # the numpy reference: dense over every pair of geometries
             sq = np.einsum("bgi,bgi->bg", C, C)
             d2 = C @ np.swapaxes(C, 1, 2)
             d2 *= -2.0
@@ -242,11 +253,16 @@ class CollisionChecker:
             d2 += sq[:, None, :]
             b_idx, ga, gb = np.nonzero(d2 < ss_thr)
             out["arm-arm"] = (b_idx, ss_id[ga, gb])
-        r = self.model.bound_radius
         if len(tables["arm-static"]):
             parts = []
             for k, g_static in enumerate(self.model.static_ids):
                 geo = self.model.geoms[g_static]
+                if self.compiled:
+                    cand = np.flatnonzero(sb_id[:, k] >= 0)
+                    b_idx, j = sphere_box_candidates(C, cand, r[cand] ** 2, np.ascontiguousarray(geo.origin[:3, :3]),
+                                                     np.ascontiguousarray(geo.origin[:3, 3]), geo.half)
+                    parts.append((b_idx, sb_id[cand[j], k]))
+                    continue
                 near = (_points_box_d2(C, geo.origin[:3, :3], geo.origin[:3, 3], geo.half) < r * r) & (sb_id[:, k] >= 0)
                 b_idx, g = np.nonzero(near)
                 parts.append((b_idx, sb_id[g, k]))
@@ -374,6 +390,10 @@ class CollisionChecker:
 CHUNK_STATES = 512
 """States per internal batch, so the dense first level stays in cache (measured on grid-2:
 15.4 us per state in chunks of 512, 18.9 us in one batch of 2,000)."""
+
+
+def _rebuild(scene: Scene, compiled: bool) -> CollisionChecker:
+    return CollisionChecker(scene, compiled=compiled)
 
 
 def _chunks(batch: WorldBatch):

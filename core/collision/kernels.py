@@ -1,0 +1,55 @@
+"""Compiled (numba) loops of the broad phase's first level: only the candidate pairs, not
+dense (B, G, G) arrays, and no `nonzero` over them. Same tests as the numpy expressions they
+replace, in the same (state, pair) order; they only decide which pairs go on to the exact
+levels, so the verdicts do not depend on them."""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def sphere_pair_candidates(C, pa, pb, thr):  # pragma: no cover - compiled
+    """(state, pair) where bounding spheres pa[p], pb[p] of C (B, G, 3) are closer than
+    sqrt(thr[p]): the squared centre distance below thr."""
+    B, P = C.shape[0], pa.shape[0]
+    out_b = np.empty(B * P, np.int64)
+    out_p = np.empty(B * P, np.int64)
+    n = 0
+    for b in range(B):
+        for p in range(P):
+            i, j = pa[p], pb[p]
+            dx = C[b, i, 0] - C[b, j, 0]
+            dy = C[b, i, 1] - C[b, j, 1]
+            dz = C[b, i, 2] - C[b, j, 2]
+            if dx * dx + dy * dy + dz * dz < thr[p]:
+                out_b[n] = b
+                out_p[n] = p
+                n += 1
+    return out_b[:n], out_p[:n]
+
+
+@njit(cache=True)
+def sphere_box_candidates(C, geoms, r2, R, c, h):  # pragma: no cover - compiled
+    """(state, index into geoms) where the bounding sphere of geometry geoms[k] (centre C[b,
+    geoms[k]], squared radius r2[k]) meets the box (rotation R (3, 3), centre c (3,), half
+    extents h (3,)) fixed in the world."""
+    B, K = C.shape[0], geoms.shape[0]
+    out_b = np.empty(B * K, np.int64)
+    out_k = np.empty(B * K, np.int64)
+    n = 0
+    for b in range(B):
+        for k in range(K):
+            g = geoms[k]
+            d2 = 0.0
+            for j in range(3):
+                local = ((C[b, g, 0] - c[0]) * R[0, j] + (C[b, g, 1] - c[1]) * R[1, j]
+                         + (C[b, g, 2] - c[2]) * R[2, j])
+                e = abs(local) - h[j]
+                if e > 0.0:
+                    d2 += e * e
+            if d2 < r2[k]:
+                out_b[n] = b
+                out_k[n] = k
+                n += 1
+    return out_b[:n], out_k[:n]
