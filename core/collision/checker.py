@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from core.collision.kernels import sphere_box_candidates, sphere_pair_candidates
+from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
 from core.model.scene import Scene
 
@@ -216,18 +216,36 @@ class CollisionChecker:
                 if contacts is not None:
                     contacts.append(self._contact(b, t, p))
 
+    def _per_arm(self, groups, local: np.ndarray) -> dict:
+        """Per arm: (link of each point, its local position, its column), for the kernel."""
+        key = ("points", id(groups))
+        if key not in self._focus_cache:
+            arms: dict = {}
+            for r, l, idx in groups:
+                links, cols = arms.setdefault(r, ([], []))
+                links.extend([l] * len(idx))
+                cols.extend(idx.tolist())
+            self._focus_cache[key] = {r: (np.array(links, np.int64), np.ascontiguousarray(local[cols]),
+                                          np.array(cols, np.int64)) for r, (links, cols) in arms.items()}
+        return self._focus_cache[key]
+
     def _contact(self, b: int, t: PairTable, p: int) -> Contact:
         g = self.model.geoms
         return Contact(b, KINDS[t.kind_ids[p]], g[t.a[p]].name, g[t.b[p]].name)
 
-    @staticmethod
-    def _link_points(link_poses, groups, local: np.ndarray, states=slice(None)) -> np.ndarray:
+    def _link_points(self, link_poses, groups, local: np.ndarray, states=slice(None)) -> np.ndarray:
         """World positions (B', K, 3) of points fixed to links, for some or all states.
 
         Args:
             groups: [(arm, link, indices)], as `CollisionModel.geoms_by_link`.
             local: (K, 3) points in their link frames.
         """
+        if self.compiled:
+            sel = np.arange(link_poses[0].shape[0]) if isinstance(states, slice) else np.asarray(states, np.int64)
+            out = np.empty((len(sel), len(local), 3))
+            for r, (links, pts, cols) in self._per_arm(groups, local).items():
+                points_on_links(link_poses[r], sel, links, pts, cols, out)
+            return out
         first = link_poses[0][states]
         out = np.empty((first.shape[0], len(local), 3))
         for r, l, idx in groups:

@@ -53,3 +53,16 @@ def sphere_box_candidates(C, geoms, r2, R, c, h):  # pragma: no cover - compiled
                 out_k[n] = k
                 n += 1
     return out_b[:n], out_k[:n]
+
+
+@njit(cache=True)
+def points_on_links(P, states, links, local, cols, out):  # pragma: no cover - compiled
+    """World positions of points fixed to one arm's links: out[s, cols[k]] = P[states[s],
+    links[k]] applied to local[k], for P (B, L, 4, 4) link poses, local (K, 3)."""
+    for s in range(states.shape[0]):
+        b = states[s]
+        for k in range(links.shape[0]):
+            lk, c = links[k], cols[k]
+            x, y, z = local[k, 0], local[k, 1], local[k, 2]
+            for i in range(3):
+                out[s, c, i] = P[b, lk, i, 0] * x + P[b, lk, i, 1] * y + P[b, lk, i, 2] * z + P[b, lk, i, 3]
