@@ -137,7 +137,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         if deadline - time.perf_counter() >= max(2.0, 0.2 * time_limit_s):
             search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
                                                     max_evaluations=max_evaluations, ray_address=ray_address),
-                            seed=seed, callback=callback, stop=stop)
+                            seed=seed, callback=callback, stop=stop, rival=greedy_seq)
             # what the search may take is decided after its estimate table is built (seconds
             # on bin-2, for the static paths), so the table counts against the budget
             search_s, after_smoothing = _search_budget(deadline, greedy, scenario, notes, verified, smooth)

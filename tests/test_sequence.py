@@ -231,3 +231,19 @@ def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths(
     assert estimate(straight, seq) < 0.7 * planned  # straight lines: far too optimistic
     assert 0.7 * planned < estimate(table, seq) <= planned
     assert pb.paths.planned > 0  # the static paths, shared with the planner
+
+
+def test_the_first_descent_starts_from_the_rival_only_when_it_estimates_better(five_dots, monkeypatch):
+    from core.search.estimate import estimate
+
+    pb = five_dots
+    search = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0)
+    seqs = sorted([greedy_sequence(pb)] + single_arm_sequences(pb), key=lambda s: estimate(search.table, s))
+    good, bad = seqs[0], seqs[-1]
+    assert estimate(search.table, good) < estimate(search.table, bad)
+    monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: bad)
+    first = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0, rival=good).run()
+    assert first.complete[0].sequence == good
+    monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: good)
+    kept = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0, rival=bad).run()
+    assert kept.complete[0].sequence == good

@@ -214,14 +214,20 @@ class Search:
 
     def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
                  callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
-                 stop: threading.Event | None = None):
+                 stop: threading.Event | None = None, rival: tuple[Pair, ...] = ()):
         """
         Args:
             starts: sequences the first descents start from (for instance the greedy one)
                 before the random round-robin restarts.
             stop: an event shared with the caller; setting it is `stop()`.
+            rival: a sequence (greedy's) the first descent starts from instead of its
+                polished random start when the estimate says it is the better one: true of
+                drawings of a hundred dots and more (128 stippled dots, 100 s: 11.71 s from
+                greedy against greedy's 12.63 s never beaten from random starts), not of
+                grid-2 (the polished start 3.2 s, greedy 8.3 s).
         """
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
+        self.rival = tuple(rival) if rival and problem.feasible(tuple(rival)) else ()
         self.problem = problem
         self.settings = settings
         self.seed = seed
@@ -258,6 +264,9 @@ class Search:
                     current = self._perturbed(result.best.sequence, rng)
                 else:
                     current = self._polished(random_round_robin(self.problem, rng), rng)
+                    if (result.restarts == len(self.starts) and self.rival and self.table is not None
+                            and estimate(self.table, self.rival) < estimate(self.table, current)):
+                        current = self.rival
                 (ev,) = self._evaluate([current], math.inf, pool)
                 best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
                 if not ev.ok:
