@@ -67,10 +67,9 @@ def main() -> None:
     if args.ray is not None:
         import ray
 
-        if args.ray == "local":
-            ray.init(include_dashboard=False, logging_level="ERROR")
-        else:
-            ray.init(address=args.ray, logging_level="ERROR")
+        from core.search.ray_pool import connect
+
+        connect(args.ray)
         task = ray.remote(num_cpus=args.workers)(run)
         results = ray.get([task.remote(name, seed, args.time_limit, args.workers) for name, seed in runs])
     else:

@@ -30,7 +30,7 @@ import numpy as np
 
 from core.model.errors import CoreError
 from core.search.estimate import DurationTable, estimate
-from core.search.sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
+from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 
 MOVES = ("swap-robot", "swap-two", "reverse-subtour")
 
@@ -174,16 +174,11 @@ def _init_worker(problem: Problem) -> None:
     os.setpgrp()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
-    _WORKER["problem"] = problem
-    _WORKER["cache"] = PrefixCache()
+    _WORKER["evaluator"] = CachedEvaluator(problem)
 
 
 def _evaluate_in_worker(args):
-    seq, bound = args
-    cache = _WORKER["cache"]
-    h, l = cache.hits, cache.lookups
-    ev = evaluate(_WORKER["problem"], seq, cache=cache, bound=bound)
-    return ev, cache.hits - h, cache.lookups - l
+    return _WORKER["evaluator"].evaluate(*args)
 
 
 class _ProcessPool:
@@ -233,7 +228,7 @@ class Search:
         self.seed = seed
         self.callback = callback
         self._stop = stop if stop is not None else threading.Event()
-        self.cache = PrefixCache()
+        self.evaluator = CachedEvaluator(problem)
         self.table = DurationTable.build(problem) if settings.screen or settings.polish_iterations else None
         self.screened = 0
         self._hits = 0
@@ -354,14 +349,13 @@ class Search:
 
     def _evaluate(self, seqs, bound, pool) -> list[Evaluation]:
         if pool is None:
-            out = []
+            res = []
             for q in seqs:
-                out.append(evaluate(self.problem, q, cache=self.cache, bound=bound))
+                res.append(self.evaluator.evaluate(q, bound))
                 if self._stop.is_set():
                     break
-            self._hits, self._lookups = self.cache.hits, self.cache.lookups
-            return out
-        res = pool.map([(q, bound) for q in seqs])
+        else:
+            res = pool.map([(q, bound) for q in seqs])
         for _, h, l in res:
             self._hits += h
             self._lookups += l

@@ -13,23 +13,10 @@ import os
 import socket
 
 from core.model.errors import CoreError
-from core.search.sequence import Evaluation, Pair, PrefixCache, Problem, evaluate
+from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 
 LOCAL = "local"
 """`address` that starts a private Ray instance on this machine (and stops it afterwards)."""
-
-
-class _Worker:
-    """One actor: the problem, fetched once, and a prefix cache of its own."""
-
-    def __init__(self, problem: Problem):
-        self.problem = problem
-        self.cache = PrefixCache()
-
-    def evaluate(self, seq: tuple[Pair, ...], bound: float) -> tuple[Evaluation, int, int]:
-        h, lookups = self.cache.hits, self.cache.lookups
-        ev = evaluate(self.problem, seq, cache=self.cache, bound=bound)
-        return ev, self.cache.hits - h, self.cache.lookups - lookups
 
 
 def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
@@ -45,6 +32,31 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
                         "there, and is that its port?)") from None
 
 
+def connect(address: str | None = LOCAL, num_cpus: int | None = None) -> bool:
+    """Join the Ray cluster at `address` (see `RayPool`), or start a private instance with
+    `num_cpus` CPUs (None: this machine's) for `LOCAL`; True when this call started Ray (and
+    its caller should shut it down). Errors name the address, at once."""
+    try:
+        import ray
+    except ImportError:
+        raise CoreError("--ray needs Ray: install it with `bash scripts/setup.sh cluster` "
+                        "(requirements-cluster.txt)") from None
+    if ray.is_initialized():
+        return False
+    local = address in (None, LOCAL)
+    if not local:
+        _check_reachable(address)
+    try:
+        if local:
+            ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, logging_level="ERROR",
+                     log_to_driver=False)
+        else:
+            ray.init(address=address, logging_level="ERROR", log_to_driver=False)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise CoreError(f"cannot reach the Ray cluster at '{address}': {exc}") from None
+    return True
+
+
 class RayPool:
     """Evaluates batches of sequences on Ray actors, results in the order asked.
 
@@ -56,29 +68,13 @@ class RayPool:
     """
 
     def __init__(self, problem: Problem, *, address: str | None = LOCAL, workers: int | None = None):
-        try:
-            import ray
-        except ImportError:
-            raise CoreError("--ray needs Ray: install it with `bash scripts/setup.sh cluster` "
-                            "(requirements-cluster.txt)") from None
+        self._started = connect(address, workers)
+        import ray
+
         self._ray = ray
-        self._started = False
-        if not ray.is_initialized():
-            local = address in (None, LOCAL)
-            if not local:
-                _check_reachable(address)
-            try:
-                if local:
-                    ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
-                             logging_level="ERROR", log_to_driver=False)
-                else:
-                    ray.init(address=address, logging_level="ERROR", log_to_driver=False)
-            except (ConnectionError, RuntimeError, ValueError) as exc:
-                raise CoreError(f"cannot reach the Ray cluster at '{address}': {exc}") from None
-            self._started = True
         n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         ref = ray.put(problem)
-        actor = ray.remote(num_cpus=1)(_Worker)
+        actor = ray.remote(num_cpus=1)(CachedEvaluator)
         self._actors = [actor.remote(ref) for _ in range(n)]
 
     @property

@@ -175,6 +175,20 @@ class PrefixCache:
         return len(self._d)
 
 
+class CachedEvaluator:
+    """A problem with a prefix cache of its own: what the serial search, each worker process
+    and each Ray actor hold. `evaluate` also returns the cache hits and lookups it took."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self.cache = PrefixCache()
+
+    def evaluate(self, seq: tuple[Pair, ...], bound: float) -> tuple[Evaluation, int, int]:
+        h, lookups = self.cache.hits, self.cache.lookups
+        ev = evaluate(self.problem, seq, cache=self.cache, bound=bound)
+        return ev, self.cache.hits - h, self.cache.lookups - lookups
+
+
 def pair_seed(seed: int, prefix: tuple[Pair, ...]) -> np.random.Generator:
     """The random stream of the last pair of `prefix`: a function of the seed and the prefix
     only, which is what makes cached prefixes sound."""
