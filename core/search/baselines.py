@@ -72,9 +72,10 @@ def single_arm_sequences(problem: Problem) -> list[tuple[Pair, ...]]:
 
 def lower_bound(problem: Problem) -> float:
     """A makespan no plan can beat (see the module docstring)."""
-    simple = max(_sum_bound(problem), _tree_bound(problem))
+    table = DurationTable.build(problem, bound=True)
+    simple = max(_sum_bound(problem, table), _tree_bound(problem, table))
     if problem.n_robots <= 2 and problem.n_tasks <= EXACT_MAX_TASKS:
-        return max(simple, _exact_min_max(problem))
+        return max(simple, _exact_min_max(problem, table))
     return simple
 
 
@@ -101,8 +102,8 @@ def _tour_times(table: DurationTable, r: int) -> np.ndarray:
     return best
 
 
-def _exact_min_max(problem: Problem) -> float:
-    table = DurationTable.build(problem, bound=True)
+def _exact_min_max(problem: Problem, table: DurationTable | None = None) -> float:
+    table = table if table is not None else DurationTable.build(problem, bound=True)
     tours = [_tour_times(table, r) for r in range(problem.n_robots)]
     if len(tours) == 1:
         return float(tours[0][-1])
@@ -111,48 +112,29 @@ def _exact_min_max(problem: Problem) -> float:
     return float(np.min(np.maximum(tours[0][masks], tours[1][full ^ masks])))
 
 
-def _tree_bound(problem: Problem) -> float:
+def _tree_bound(problem: Problem, table: DurationTable | None = None) -> float:
     """Minimum spanning tree over the tasks plus a root joined to each task by its quickest
     reach from rest (see the module docstring), over the number of arms."""
-    table = DurationTable.build(problem, bound=True)
-    N, R = problem.n_tasks, problem.n_robots
+    table = table if table is not None else DurationTable.build(problem, bound=True)
+    N = problem.n_tasks
     hop = table.step.min(axis=0)  # (N, N): end of task i -> task j done, quickest arm
-    hop = np.minimum(hop, hop.T)  # an edge of the tree may be used in either direction
-    graph = np.zeros((N + 1, N + 1))
-    graph[0, 1:] = table.first.min(axis=0)
-    graph[1:, 1:] = hop
-    graph[~np.isfinite(graph)] = 0.0  # no arm makes that hop: not an edge
-    np.fill_diagonal(graph, 0.0)
+    weight = np.full((N + 1, N + 1), np.inf)
+    weight[0, 1:] = table.first.min(axis=0)
+    weight[1:, 1:] = np.minimum(hop, hop.T)  # an edge of the tree may be used in either direction
+    np.fill_diagonal(weight, np.inf)
+    edge = np.isfinite(weight)  # no arm makes that hop: not an edge
     # scipy reads 0 as "no edge": a free hop (two tasks at one pose) becomes a tiny one
-    off = ~np.eye(N + 1, dtype=bool)
-    graph[off & (graph == 0.0) & _finite_edges(table, N)] = 1e-12
-    return float(minimum_spanning_tree(graph).sum()) / R
+    graph = np.where(edge, np.where(weight > 0.0, weight, 1e-12), 0.0)
+    return float(minimum_spanning_tree(graph).sum()) / problem.n_robots
 
 
-def _finite_edges(table: DurationTable, N: int) -> np.ndarray:
-    ok = np.zeros((N + 1, N + 1), bool)
-    ok[0, 1:] = np.isfinite(table.first.min(axis=0))
-    hop = table.step.min(axis=0)
-    ok[1:, 1:] = np.isfinite(np.minimum(hop, hop.T))
-    return ok | ok.T
-
-
-def _sum_bound(problem: Problem) -> float:
-    scene = problem.scenario.scene
-    n, R = problem.n_tasks, problem.n_robots
-    latest_first = 0.0
-    total = 0.0
-    for t in range(n):
-        best_from_rest = np.inf
-        cheapest_in = np.inf
-        for r in problem.robots_for(t):
-            d_rest, _ = problem.motion_time(r, scene.arms[r].rest, t)
-            best_from_rest = min(best_from_rest, d_rest)
-            cheapest_in = min(cheapest_in, d_rest)
-            for p in range(n):
-                if p != t and r in problem.robots_for(p):
-                    q_p = problem.reach.goals[(p, r)].configurations[-1]
-                    cheapest_in = min(cheapest_in, problem.motion_time(r, q_p, t)[0])
-        latest_first = max(latest_first, best_from_rest)
-        total += cheapest_in
-    return float(max(latest_first, total / R))
+def _sum_bound(problem: Problem, table: DurationTable | None = None) -> float:
+    """The slowest task's quickest reach from rest, or the cheapest way into every task
+    (from rest or another task), summed and shared by the arms."""
+    table = table if table is not None else DurationTable.build(problem, bound=True)
+    N = problem.n_tasks
+    from_rest = table.first.min(axis=0)  # (N,)
+    step = table.step.min(axis=0).copy()  # (N, N): into task j from the end of task i
+    step[np.arange(N), np.arange(N)] = np.inf  # not from itself
+    cheapest_in = np.minimum(from_rest, step.min(axis=0)) if N else from_rest
+    return float(max(from_rest.max(initial=0.0), cheapest_in.sum() / problem.n_robots))
