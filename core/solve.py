@@ -102,7 +102,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         raise CoreError(f"unknown method '{method}'; choose one of: {', '.join(METHODS)}")
     clock = time.perf_counter()
     deadline = clock + time_limit_s if method == "descent" else None
-    after_smoothing = 0.0
+    after_smoothing = 0.0  # seconds smoothing leaves for the verifications and files after it
     notes: list[str] = []
     verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
     problem = Problem.build(scenario, seed=seed)
@@ -131,21 +131,21 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     elif method == "descent":
         # every descent starts from a random round-robin sequence polished over estimates, or
         # from the perturbed best: on grid-2 that beat starting from the baselines' sequences
-        # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin)
+        # (120 s, one core: 3.25 s against 4.08 s, which stalled in the single arm's basin);
+        # only the first may start from greedy's instead, when the estimate prefers it
         candidates = []
-        search_s = 0.0
+        search_s, after_smoothing = 0.0, 1.0
         if deadline - time.perf_counter() >= max(2.0, 0.2 * time_limit_s):
             search = Search(problem, SearchSettings(time_limit_s=time_limit_s, workers=workers,
                                                     max_evaluations=max_evaluations, ray_address=ray_address),
                             seed=seed, callback=callback, stop=stop, rival=greedy_seq)
             # what the search may take is decided after its estimate table is built (seconds
             # on bin-2, for the static paths), so the table counts against the budget
-            search_s, after_smoothing = _search_budget(deadline, greedy, scenario, notes, verified, smooth)
+            search_s, after_smoothing = _search_budget(deadline, greedy, scenario, verified, smooth)
             search.settings = replace(search.settings, time_limit_s=search_s)
-        else:
+        if search_s <= 0:
             notes.append("the baselines used up the time budget: no search")
-            after_smoothing = 1.0
-        if search_s > 0:
+        else:
             if search_hook is not None:
                 search_hook(search)
             res = search.run()
@@ -187,8 +187,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
                        time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline)
 
 
-def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, notes: list[str],
-                   verified: dict, smooth: bool) -> tuple[float, float]:
+def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, verified: dict,
+                   smooth: bool) -> tuple[float, float]:
     """(seconds the search may take, seconds to keep after smoothing) so that everything after
     the search fits before `deadline`: the verification of the chosen plan, smoothing (a
     tenth of the budget at most), its verification, the CSV's and the files. A verification
@@ -204,10 +204,7 @@ def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenari
         left -= per_verify
     after_smoothing = 2 * per_verify + 1.0
     reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * max(left, 0.0))
-    budget = max(left - reserve, 0.0)
-    if budget <= 0.0:
-        notes.append("the baselines used up the time budget: no search")
-    return budget, after_smoothing
+    return max(left - reserve, 0.0), after_smoothing
 
 
 def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ,
