@@ -216,6 +216,24 @@ class CollisionChecker:
                 if contacts is not None:
                     contacts.append(self._contact(b, t, p))
 
+    def _kernel_inputs(self, focus):
+        """Per focus, what the compiled first level reads and that never changes: the squared
+        contact distance of each arm-arm pair, and per static box the geometries checked
+        against it with their squared bounding radii, the box's rotation and centre."""
+        key = ("kernel", focus)
+        if key not in self._focus_cache:
+            t = self._tables_for(focus)["arm-arm"]
+            sb_id = self._dense_masks(focus)[1]
+            r = self.model.bound_radius
+            boxes = []
+            for k, g_static in enumerate(self.model.static_ids):
+                origin = self.model.geoms[g_static].origin
+                cand = np.flatnonzero(sb_id[:, k] >= 0)
+                boxes.append((cand, r[cand] ** 2, np.ascontiguousarray(origin[:3, :3]),
+                              np.ascontiguousarray(origin[:3, 3])))
+            self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, boxes)
+        return self._focus_cache[key]
+
     def _per_arm(self, groups, local: np.ndarray) -> dict:
         """Per arm: (link of each point, its local position, its column), for the kernel."""
         key = ("points", id(groups))
@@ -261,8 +279,9 @@ class CollisionChecker:
         out = {}
         t = tables["arm-arm"]
         r = self.model.bound_radius
+        pair_thr, boxes = self._kernel_inputs(focus) if self.compiled else (None, None)
         if len(t) and self.compiled:
-            out["arm-arm"] = sphere_pair_candidates(C, t.a, t.b, (r[t.a] + r[t.b]) ** 2)
+            out["arm-arm"] = sphere_pair_candidates(C, t.a, t.b, pair_thr)
         elif len(t):  # the numpy reference: dense over every pair of geometries
             sq = np.einsum("bgi,bgi->bg", C, C)
             d2 = C @ np.swapaxes(C, 1, 2)
@@ -276,9 +295,8 @@ class CollisionChecker:
             for k, g_static in enumerate(self.model.static_ids):
                 geo = self.model.geoms[g_static]
                 if self.compiled:
-                    cand = np.flatnonzero(sb_id[:, k] >= 0)
-                    b_idx, j = sphere_box_candidates(C, cand, r[cand] ** 2, np.ascontiguousarray(geo.origin[:3, :3]),
-                                                     np.ascontiguousarray(geo.origin[:3, 3]), geo.half)
+                    cand, r2, R, c = boxes[k]
+                    b_idx, j = sphere_box_candidates(C, cand, r2, R, c, geo.half)
                     parts.append((b_idx, sb_id[cand[j], k]))
                     continue
                 near = (_points_box_d2(C, geo.origin[:3, :3], geo.origin[:3, 3], geo.half) < r * r) & (sb_id[:, k] >= 0)
