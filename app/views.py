@@ -166,3 +166,77 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
         clickmode="event+select",
     )
     return fig
+
+
+def _shape_mesh(shape) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) in the link frame and faces (F, 3) of one collision shape."""
+    import trimesh
+
+    if shape.kind == "box":
+        m = trimesh.creation.box(extents=shape.size)
+    elif shape.kind == "cylinder":
+        m = trimesh.creation.cylinder(radius=shape.size[0], height=shape.size[1], sections=24)
+    elif shape.kind == "sphere":
+        m = trimesh.creation.icosphere(subdivisions=2, radius=shape.size[0])
+    else:
+        m = trimesh.Trimesh(shape.vertices, shape.faces)
+    v = np.asarray(m.vertices) @ shape.origin[:3, :3].T + shape.origin[:3, 3]
+    return v, np.asarray(m.faces)
+
+
+def _mesh(vertices: list, faces: list, **style) -> go.Mesh3d:
+    """One Mesh3d trace from lists of (V_k, 3) vertex and (F_k, 3) face arrays."""
+    offsets = np.cumsum([0] + [len(v) for v in vertices[:-1]])
+    v = np.vstack(vertices)
+    f = np.vstack([fk + o for fk, o in zip(faces, offsets)])
+    return go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2], **style)
+
+
+def scene_traces(scene, configurations, *, spheres=None, highlight=()) -> list:
+    """3D plotly traces of a scene in one configuration per arm: the static boxes and
+    objects, every arm's collision shapes (the FCL narrow phase's geometry) and, with
+    `spheres` (a `core.collision.model.CollisionModel`), the conservative sphere covers of
+    the broad phase, translucent. Links named in `highlight` ('left:link5') are drawn red."""
+    import trimesh
+
+    from core.io.animation import ARM_COLOURS, OBJECT_COLOUR
+
+    traces = []
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    for boxes, colour, name in ((scene.obstacles, "#bdb6a6", "obstacles"), (scene.objects, _hex(OBJECT_COLOUR),
+                                                                          "objects")):
+        if boxes:
+            vs = [(np.asarray(box.vertices) * b.size) @ b.pose[:3, :3].T + b.pose[:3, 3] for b in boxes]
+            traces.append(_mesh(vs, [np.asarray(box.faces)] * len(boxes), color=colour, opacity=0.35 if
+                                name == "obstacles" else 1.0, name=name, flatshading=True, hoverinfo="name"))
+    for r, (arm, q) in enumerate(zip(scene.arms, configurations)):
+        poses = arm.fk(np.asarray(q, float))
+        colour = _hex(ARM_COLOURS[r % len(ARM_COLOURS)])
+        groups: dict[bool, tuple[list, list]] = {False: ([], []), True: ([], [])}
+        for shape in arm.model.shapes:
+            v, f = _shape_mesh(shape)
+            P = poses[shape.link]
+            hot = f"{arm.name}:{arm.model.link_names[shape.link]}" in highlight
+            groups[hot][0].append(v @ P[:3, :3].T + P[:3, 3])
+            groups[hot][1].append(f)
+        for hot, (vs, fs) in groups.items():
+            if vs:
+                traces.append(_mesh(vs, fs, color="#d62728" if hot else colour, opacity=1.0, flatshading=True,
+                                    name=f"{arm.name}{' (in contact)' if hot else ''}", hoverinfo="name"))
+        if spheres is not None:
+            ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+            mine = np.flatnonzero(spheres.sphere_arm == r)
+            c = np.einsum("sij,sj->si", poses[spheres.sphere_link[mine], :3, :3], spheres.sphere_centre[mine]) \
+                + poses[spheres.sphere_link[mine], :3, 3]
+            vs = [np.asarray(ball.vertices) * rad + ck for ck, rad in zip(c, spheres.sphere_radius[mine])]
+            traces.append(_mesh(vs, [np.asarray(ball.faces)] * len(vs), color=colour, opacity=0.18,
+                                name=f"{arm.name}: {len(vs)} covering spheres", hoverinfo="name"))
+    return traces
+
+
+def scene_figure(scene, configurations, *, spheres=None, highlight=(), title: str = "", height: int = 520):
+    """`scene_traces` in one 3D figure with equal axes."""
+    fig = go.Figure(scene_traces(scene, configurations, spheres=spheres, highlight=highlight))
+    fig.update_layout(title=title, height=height, margin=dict(l=0, r=0, t=40, b=0),
+                      scene=dict(aspectmode="data", xaxis_title="x [m]", yaxis_title="y [m]", zaxis_title="z [m]"))
+    return fig

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Create .venv and install the pinned requirements: "dev" adds the test tools and Ray,
-# "cluster" adds Ray only (for `solve --ray` on a cluster machine).
+# Create .venv and install the pinned requirements: "dev" adds the test tools, Ray and the
+# notebook tools; "cluster" adds Ray only (for `solve --ray` on a cluster machine);
+# "notebooks" adds JupyterLab and the notebook tools only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -9,7 +10,10 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 if [ "${1:-}" = "dev" ]; then
-  .venv/bin/python -m pip install --quiet -r requirements-dev.txt -r requirements-cluster.txt
+  .venv/bin/python -m pip install --quiet -r requirements-dev.txt -r requirements-cluster.txt \
+    -r requirements-notebooks.txt
+elif [ "${1:-}" = "notebooks" ]; then
+  .venv/bin/python -m pip install --quiet -r requirements-notebooks.txt
 elif [ "${1:-}" = "cluster" ]; then
   .venv/bin/python -m pip install --quiet -r requirements-cluster.txt
 else

@@ -417,7 +417,8 @@ def _plan_fallback(ctx: _Pair):
         return times, path
 
     t_cur = max(traj.end_time, others_end, plan.end_time)
-    full, finish, events, carries = _legs(ctx, plan, traj, t_cur, a.rest, leg)
+    # from where the old path ends: the rest pose after an escape (as the method has it)
+    full, finish, events, carries = _legs(ctx, plan, traj, t_cur, traj.end, leg)
     t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
     record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), fallback=True)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
