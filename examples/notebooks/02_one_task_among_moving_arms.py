@@ -114,7 +114,8 @@ fig.add_vrect(x0=d, x1=HOLD_UNTIL_S, fillcolor="#dd8452", opacity=0.12, line_wid
               annotation_text="right arm on the dot", annotation_position="top left")
 fig.add_vline(x=touch, line=dict(color="#4c72b0", dash="dash"), annotation_text="left touches")
 fig.update_yaxes(title_text="clearance [cm]", secondary_y=False)
-fig.update_yaxes(title_text="way to the dot", secondary_y=True, range=[0, 1.5], tickvals=[0, 0.5, 1.0], tickformat=".0%", showgrid=False)
+fig.update_yaxes(title_text="way to the dot", secondary_y=True, range=[0, 1.5], tickvals=[0, 0.5, 1.0],
+                 tickformat=".0%", showgrid=False)
 fig.update_layout(xaxis_title="time [s]", template="plotly_white", height=380, margin=dict(t=30))
 fig.show()
 print(f"smallest clearance {gap.min() * 100:.1f} cm at t = {t[gap.argmin()]:.2f} s")
