@@ -31,6 +31,7 @@ import numpy as np
 from core.model.errors import CoreError
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
+from core.search.sweep import sweep_starts
 
 MOVES = ("swap-robot", "swap-two", "reverse-subtour")
 
@@ -67,6 +68,11 @@ class SearchSettings:
     the same moves, this many neighbours long (about 0.2 s for 16 tasks; 0: the paper's
     plain random start). Where the arms keep apart the estimate is the makespan, so this
     alone often finds a plan better than hours of blind descent would."""
+    sweep_starts: int = 2
+    """Structured starts (`core.search.sweep`: each arm sweeps its own region, all the same
+    way) planned together with the first start, the best complete one starting the first
+    descent; only those whose arms keep apart by the estimate's timeline (0: none). On 128
+    stippled dots with two arms one such start plans to 7.04 s against greedy's 12.63 s."""
 
 
 @dataclass(frozen=True)
@@ -262,8 +268,17 @@ class Search:
                     if (result.restarts == len(self.starts) and self.rival and self.table is not None
                             and estimate(self.table, self.rival) < estimate(self.table, current)):
                         current = self.rival
-                (ev,) = self._evaluate([current], math.inf, pool)
-                best_ms, pruned = self._record(result, ev, clock, math.inf, best_ms, pruned)
+                firsts = [current]
+                if result.evaluations == 0 and self.table is not None and s.sweep_starts > 0:
+                    firsts += [w.sequence for w in sweep_starts(self.problem, self.table, s.sweep_starts)
+                               if w.sequence != current]
+                    if s.max_evaluations is not None:
+                        firsts = firsts[: max(1, s.max_evaluations - result.evaluations)]
+                evs = self._evaluate(firsts, math.inf, pool)
+                for e in evs:
+                    best_ms, pruned = self._record(result, e, clock, math.inf, best_ms, pruned)
+                ev = min(evs, key=lambda e: (not e.ok, e.makespan))
+                current = ev.sequence
                 if not ev.ok:
                     result.restarts += 1
                     continue

@@ -1,0 +1,234 @@
+"""Geometry-informed starts: every arm sweeps its own region of the table, all in the same
+direction, so the arms stay apart for the whole plan.
+
+The estimate (`core.search.estimate`) ignores collisions, so minimizing it alone (a random
+start polished on it, or a min-max routing of the duration table) happily sends two arms
+to neighbouring dots at the same moment: on 128 stippled dots a routing with a 7.0 s
+estimate plans to 28.7 s. What keeps the planner's makespan at its estimate is separation.
+Here the tasks are split into one contiguous region per arm (slabs across an axis of the
+table, or sectors around the tasks' centre, the arms in the order of their bases), the
+split balanced on the estimate, and each arm visits its region in bands that advance the
+same way for every arm: when an arm reaches the border it shares with the next one, that
+one has long moved on (two arms, 128 dots: 7.06 s planned, the estimate exactly, against
+greedy's 12.63 s). Sweeping towards each other or apart plans to 12.9-13.7 s on the same
+split, which is why candidates are ranked by the estimate plus the time two arms spend
+near each other (`crowding`), not by the estimate alone.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.model.tasks import PickPlace, Stipple
+from core.search.estimate import DurationTable, estimate
+from core.search.sequence import Pair, Problem
+
+NEAR_M = 0.12
+"""Two arms whose reach lines (base to task, on the table plane) come closer than this
+while both work are counted as crowding each other."""
+CROWDED_SHARE = 0.15
+"""A start whose crowding exceeds this share of its estimate is not worth planning: the
+arms cannot keep apart that way (four arms around one drawing; a drawing smaller than the
+arms' spacing), and its plan is far above its estimate."""
+AXES_DEG = (0.0, 45.0, 90.0, 135.0)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One structured start: the sequence, its estimate and how long arms crowd each other."""
+
+    sequence: tuple[Pair, ...]
+    estimate_s: float
+    crowding_s: float
+    name: str
+
+    @property
+    def score(self) -> float:
+        """Estimate plus crowding: a crowded moment usually costs one arm a wait that long."""
+        return self.estimate_s + self.crowding_s
+
+
+def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
+                 crowded_share: float | None = CROWDED_SHARE) -> list[Sweep]:
+    """The `count` best structured starts by score, leaving out crowded ones (crowding over
+    `crowded_share` of the estimate; None keeps them), and fewer when there is one arm or a
+    start would break the user's precedence."""
+    if problem.n_robots < 2 or count <= 0 or problem.n_tasks < 2 * problem.n_robots:
+        return []
+    points = _task_points(problem)
+    bases = np.array([a.base[:2, 3] for a in problem.scenario.scene.arms])
+    found: dict[tuple, Sweep] = {}
+    for name, u, v, arm_order in _families(points.mean(axis=1), bases):
+        for direction in (1.0, -1.0):
+            sw = _sweep(problem, table, points, bases, u, v, arm_order, direction, f"{name}, sweep {direction:+.0f}")
+            if sw is None or not problem.feasible(sw.sequence):
+                continue
+            if crowded_share is None or sw.crowding_s <= crowded_share * sw.estimate_s:
+                found.setdefault(sw.sequence, sw)
+    return sorted(found.values(), key=lambda s: (s.score, s.name))[:count]
+
+
+def _task_points(problem: Problem) -> np.ndarray:
+    """(N, 2, 2) where each task is on the table, twice: the dot, or the object's pick and
+    place positions."""
+    out = []
+    for t in problem.scenario.tasks:
+        if isinstance(t, Stipple):
+            p = np.asarray(t.point, float)[:2]
+            out.append([p, p])
+        elif isinstance(t, PickPlace):
+            out.append([np.asarray(t.start, float)[:2, 3], np.asarray(t.goal, float)[:2, 3]])
+        else:
+            out.append([np.zeros(2), np.zeros(2)])
+    return np.array(out)
+
+
+def _families(points: np.ndarray, bases: np.ndarray):
+    """(name, sweep coordinate u (N,), band coordinate v (N,), arm order) per way of cutting
+    the table: slabs across each axis, and sectors around the tasks' centre."""
+    for deg in AXES_DEG:
+        d = np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+        n = np.array([-d[1], d[0]])
+        order = tuple(int(r) for r in np.lexsort((bases @ n, bases @ d)))
+        yield f"slabs across {deg:.0f} deg", points @ d, points @ n, order
+    c = points.mean(axis=0)
+    ang = np.arctan2(*(points - c).T[::-1])
+    base_ang = np.arctan2(*(bases - c).T[::-1])
+    cut = _widest_gap(ang)  # sectors unrolled where the tasks leave the widest angular gap
+    u = np.mod(ang - cut, 2 * math.pi)
+    order = tuple(int(r) for r in np.argsort(np.mod(base_ang - cut, 2 * math.pi)))
+    yield "sectors", u, np.linalg.norm(points - c, axis=1), order
+
+
+def _widest_gap(angles: np.ndarray) -> float:
+    a = np.sort(angles)
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * math.pi]]))
+    k = int(np.argmax(gaps))
+    return float(a[k] + gaps[k] / 2)
+
+
+def _sweep(problem, table, points, bases, u, v, arm_order, direction, name) -> Sweep | None:
+    """Split the tasks (sorted by u) into contiguous regions, one per arm in `arm_order`,
+    balanced on each arm's estimated tour; each region visited in bands along u, advancing
+    in `direction`, snaking along v."""
+    by_u = np.argsort(u, kind="stable")
+    R, N = len(arm_order), len(u)
+    cuts = [round(N * k / R) for k in range(R + 1)]
+
+    def tours(cuts):
+        out = []
+        for k, r in enumerate(arm_order):
+            ids = by_u[cuts[k]: cuts[k + 1]]
+            order = _bands(ids, u, v, direction)
+            out.append((r, order, _tour_times(table, r, order)))
+        return out
+
+    def longest(ts):
+        return max((t[2][-1] if len(t[2]) else 0.0) for t in ts)
+
+    best_cuts, best = cuts, longest(tours(cuts))
+    for _ in range(4 * N):  # move one task across the border of the slowest region
+        ts = tours(best_cuts)
+        times = [t[2][-1] if len(t[2]) else 0.0 for t in ts]
+        k = int(np.argmax(times))
+        tried = False
+        for j in sorted((k - 1, k + 1), key=lambda j: times[j] if 0 <= j < R else math.inf):
+            if not 0 <= j < R:
+                continue
+            c = list(best_cuts)
+            if j < k and c[k + 1] - c[k] > 1:
+                c[k] += 1
+            elif j > k and c[k + 1] - c[k] > 1:
+                c[k + 1] -= 1
+            else:
+                continue
+            m = longest(tours(c))
+            if m < best - 1e-9:
+                best_cuts, best, tried = c, m, True
+                break
+        if not tried:
+            break
+    if not math.isfinite(best):
+        return None
+    ts = tours(best_cuts)
+    finishes = [(f, j, r) for r, order, times in ts for f, j in zip(times, order)]
+    seq = tuple((int(j), int(r)) for _, j, r in sorted(finishes))
+    if len(seq) != N:
+        return None
+    return Sweep(seq, estimate(table, seq), crowding(problem, table, seq, points, bases), name)
+
+
+def _bands(ids: np.ndarray, u: np.ndarray, v: np.ndarray, direction: float) -> list[int]:
+    """Tasks `ids` in bands across u (about sqrt(n / 2) of them), the bands in `direction`,
+    each band run along v, alternately up and down."""
+    if len(ids) == 0:
+        return []
+    uu, vv = u[ids] * direction, v[ids]
+    n_bands = max(1, round(math.sqrt(len(ids) / 2)))
+    lo, hi = uu.min(), uu.max()
+    band = np.minimum(((uu - lo) / max(hi - lo, 1e-12) * n_bands).astype(int), n_bands - 1)
+    out: list[int] = []
+    for b in range(n_bands):
+        sel = np.flatnonzero(band == b)
+        sel = sel[np.argsort(vv[sel] * (1 if b % 2 == 0 else -1), kind="stable")]
+        out += [int(ids[s]) for s in sel]
+    return out
+
+
+def _tour_times(table: DurationTable, r: int, order: list[int]) -> np.ndarray:
+    """(len(order),) estimated finish times of arm r doing `order` on its own."""
+    t, prev, out = 0.0, -1, []
+    for j in order:
+        t += table.first[r, j] if prev < 0 else table.step[r, prev, j]
+        prev = j
+        out.append(t)
+    return np.array(out)
+
+
+def crowding(problem: Problem, table: DurationTable, seq: tuple[Pair, ...], points: np.ndarray,
+             bases: np.ndarray, near_m: float = NEAR_M) -> float:
+    """Seconds during which two arms, by the estimate's timeline, work on tasks whose reach
+    lines (from the arm's base to the task's points (N, 2, 2) on the table plane) pass within
+    `near_m` of each other; summed over pairs of arms."""
+    R = problem.n_robots
+    start = np.zeros(len(seq))
+    finish = np.zeros(len(seq))
+    free, last, t_fin = [0.0] * R, [-1] * R, 0.0
+    for k, (j, r) in enumerate(seq):
+        d = table.first[r, j] if last[r] < 0 else table.step[r, last[r], j]
+        start[k] = free[r]
+        t_fin = max(t_fin, free[r] + d)
+        finish[k] = free[r] = t_fin
+        last[r] = j
+    arms = np.array([r for _, r in seq])
+    a = bases[arms]
+    b = points[[j for j, _ in seq]]  # (len, 2, 2)
+    overlap = np.minimum(finish[:, None], finish[None, :]) - np.maximum(start[:, None], start[None, :])
+    cand = np.argwhere((overlap > 0) & (arms[:, None] < arms[None, :]))
+    if len(cand) == 0:
+        return 0.0
+    i, k = cand[:, 0], cand[:, 1]
+    dist = np.minimum.reduce([_segment_distance(a[i], b[i, x], a[k], b[k, y]) for x in (0, 1) for y in (0, 1)])
+    return float(overlap[i, k][dist < near_m].sum())
+
+
+def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
+    """(E,) distances between 2D segments p0-p1 and q0-q1 (E, 2) (0 where they cross)."""
+    def cross(a, b):
+        return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+    def point_seg(p, a, b):
+        ab = b - a
+        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0, 1)
+        return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+
+    r, s = p1 - p0, q1 - q0
+    den = cross(r, s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = cross(q0 - p0, s) / den
+        w = cross(q0 - p0, r) / den
+    crossing = (np.abs(den) > 1e-12) & (t >= 0) & (t <= 1) & (w >= 0) & (w <= 1)
+    d = np.minimum.reduce([point_seg(p0, q0, q1), point_seg(p1, q0, q1), point_seg(q0, p0, p1), point_seg(q1, p0, p1)])
+    return np.where(crossing, 0.0, d)
