@@ -16,6 +16,7 @@ near each other (`crowding`), not by the estimate alone.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -59,15 +60,27 @@ def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
         return []
     points = _task_points(problem)
     bases = np.array([a.base[:2, 3] for a in problem.scenario.scene.arms])
+    reach = np.isfinite(table.first)  # (R, N)
     found: dict[tuple, Sweep] = {}
-    for name, u, v, arm_order in _families(points.mean(axis=1), bases):
-        for direction in (1.0, -1.0):
-            sw = _sweep(problem, table, points, bases, u, v, arm_order, direction, f"{name}, sweep {direction:+.0f}")
-            if sw is None or not problem.feasible(sw.sequence):
-                continue
-            if crowded_share is None or sw.crowding_s <= crowded_share * sw.estimate_s:
-                found.setdefault(sw.sequence, sw)
+    for arms in _teams(problem.n_robots):
+        if not reach[list(arms)].any(axis=0).all():
+            continue
+        team = f"arms {'+'.join(problem.scenario.scene.arms[r].name for r in arms)}: "
+        for name, u, v, order in _families(points.mean(axis=1), bases[list(arms)]):
+            for direction in (1.0, -1.0):
+                sw = _sweep(problem, table, points, bases, u, v, tuple(arms[k] for k in order), direction,
+                            f"{team}{name}, sweep {direction:+.0f}")
+                if sw is None or not problem.feasible(sw.sequence):
+                    continue
+                if crowded_share is None or sw.crowding_s <= crowded_share * sw.estimate_s:
+                    found.setdefault(sw.sequence, sw)
     return sorted(found.values(), key=lambda s: (s.score, s.name))[:count]
+
+
+def _teams(n_robots: int) -> list[tuple[int, ...]]:
+    """Every set of at least two arms: with four arms around one drawing the uncrowded way
+    may leave some of them at rest (the rest pose blocks nobody)."""
+    return [t for k in range(n_robots, 1, -1) for t in itertools.combinations(range(n_robots), k)]
 
 
 def _task_points(problem: Problem) -> np.ndarray:
