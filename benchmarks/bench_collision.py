@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from core.collision.checker import CollisionChecker, WorldBatch
-from core.collision.joint_motions import motion_free, motions_free
+from core.collision.joint_motions import motion_free, motion_samples, motions_free
 from core.io import scenario
 from core.planning.reachability import analyse
 
@@ -39,21 +39,40 @@ def timed(fn, repeats=3) -> float:
     return best
 
 
+def every_sample(checker, starts, ends, others) -> np.ndarray:
+    """The batched edge check as it was when issue 13 measured it: every sample of every
+    motion in one call (no coarse-to-fine pass)."""
+    q, edge, _ = motion_samples(starts, ends, 0.05)
+    blocked = np.zeros(len(starts), bool)
+    np.logical_or.at(blocked, edge, checker.check_arm(0, q, others))
+    return ~blocked
+
+
 def compiled_against_numpy(name, sc, checker, batch) -> None:
-    """The compiled first level against the numpy reference, same states, same process."""
+    """The compiled first level and the coarse-to-fine edge check against the numpy first
+    level checking every sample (the code issue 13 measured), same states, same process;
+    every variant's verdicts equal FCL's alone on every sample."""
     ref = CollisionChecker(sc.scene, compiled=False)
     assert np.array_equal(checker.check(batch), ref.check(batch))
     t_new = timed(lambda: checker.check(batch, focus=0), 5)
     t_old = timed(lambda: ref.check(batch, focus=0), 5)
     starts, ends = batch.q[0][:200], batch.q[0][200:400]
     others = [q[0] for q in batch.q]
-    assert np.array_equal(motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others),
-                          motions_free(ref, 0, starts, ends, resolution_rad=0.05, others=others))
+    now = motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others)
+    q, edge, _ = motion_samples(starts, ends, 0.05)
+    exact = np.ones(200, bool)
+    full = [np.broadcast_to(o, (len(q), len(o))) for o in others]
+    full[0] = q
+    np.logical_and.at(exact, edge, ~checker.check(WorldBatch(tuple(full)), focus=0, broad_phase=False))
+    assert np.array_equal(now, exact) and np.array_equal(every_sample(ref, starts, ends, others), exact)
+    e_old = timed(lambda: every_sample(ref, starts, ends, others))
+    e_mid = timed(lambda: every_sample(checker, starts, ends, others))
     e_new = timed(lambda: motions_free(checker, 0, starts, ends, resolution_rad=0.05, others=others))
-    e_old = timed(lambda: motions_free(ref, 0, starts, ends, resolution_rad=0.05, others=others))
     print(f"  compiled first level vs numpy      : one arm vs the others {t_old / 2000 * 1e6:.1f} -> "
-          f"{t_new / 2000 * 1e6:.1f} us/state ({t_old / t_new:.2f}x); batched edges {e_old / 200 * 1e3:.2f} -> "
-          f"{e_new / 200 * 1e3:.2f} ms/edge ({e_old / e_new:.2f}x); same verdicts")
+          f"{t_new / 2000 * 1e6:.1f} us/state ({t_old / t_new:.2f}x)")
+    print(f"  200 batched edges, {int(exact.sum()):3d} free        : numpy, every sample {e_old / 200 * 1e3:.2f} -> "
+          f"compiled {e_mid / 200 * 1e3:.2f} -> compiled coarse to fine {e_new / 200 * 1e3:.3f} ms/edge "
+          f"(**{e_old / e_new:.1f}x**); same verdicts as FCL alone on every sample")
 
 
 def main() -> None:

@@ -140,3 +140,38 @@ def test_plan_round_trips_through_plan_json(grid2, tmp_path):
     assert back.tasks == plan.tasks and back.escape_from == plan.escape_from
     t = np.linspace(0, 3, 301)
     np.testing.assert_array_equal(np.stack(plan.configurations_at(t)), np.stack(back.configurations_at(t)))
+
+
+def test_coarse_to_fine_edges_give_the_same_verdicts_for_fewer_samples():
+    from core.collision.edges import edges_free
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(1, 12))
+        counts = rng.integers(1, 40, n)
+        edge = np.repeat(np.arange(n), counts)
+        rng.shuffle(edge)  # samples of a motion need not be contiguous
+        free = rng.random(len(edge)) > rng.choice([0.0, 0.02, 0.3])
+        asked = []
+
+        def free_at(i):
+            asked.append(np.asarray(i))
+            return free[i]
+
+        ok = edges_free(edge, n, free_at)
+        expect = np.ones(n, bool)
+        np.logical_and.at(expect, edge, free)
+        assert np.array_equal(ok, expect)
+        seen = np.concatenate(asked)
+        assert len(seen) == len(np.unique(seen))  # no sample checked twice
+        # every sample of a free motion was checked; a blocked one stopped after its coarse pass
+        for e in range(n):
+            mine = np.flatnonzero(edge == e)
+            if expect[e]:
+                assert np.isin(mine, seen).all()
+    # a motion blocked at its start costs its coarse samples only: 0, 8, 16, 24, 32 and the last
+    asked = []
+    free = np.ones(40, bool)
+    free[0] = False
+    assert not edges_free(np.zeros(40, np.int64), 1, lambda i: asked.append(i) or free[i])[0]
+    assert sorted(np.concatenate(asked).tolist()) == [0, 8, 16, 24, 32, 39]

@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from core.collision.checker import CollisionChecker
+from core.collision.edges import edges_free
 
 
 def motion_free(checker: CollisionChecker, arm: int, q_from: np.ndarray, q_to: np.ndarray, *,
@@ -38,10 +39,7 @@ def motions_free(checker: CollisionChecker, arm: int, q_from: np.ndarray, q_to: 
         (E,) bool, True where the motion is collision-free.
     """
     q, edge, _ = motion_samples(q_from, q_to, resolution_rad)
-    hit = checker.check_arm(arm, q, others)
-    blocked = np.zeros(len(np.atleast_2d(q_from)), dtype=bool)
-    np.logical_or.at(blocked, edge, hit)
-    return ~blocked
+    return edges_free(edge, len(np.atleast_2d(q_from)), lambda i: ~checker.check_arm(arm, q[i], others))
 
 
 def motion_samples(q_from, q_to, resolution_rad):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.edges import edges_free
 from core.model.limits import JointLimits
 from core.model.plan import Plan
 from core.model.scene import Scene
@@ -93,10 +94,7 @@ class PlanWorld:
         edge, u, s = self.sample_fractions(qa, ta, qb, tb, prof)
         q = qa[edge] + s[:, None] * (qb - qa)[edge]
         t = ta[edge] + u * (tb - ta)[edge]
-        free = self.states_free(q, t)
-        ok = feasible.copy()
-        np.logical_and.at(ok, edge, free)
-        return ok
+        return feasible & edges_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]))
 
     def sample_fractions(self, qa, ta, qb, tb, prof: Profiles | None = None
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -188,10 +186,8 @@ class SoloWorld:
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         edge, _, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
-        free = self.states_free(qa[edge] + s[:, None] * (qb - qa)[edge])
-        ok = np.ones(len(qa), bool)
-        np.logical_and.at(ok, edge, free)
-        return ok
+        q = qa[edge] + s[:, None] * (qb - qa)[edge]
+        return edges_free(edge, len(qa), lambda i: self.states_free(q[i]))
 
     def blocked_times(self, q, t0, t1) -> np.ndarray:
         return np.zeros(0) if self.states_free(q[None])[0] else np.array([t0])
