@@ -1,5 +1,6 @@
 """Which robot does which task, in which order: sequence evaluation with its prefix cache,
-the duration estimate, the greedy and single-arm baselines, and the descent search.
+the duration estimate, the sweep starts, the greedy and single-arm baselines, and the
+descent search.
 
 Sees plans only as makespans and trajectories.
 """
