@@ -36,6 +36,7 @@ CLAIMS = {
                          r"best makespan [\d.]+ s after \d+ sequences", r"\d+% below greedy"],
     "06_from_a_picture_to_a_drawing.py": [r"'HI' as 14 dots", r"verified: True",
                                           r"within 1\.02x of every limit: True"],
+    "07_hundreds_of_dots.py": [r"96 dots; best sweep: arms left\+right", r"sweep planned at [\d.]+ s against greedy's"],
 }
 
 

@@ -11,7 +11,7 @@ from core.search.baselines import greedy_sequence
 from core.search.descent import Search, SearchSettings
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import Problem, evaluate
-from core.search.sweep import _segment_distance, _task_points, crowding, sweep_starts
+from core.search.sweep import _segment_distance, crowding, sweep_starts, task_points
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_a_sweep_plans_at_its_estimate_and_far_below_greedy(word64):
     assert best.score == min(s.score for s in starts) and best.crowding_s <= 0.15 * best.estimate_s
     assert best.estimate_s == pytest.approx(estimate(table, best.sequence))
     # one region per arm: some line across the table separates the two arms' dots
-    pts = _task_points(pb)[:, 0]
+    pts = task_points(pb)[:, 0]
     a = np.array([pts[t] for t, r in best.sequence if r == 0])
     b = np.array([pts[t] for t, r in best.sequence if r == 1])
     dirs = np.stack([np.cos(np.radians(np.arange(180))), np.sin(np.radians(np.arange(180)))], axis=1)
@@ -48,7 +48,7 @@ def test_a_sweep_plans_at_its_estimate_and_far_below_greedy(word64):
 def test_crowding_counts_arms_working_close_at_the_same_time(word64):
     pb = word64
     table = DurationTable.build(pb)
-    pts, bases = _task_points(pb), np.array([a.base[:2, 3] for a in pb.scenario.scene.arms])
+    pts, bases = task_points(pb), np.array([a.base[:2, 3] for a in pb.scenario.scene.arms])
     x = pts[:, 0, 0]
     left, right = np.argsort(x)[:4], np.argsort(x)[-4:]
     apart = tuple((int(t), 0) for t in left) + tuple((int(t), 1) for t in right)

@@ -58,7 +58,7 @@ def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
     start would break the user's precedence."""
     if problem.n_robots < 2 or count <= 0 or problem.n_tasks < 2 * problem.n_robots:
         return []
-    points = _task_points(problem)
+    points = task_points(problem)
     bases = np.array([a.base[:2, 3] for a in problem.scenario.scene.arms])
     reach = np.isfinite(table.first)  # (R, N)
     found: dict[tuple, Sweep] = {}
@@ -83,7 +83,7 @@ def _teams(n_robots: int) -> list[tuple[int, ...]]:
     return [t for k in range(n_robots, 1, -1) for t in itertools.combinations(range(n_robots), k)]
 
 
-def _task_points(problem: Problem) -> np.ndarray:
+def task_points(problem: Problem) -> np.ndarray:
     """(N, 2, 2) where each task is on the table, twice: the dot, or the object's pick and
     place positions."""
     out = []
