@@ -9,10 +9,12 @@ Here the tasks are split into one contiguous region per arm (slabs across an axi
 table, or sectors around the tasks' centre, the arms in the order of their bases), the
 split balanced on the estimate, and each arm visits its region in bands that advance the
 same way for every arm: when an arm reaches the border it shares with the next one, that
-one has long moved on (two arms, 128 dots: 7.06 s planned, the estimate exactly, against
+one has long moved on (two arms, 128 dots: 7.04 s planned, the estimate exactly, against
 greedy's 12.63 s). Sweeping towards each other or apart plans to 12.9-13.7 s on the same
 split, which is why candidates are ranked by the estimate plus the time two arms spend
-near each other (`crowding`), not by the estimate alone.
+near each other (`crowding`), not by the estimate alone. Teams of fewer arms are tried
+too: four arms around one drawing crowd each other in every split, two of them do not
+(9.41 s against greedy's 37.5 s between grid-4's pens).
 """
 from __future__ import annotations
 
