@@ -178,6 +178,8 @@ def _qp(ref, h, limits: JointLimits, lower, upper, tube, s: SmoothingSettings):
     """Knot accelerations (N+1, n) of the smoothed stretch, or None if the QP has no solution."""
     N1, n = ref.shape
     N = N1 - 1
+    if N < 3:  # (3N + 6) n equalities on (4N + 3) n unknowns: nothing left to choose (Ipopt: "overconstrained")
+        return None
     m = _LIMIT_MARGIN
     opti = ca.Opti()
     Q = opti.variable(N1, n)
