@@ -175,3 +175,8 @@ def test_coarse_to_fine_edges_give_the_same_verdicts_for_fewer_samples():
     free[0] = False
     assert not edges_free(np.zeros(40, np.int64), 1, lambda i: asked.append(i) or free[i])[0]
     assert sorted(np.concatenate(asked).tolist()) == [0, 8, 16, 24, 32, 39]
+    # a motion already known blocked costs nothing
+    asked = []
+    edge = np.repeat([0, 1], 20)
+    ok = edges_free(edge, 2, lambda i: asked.append(i) or np.ones(len(i), bool), known=np.array([False, True]))
+    assert ok.tolist() == [False, True] and set(np.concatenate(asked).tolist()) == set(range(20, 40))

@@ -16,15 +16,17 @@ COARSE_STRIDE = 8
 
 
 def edges_free(edge: np.ndarray, n_edges: int, free_at: Callable[[np.ndarray], np.ndarray],
-               stride: int = COARSE_STRIDE) -> np.ndarray:
+               stride: int = COARSE_STRIDE, known: np.ndarray | None = None) -> np.ndarray:
     """(n_edges,) True where every sample of the motion is free.
 
     Args:
         edge: (K,) motion index of each sample.
         free_at: (k,) sample indices -> (k,) whether those samples are free.
+        known: (n_edges,) False for motions already known blocked (too quick for the joint
+            limits, say): none of their samples is checked.
     """
     edge = np.asarray(edge, np.int64)
-    ok = np.ones(n_edges, bool)
+    ok = np.ones(n_edges, bool) if known is None else np.asarray(known, bool).copy()
     if len(edge) == 0:
         return ok
     order = np.argsort(edge, kind="stable")
@@ -34,7 +36,7 @@ def edges_free(edge: np.ndarray, n_edges: int, free_at: Callable[[np.ndarray], n
     rank = np.arange(len(edge)) - first
     coarse = np.zeros(len(edge), bool)
     coarse[order] = (rank % stride == 0) | (np.arange(len(edge)) == last)
-    idx = np.flatnonzero(coarse)
+    idx = np.flatnonzero(coarse & ok[edge])
     np.logical_and.at(ok, edge[idx], free_at(idx))
     rest = np.flatnonzero(~coarse & ok[edge])
     if len(rest):

@@ -94,7 +94,7 @@ class PlanWorld:
         edge, u, s = self.sample_fractions(qa, ta, qb, tb, prof)
         q = qa[edge] + s[:, None] * (qb - qa)[edge]
         t = ta[edge] + u * (tb - ta)[edge]
-        return feasible & edges_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]))
+        return edges_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]), known=feasible)
 
     def sample_fractions(self, qa, ta, qb, tb, prof: Profiles | None = None
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
