@@ -225,10 +225,8 @@ def scene_traces(scene, configurations, *, spheres=None, highlight=()) -> list:
                                     name=f"{arm.name}{' (in contact)' if hot else ''}", hoverinfo="name"))
         if spheres is not None:
             ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
-            mine = np.flatnonzero(spheres.sphere_arm == r)
-            c = np.einsum("sij,sj->si", poses[spheres.sphere_link[mine], :3, :3], spheres.sphere_centre[mine]) \
-                + poses[spheres.sphere_link[mine], :3, 3]
-            vs = [np.asarray(ball.vertices) * rad + ck for ck, rad in zip(c, spheres.sphere_radius[mine])]
+            centres, radii = spheres.arm_spheres(r, poses)
+            vs = [np.asarray(ball.vertices) * rad + ck for ck, rad in zip(centres, radii)]
             traces.append(_mesh(vs, [np.asarray(ball.faces)] * len(vs), color=colour, opacity=0.18,
                                 name=f"{arm.name}: {len(vs)} covering spheres", hoverinfo="name"))
     return traces

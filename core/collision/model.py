@@ -139,6 +139,15 @@ class CollisionModel:
     pairs: dict[str, PairTable]
     """One table per name in `PAIR_CLASSES`."""
 
+    def arm_spheres(self, arm: int, link_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World centres (..., S_r, 3) and radii (S_r,) of arm `arm`'s covering spheres, for
+        its link poses (..., L, 4, 4) (one configuration or a batch): for drawing them and
+        for clearances."""
+        mine = np.flatnonzero(self.sphere_arm == arm)
+        P = np.asarray(link_poses)[..., self.sphere_link[mine], :, :]  # (..., S_r, 4, 4)
+        centres = np.einsum("...ij,...j->...i", P[..., :3, :3], self.sphere_centre[mine]) + P[..., :3, 3]
+        return centres, self.sphere_radius[mine]
+
     @staticmethod
     def from_scene(scene: Scene) -> CollisionModel:
         geoms: list[Geometry] = []

@@ -90,18 +90,8 @@ print(verify(out.plan, [dot]).summary())
 # %%
 model = CollisionModel.from_scene(scene)
 t = np.linspace(0.0, out.plan.end_time, 400)
-q = out.plan.configurations_at(t)  # (R, T, n)
-
-
-def sphere_centres(r):
-    """(T, S_r, 3) world centres of arm r's covering spheres over the time grid."""
-    mine = np.flatnonzero(model.sphere_arm == r)
-    P = scene.arms[r].fk(q[r])[:, model.sphere_link[mine]]  # (T, S_r, 4, 4)
-    return np.einsum("tsij,sj->tsi", P[..., :3, :3], model.sphere_centre[mine]) + P[..., :3, 3], \
-        model.sphere_radius[mine]
-
-
-(ca, ra), (cb, rb) = sphere_centres(0), sphere_centres(1)
+q = out.plan.configurations_at(t)  # per arm (T, n)
+(ca, ra), (cb, rb) = (model.arm_spheres(r, scene.arms[r].fk(q[r])) for r in (0, 1))  # (T, S_r, 3), (S_r,)
 gap = (np.linalg.norm(ca[:, :, None] - cb[:, None], axis=-1) - ra[:, None] - rb[None]).min(axis=(1, 2))
 tip = scene.arms[0].tcp_pose(q[0])[:, :3, 3]
 progress = np.linalg.norm(tip - tip[0], axis=1) / np.linalg.norm(dot.point - tip[0])
