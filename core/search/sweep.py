@@ -130,49 +130,44 @@ def _sweep(problem, table, points, bases, u, v, arm_order, direction, name) -> S
     in `direction`, snaking along v."""
     by_u = np.argsort(u, kind="stable")
     R, N = len(arm_order), len(u)
-    cuts = [round(N * k / R) for k in range(R + 1)]
 
     def tours(cuts):
-        out = []
-        for k, r in enumerate(arm_order):
-            ids = by_u[cuts[k]: cuts[k + 1]]
-            order = _bands(ids, u, v, direction)
-            out.append((r, order, _tour_times(table, r, order)))
-        return out
+        return {r: _bands(by_u[cuts[k]: cuts[k + 1]], u, v, direction) for k, r in enumerate(arm_order)}
 
-    def longest(ts):
-        return max((t[2][-1] if len(t[2]) else 0.0) for t in ts)
+    def ends(ts):
+        return [_tour_end(table, r, ts[r]) for r in arm_order]
 
-    best_cuts, best = cuts, longest(tours(cuts))
-    for _ in range(4 * N):  # move one task across the border of the slowest region
-        ts = tours(best_cuts)
-        times = [t[2][-1] if len(t[2]) else 0.0 for t in ts]
+    cuts = [round(N * k / R) for k in range(R + 1)]
+    ts = tours(cuts)
+    times = ends(ts)
+    for _ in range(4 * N):  # move one task across a border of the slowest region, while that helps
         k = int(np.argmax(times))
-        tried = False
+        moved = False
         for j in sorted((k - 1, k + 1), key=lambda j: times[j] if 0 <= j < R else math.inf):
-            if not 0 <= j < R:
+            if not 0 <= j < R or cuts[k + 1] - cuts[k] <= 1:
                 continue
-            c = list(best_cuts)
-            if j < k and c[k + 1] - c[k] > 1:
-                c[k] += 1
-            elif j > k and c[k + 1] - c[k] > 1:
-                c[k + 1] -= 1
-            else:
-                continue
-            m = longest(tours(c))
-            if m < best - 1e-9:
-                best_cuts, best, tried = c, m, True
+            c = list(cuts)
+            c[k if j < k else k + 1] += 1 if j < k else -1
+            t2 = tours(c)
+            e2 = ends(t2)
+            if max(e2) < max(times) - 1e-9:
+                cuts, ts, times, moved = c, t2, e2, True
                 break
-        if not tried:
+        if not moved:
             break
-    if not math.isfinite(best):
+    if not math.isfinite(max(times)):
         return None
-    ts = tours(best_cuts)
-    finishes = [(f, j, r) for r, order, times in ts for f, j in zip(times, order)]
-    seq = tuple((int(j), int(r)) for _, j, r in sorted(finishes))
+    seq = merge_tours(table, ts)
     if len(seq) != N:
         return None
     return Sweep(seq, estimate(table, seq), crowding(problem, table, seq, points, bases), name)
+
+
+def merge_tours(table: DurationTable, tours: dict[int, list[int]]) -> tuple[Pair, ...]:
+    """One sequence from each arm's own order of tasks: the pairs by their estimated finish
+    times, each arm on its own (so the sequence's estimate is the longest tour)."""
+    finishes = [(f, j, r) for r, order in tours.items() for f, j in zip(_tour_times(table, r, order), order)]
+    return tuple((int(j), int(r)) for _, j, r in sorted(finishes))
 
 
 def _bands(ids: np.ndarray, u: np.ndarray, v: np.ndarray, direction: float) -> list[int]:
@@ -190,6 +185,11 @@ def _bands(ids: np.ndarray, u: np.ndarray, v: np.ndarray, direction: float) -> l
         sel = sel[np.argsort(vv[sel] * (1 if b % 2 == 0 else -1), kind="stable")]
         out += [int(ids[s]) for s in sel]
     return out
+
+
+def _tour_end(table: DurationTable, r: int, order: list[int]) -> float:
+    times = _tour_times(table, r, order)
+    return float(times[-1]) if len(times) else 0.0
 
 
 def _tour_times(table: DurationTable, r: int, order: list[int]) -> np.ndarray:

@@ -34,19 +34,17 @@ import yaml
 from core.io import authoring
 from core.io.animation import ARM_COLOURS
 from core.io.scenario import from_dict, resolve
-from core.io.stipple import darkness, fit, stipple, word_image
+from core.io.stipple import picture_dots, word_image
 from core.search.baselines import greedy_sequence
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import Problem, evaluate
-from core.search.sweep import crowding, sweep_starts, task_points
+from core.search.sweep import crowding, merge_tours, sweep_starts, task_points
 
 pio.renderers.default = "plotly_mimetype+notebook"
 WORD, DOTS, WIDTH_M = "ROBOT", 96, 0.45
 
 # %%
-picture = darkness(word_image(WORD))
-dots = fit(stipple(picture, DOTS, seed=0), centre=(0.0, 0.35), width_m=WIDTH_M,
-           aspect=picture.shape[1] / picture.shape[0])
+dots = picture_dots(word_image(WORD), DOTS, centre=(0.0, 0.35), width_m=WIDTH_M)
 with open(resolve("grid-2")) as f:
     sc = from_dict(authoring.with_dots(yaml.safe_load(f), dots))
 problem = Problem.build(sc, seed=0)
@@ -78,21 +76,9 @@ fig.show()
 # arm's, so both arms end at their shared border at the same time.
 
 # %%
-def merged(tours):
-    """Interleave per-arm orders by their estimated finish times."""
-    fin = []
-    for r, order in tours.items():
-        t, prev = 0.0, -1
-        for j in order:
-            t += table.first[r, j] if prev < 0 else table.step[r, prev, j]
-            prev = j
-            fin.append((t, j, r))
-    return tuple((j, r) for _, j, r in sorted(fin))
-
-
 tours = {r: [t for t, rr in best.sequence if rr == r] for r in range(2)}
-towards = merged({0: tours[0], 1: tours[1][::-1]} if np.mean(points[tours[0], 0]) < 0 else
-                 {0: tours[0][::-1], 1: tours[1]})
+right = int(np.mean(points[tours[0], 0]) < 0)  # the arm whose region is on the right
+towards = merge_tours(table, {r: tours[r][::-1] if r == right else tours[r] for r in tours})
 bases = np.array([a.base[:2, 3] for a in sc.scene.arms])
 rows = []
 for name, seq in (("sweep, same direction", best.sequence), ("same split, towards each other", towards),
