@@ -20,7 +20,7 @@ from PIL import Image, UnidentifiedImageError
 from app.views import GRID_M, table_view
 from core.io import authoring as au
 from core.io.scenario import Scenario, builtin_names, from_dict, resolve
-from core.io.stipple import darkness, fit, stipple, word_image
+from core.io.stipple import picture_dots, word_image
 from core.model.errors import CoreError
 from core.planning.reachability import Reachability, analyse
 
@@ -274,9 +274,7 @@ def _from_picture(data: dict, rev: int) -> None:
             img = word_image(word) if word is not None else Image.open(io.BytesIO(image.getvalue())) if image else None
             if img is None:
                 raise ValueError("upload an image first")
-            dens = darkness(img)
-            unit = stipple(dens, int(n), seed=int(state.get("seed", 0)))
-            new = fit(unit, (cx, cy), float(width), dens.shape[1] / dens.shape[0])
+            new = picture_dots(img, int(n), centre=(cx, cy), width_m=float(width), seed=int(state.get("seed", 0)))
         except (ValueError, UnidentifiedImageError, OSError) as exc:
             state["edit_error"] = f"No dots made: {exc}"
             return

@@ -16,16 +16,13 @@ import yaml
 
 from core.io import authoring
 from core.io.scenario import from_dict, load, resolve
-from core.io.stipple import darkness, fit, stipple, word_image
+from core.io.stipple import picture_dots, word_image
 from core.solve import solve, write
 
 
 def word_scenario(n_dots: int = 128, word: str = "ROBOT", width_m: float = 0.45):
     """The issue's drawing: `word` stippled into `n_dots` dots in front of grid-2's pens."""
-    picture = darkness(word_image(word))
-    unit = stipple(picture, n_dots, seed=0)
-    h, w = picture.shape
-    dots = fit(unit, centre=(0.0, 0.35), width_m=width_m, aspect=w / h)
+    dots = picture_dots(word_image(word), n_dots, centre=(0.0, 0.35), width_m=width_m)
     with open(resolve("grid-2")) as f:
         data = yaml.safe_load(f)
     data = authoring.with_dots(data, dots)

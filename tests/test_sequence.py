@@ -202,12 +202,10 @@ def test_the_tree_bound_is_what_informs_on_a_dense_drawing(grid2):
 
     from core.io import authoring
     from core.io.scenario import from_dict, resolve
-    from core.io.stipple import darkness, fit, stipple, word_image
+    from core.io.stipple import picture_dots, word_image
     from core.search.baselines import _sum_bound, _tree_bound
 
-    picture = darkness(word_image("HI"))
-    dots = fit(stipple(picture, 40, seed=0), centre=(0.0, 0.35), width_m=0.3,
-               aspect=picture.shape[1] / picture.shape[0])
+    dots = picture_dots(word_image("HI"), 40, centre=(0.0, 0.35), width_m=0.3)
     with open(resolve("grid-2")) as f:
         data = authoring.with_dots(yaml.safe_load(f), dots)
     pb = Problem.build(from_dict(data), seed=0)

@@ -6,7 +6,7 @@ import yaml
 
 from core.io import authoring
 from core.io.scenario import from_dict, resolve
-from core.io.stipple import darkness, fit, stipple, word_image
+from core.io.stipple import picture_dots, word_image
 from core.search.baselines import greedy_sequence
 from core.search.descent import Search, SearchSettings
 from core.search.estimate import DurationTable, estimate
@@ -16,9 +16,7 @@ from core.search.sweep import _segment_distance, crowding, sweep_starts, task_po
 
 @pytest.fixture(scope="module")
 def word64():
-    picture = darkness(word_image("ROBOT"))
-    dots = fit(stipple(picture, 64, seed=0), centre=(0.0, 0.35), width_m=0.45,
-               aspect=picture.shape[1] / picture.shape[0])
+    dots = picture_dots(word_image("ROBOT"), 64, centre=(0.0, 0.35), width_m=0.45)
     with open(resolve("grid-2")) as f:
         data = authoring.with_dots(yaml.safe_load(f), dots)
     return Problem.build(from_dict(data), seed=0)

@@ -67,6 +67,14 @@ def stipple(density: np.ndarray, n: int, *, seed: int = 0, iterations: int = 30)
     return pts * scale / np.array([W, H])  # back to [0, 1] on each axis
 
 
+def picture_dots(image: Image.Image, n: int, *, centre: tuple[float, float], width_m: float,
+                 seed: int = 0) -> np.ndarray:
+    """(n, 2) table positions [m]: `image` stippled into n dots (`darkness`, `stipple`),
+    `width_m` wide around `centre`, the picture's aspect kept (`fit`)."""
+    dens = darkness(image)
+    return fit(stipple(dens, n, seed=seed), centre, width_m, dens.shape[1] / dens.shape[0])
+
+
 def fit(points01: np.ndarray, centre: tuple[float, float], width_m: float, aspect: float) -> np.ndarray:
     """(n, 2) table positions [m] of unit-square points, `width_m` wide, height = width / aspect."""
     p = np.asarray(points01, float) - 0.5
