@@ -2,7 +2,6 @@
 running `streamlit run`: draw 10 dots on grid-2 with the mouse, run a short search, wait
 for the 3D animation, download the CSV, and save screenshots under test-output/browser/."""
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -10,18 +9,11 @@ import time
 
 import pytest
 
-from .conftest import ROOT
+from .conftest import CHROMIUM, CHROMIUM_ARGS, ROOT, free_port
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 OUTPUT = os.environ.get("TEST_OUTPUT", os.path.join(ROOT, "test-output", "browser"))
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (scripts/setup.sh installs it)")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +47,7 @@ def page(server):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM,
-                                    args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         pg = browser.new_page(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
         pg.set_default_timeout(90_000)
         pg.goto(server)

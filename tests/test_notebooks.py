@@ -6,17 +6,15 @@ test-output/notebooks/."""
 import glob
 import os
 import re
-import shutil
 import time
 
 import pytest
 
-from .conftest import ROOT
+from .conftest import CHROMIUM, CHROMIUM_ARGS, ROOT, free_port
 
 FOLDER = os.path.join(ROOT, "examples", "notebooks")
 NOTEBOOKS = sorted(glob.glob(os.path.join(FOLDER, "[0-9]*.py")))
 OUTPUT = os.path.join(os.environ.get("TEST_OUTPUT", os.path.join(ROOT, "test-output")), "notebooks")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PHOTOGRAPHED = ("02_one_task_among_moving_arms.py", "05_the_search.py")
 
 # what each notebook claims to show, as it prints it: the test fails when the claim does
@@ -102,8 +100,7 @@ def _photograph(nb, name: str) -> None:
     with open(page_path, "w", encoding="utf-8") as f:
         f.write(body)
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM,
-                                    args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": 1200, "height": 900})
         page.route("http*://**", lambda route: route.abort())  # offline, as in a lecture hall
         page.goto("file://" + page_path)
@@ -120,13 +117,10 @@ def _photograph(nb, name: str) -> None:
 def test_run_sh_notebooks_serves_them_in_jupyterlab(tmp_path):
     """The documented command starts JupyterLab on the notebooks, each with its .ipynb twin."""
     import json
-    import socket
     import subprocess
     import urllib.request
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     env = dict(os.environ, PORT=str(port), JUPYTER_TOKEN="notebook-test", JUPYTER_RUNTIME_DIR=str(tmp_path))
     proc = subprocess.Popen(["bash", os.path.join(ROOT, "scripts", "run.sh"), "notebooks"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
