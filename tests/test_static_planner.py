@@ -47,3 +47,49 @@ def test_cached_paths_do_not_depend_on_call_order(bin2):
     for x, y in zip(p1, p2):
         np.testing.assert_array_equal(x, y)
     assert one.path(0, a.rest, goals[0]) is p1[0] and one.hits == 1
+
+
+def test_quickest_static_is_quicker_than_one_rrt_run_and_free():
+    from core.motion.static_planner import quickest_static
+
+    from .toy_world import LIMITS
+
+    w = ToyWorld([(4.5, 5.5, -1.0, 8.0, 0.0, 1e9)], horizon=0.0)  # over a wall
+    qa, qb, lo, hi = np.array([1.0, 1.0]), np.array([9.0, 1.0]), np.zeros(2), np.full(2, 10.0)
+    one = [plan_static(w, 0.0, qa, qb, lo, hi, np.random.default_rng(s)) for s in range(4)]
+    best = quickest_static(w, 0.0, qa, qb, lo, hi, np.random.default_rng(0), LIMITS)
+    np.testing.assert_allclose(best[[0, -1]], [qa, qb])
+    assert w.motions_free(best[:-1], np.zeros(len(best) - 1), best[1:], np.zeros(len(best) - 1)).all()
+    assert path_times(best, LIMITS)[-1] < min(path_times(p, LIMITS)[-1] for p in one) - 0.5
+    # the first of its runs, polished: never slower than that run
+    none = quickest_static(w, 0.0, qa, qb, lo, hi, np.random.default_rng(0), LIMITS,
+                           StaticSettings(restarts=1, polish_iterations=0))
+    assert path_times(best, LIMITS)[-1] <= path_times(none, LIMITS)[-1]
+
+
+def test_a_path_planned_without_objects_serves_every_layout_it_is_free_in(bin2):
+    from core.planning.ik import TaskSolver
+
+    solver = TaskSolver(bin2.scene, seed=0)
+    a = bin2.scene.arms[0]
+    goal = solver.solve(bin2.tasks[0], 0, 0).configurations[0]
+    paths = StaticPaths(bin2.scene, seed=0)
+    bare = paths.path(0, a.rest, goal)
+    resting = tuple(o.pose for o in bin2.scene.objects)
+    # every cube where it starts, but the one to be picked (the planner leaves that out)
+    layout = tuple(None if m == bin2.scene.object_index(bin2.tasks[0].object) else p for m, p in enumerate(resting))
+    assert paths.path(0, a.rest, goal, None, layout) is bare and paths.planned == 1
+    # a cube where the hand passes a third of the way along the bare path: a path of its own
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(bare, axis=0), axis=1))])
+    k = min(int(np.searchsorted(cum, cum[-1] / 3)) - 1, len(bare) - 2)
+    q = bare[k] + (cum[-1] / 3 - cum[k]) / (cum[k + 1] - cum[k]) * (bare[k + 1] - bare[k])
+    blocked = tuple(a.tcp_pose(q) if m == 0 else None for m in range(len(resting)))
+    own = paths.path(0, a.rest, goal, None, blocked)
+    assert own is not None and own is not bare and paths.planned == 2
+    w = paths.world(0, None, blocked)
+    assert w.motions_free(own[:-1], None, own[1:], None).all()
+    assert not w.motions_free(bare[:-1], None, bare[1:], None).all()
+    # the same answers asked in another order
+    other = StaticPaths(bin2.scene, seed=0)
+    np.testing.assert_array_equal(other.path(0, a.rest, goal, None, blocked), own)
+    np.testing.assert_array_equal(other.path(0, a.rest, goal, None, layout), bare)

@@ -47,6 +47,16 @@ class ToyWorld:
             out[e] = self.states_free(qa[e] + s[:, None] * (qb[e] - qa[e]), ta[e] + u * (tb[e] - ta[e])).all()
         return out
 
+    def samples_free(self, t, q):
+        """Each sample free, and from the second on the straight way from the one before."""
+        t, q = np.asarray(t, float), np.atleast_2d(q)
+        free = self.states_free(q, t)
+        for k in range(1, len(t)):
+            n = int(max(1, np.ceil(2 * np.abs(q[k] - q[k - 1]).max() / self.resolution)))
+            u = np.arange(1, n + 1)[:, None] / n
+            free[k] &= self.states_free(q[k - 1] + u * (q[k] - q[k - 1]), t[k - 1] + u[:, 0] * (t[k] - t[k - 1])).all()
+        return free
+
     def blocked_times(self, q, t0, t1):
         t = np.linspace(t0, t1, max(2, int((t1 - t0) / self.resolution) + 1))
         return t[~self.states_free(np.broadcast_to(q, (len(t), len(q))), t)]

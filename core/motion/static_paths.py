@@ -10,12 +10,13 @@ waypoint) after the shortest wait that works.
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 
 import numpy as np
 
 from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, SoloWorld
 from core.model.scene import Scene
-from core.motion.static_planner import StaticSettings, plan_static
+from core.motion.static_planner import StaticSettings, quickest_static
 
 
 class StaticPaths:
@@ -27,6 +28,7 @@ class StaticPaths:
         self.scene = scene
         self.seed = seed
         self.settings = settings or StaticSettings()
+        self.layout_settings = replace(self.settings, restarts=1, polish_iterations=self.settings.polish_iterations // 2)
         self.resolution_m = resolution_m
         self._worlds: dict = {}
         self._cache: dict = {}
@@ -44,24 +46,42 @@ class StaticPaths:
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
              layout: tuple[np.ndarray | None, ...] | None = None) -> np.ndarray | None:
         """(K, n) path from qa to qb free of the static scene and of the resting objects in
-        `layout` (see `SoloWorld`), or None if none was found."""
+        `layout` (see `SoloWorld`), or None if none was found.
+
+        With objects, the path planned without any (the same for every layout) is taken when
+        it is free of them too, which it mostly is: the objects move in every sequence, so
+        paths per layout would rarely be asked for twice. Either way the answer depends only
+        on the query, never on what was asked before (parallel workers agree)."""
         key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout))
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
-        world = self.world(arm, carry, layout)
-        self.planned += 1
         a = self.scene.arms[arm]
-        rng = np.random.default_rng(
-            [self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")]
-        )
-        p = plan_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
-        if p is not None and not self._fine_ok(arm, carry, layout, p):
-            # planned at the coarse step; a guide that grazes at the final step is planned again there
-            fine = self.world(arm, carry, layout, self.final_resolution_m)
-            p = plan_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, self.settings)
+        p = None
+        if layout is not None and any(x is not None for x in layout):
+            bare = self.path(arm, qa, qb, carry, None)
+            if bare is not None and self._free(arm, carry, layout, bare):
+                p = bare
+        if p is None:
+            world = self.world(arm, carry, layout)
+            self.planned += 1
+            rng = np.random.default_rng(
+                [self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")]
+            )
+            # a path for one layout is rarely asked for again: less effort on it
+            st = self.settings if layout is None else self.layout_settings
+            p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
+            if p is not None and not self._fine_ok(arm, carry, layout, p):
+                # planned at the coarse step; a guide that grazes at the final step is planned again there
+                fine = self.world(arm, carry, layout, self.final_resolution_m)
+                p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
         self._cache[key] = p
         return p
+
+    def _free(self, arm, carry, layout, p) -> bool:
+        """Whether path p is free in `layout` at the search's and at the final step."""
+        return bool(self.world(arm, carry, layout).motions_free(p[:-1], None, p[1:], None).all()) \
+            and self._fine_ok(arm, carry, layout, p)
 
     def _fine_ok(self, arm, carry, layout, p) -> bool:
         if self.final_resolution_m >= self.resolution_m:

@@ -21,8 +21,10 @@ from core.model.errors import PlanningError
 from core.model.plan import Carry, Plan, TaskRecord
 from core.model.tasks import PickPlace, Task
 from core.model.timing import min_duration, path_times, rest_to_rest
+from core.model.trajectory import Trajectory
 from core.model.transforms import invert
 from core.motion.direct import Candidates
+from core.motion.nonstop import nonstop_leg
 from core.motion.planner import plan_motion
 from core.motion.query import GoalRegion, SpaceTimeQuery
 from core.motion.shortcut import shortcut
@@ -45,6 +47,9 @@ class PlannerSettings:
     """Motion-check step of the search [m]."""
     final_resolution_m: float = FINAL_RESOLUTION_M
     """Step of the final check of every returned motion [m] (finer than the verifier's)."""
+    nonstop: bool = True
+    """Pass the interior waypoints of a task's motions without stopping where that is free
+    and sooner (`core.motion.nonstop`); False stops at every waypoint."""
     fallback: bool = True
     """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
 
@@ -63,6 +68,8 @@ class TaskStats:
     """Some motion hit the wall-clock cap (then the result depends on machine speed)."""
     refined: int = 0
     """Motions planned again at the final resolution after a grazing contact."""
+    nonstop: int = 0
+    """Motions that pass some of their waypoints without stopping."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,7 @@ class _Counts:
     direct: int = 0
     motions: int = 0
     refined: int = 0
+    nonstop: int = 0
     timed_out: bool = False
 
 
@@ -166,7 +174,8 @@ def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
         fb, why = True, e.reason
     c = ctx.counts
     return TaskOutcome(new_plan, record, TaskStats(time.perf_counter() - clock, c.iterations, c.direct, c.motions,
-                                                   fb, why, c.timed_out, c.refined))
+                                                   fb, why, c.timed_out, c.refined,
+                                                   c.nonstop))
 
 
 def _segments(checker, task, goal, arm):
@@ -210,7 +219,8 @@ def _legs(ctx: _Pair, work: Plan, traj, t_cur: float, q_cur: np.ndarray, leg):
     """The one segment loop: each task segment, then the escape to rest (`seg` None).
 
     `leg(k, seg, work, t_cur, q_cur)` returns the waypoint times and configurations of leg k
-    (stopping at each); this loop adds the dwells, records the events, chains the moves and,
+    (stopping at each), or its trajectory (`Trajectory`, passing some waypoints without
+    stopping); this loop adds the dwells, records the events, chains the moves and,
     after the last segment, hands the object over. A `_Failed` from leg k is tagged with k.
     Returns the whole trajectory, the finish time, the events and the carries.
     """
@@ -218,14 +228,15 @@ def _legs(ctx: _Pair, work: Plan, traj, t_cur: float, q_cur: np.ndarray, leg):
     events, t_pick, carries, finish = [], None, {}, t_cur
     for k, seg in enumerate(list(segs) + [None]):
         try:
-            t, q = leg(k, seg, work, t_cur, q_cur)
+            found = leg(k, seg, work, t_cur, q_cur)
         except _Failed as exc:
             raise _Failed(exc.reason, k) from None
+        piece = found if isinstance(found, Trajectory) else rest_to_rest(*found, a.limits)
         if seg is not None:
-            events.append((seg.kind, float(t[-1])))
+            events.append((seg.kind, piece.end_time))
             if seg.hold_s > 0:
-                t, q = np.append(t, t[-1] + seg.hold_s), np.vstack([q, q[-1]])
-        traj = traj.then(rest_to_rest(t, q, a.limits))
+                piece = piece.then(Trajectory(piece.end_time + np.array([0.0, seg.hold_s]), np.vstack([piece.end] * 2)))
+        traj = traj.then(piece)
         t_cur, q_cur = traj.end_time, (seg.q if seg is not None else a.rest)
         if seg is not None and seg.kind == "pick":
             t_pick = t_cur
@@ -245,11 +256,11 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
     def leg(k, seg, work, t_cur, q_cur):
         if seg is None:  # the escape to the rest pose, from where the task finished
             world = PlanWorld(ctx.checker, work, arm, resolution_m=settings.resolution_m)
-            found = _solve(ctx, world, _Motion(q_cur, t_cur, a.rest, 0.0, 0.0, True, "the escape to the rest pose"),
-                           tree=tree)
+            m = _Motion(q_cur, t_cur, a.rest, 0.0, 0.0, True, "the escape to the rest pose")
+            found = _solve(ctx, world, m, tree=tree)
             if found is None:
                 raise _Failed("the escape to the rest pose: no direct motion")
-            return found
+            return found  # stopping where it does: the next task's step back reads those stops
         carry = ctx.carry(seg)
         world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
         last = k == len(ctx.segs) - 1
@@ -261,7 +272,7 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
             found = _back_along_escape(ctx, world, t_start, m)
         if found is None and not tree:
             raise _Failed(f"{m.what}: no direct motion")
-        return found if found is not None else _solve(ctx, world, m)
+        return _nonstop(ctx, world, found if found is not None else _solve(ctx, world, m), m)
 
     full, finish, events, carries = _legs(ctx, work, traj, t_start, traj.at(t_start), leg)
     record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events))
@@ -304,6 +315,20 @@ def _back_along_escape(ctx: _Pair, world: PlanWorld, t_start: float, m: _Motion,
         if fine.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
             return np.concatenate([times, found[0][1:]]), np.vstack([path, found[1][1:]])
     return None
+
+
+def _nonstop(ctx: _Pair, world: PlanWorld, found: tuple[np.ndarray, np.ndarray], m: _Motion):
+    """The motion `found` passing its interior waypoints without stopping where that is free
+    and sooner (`core.motion.nonstop`), else as found."""
+    if not ctx.settings.nonstop:
+        return found
+    a = ctx.a
+    leg = nonstop_leg(world, world.refined(ctx.settings.final_resolution_m), *found, a.limits, a.model.lower,
+                      a.model.upper, t_min=m.t_min, hold_s=m.hold_s, forever=m.forever)
+    if leg is None:
+        return found
+    ctx.counts.nonstop += 1
+    return leg
 
 
 def _solve(ctx: _Pair, world: PlanWorld, m: _Motion, *, tree: bool = True, midway: bool = True):

@@ -1,0 +1,148 @@
+"""Legs that pass their interior waypoints without stopping, where that is free and sooner.
+
+The planners return a leg as waypoints the arm stops at (`core.model.timing`): a guide or
+tree path, a detour through the rest pose, a step back along an escape. Wherever the leg
+goes from one quickest move straight into the next (no wait, no slowed move in between),
+the stop is pure loss. This re-times each such run as one non-stop motion
+(`core.model.passage`) and keeps the leg only if the motion as executed (it leaves the
+straight segments) is free at the planner's resolution and then at the final one, the goal
+stays free for its hold, and the arrival respects the earliest allowed one. Two ways to fit
+a quicker run into the leg are tried: everything after it moves earlier by what it saves,
+or what follows keeps its times (the arm waits before the next wait or slowed move: the
+other arms were timed around those), which only helps the last stretch into the goal.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from core.model.limits import JointLimits
+from core.model.passage import pass_through, through_velocities
+from core.model.timing import min_duration, rest_to_rest
+from core.model.trajectory import Trajectory
+from core.motion.space_time import hold_free
+
+SCALES = (2.0, 1.0, 0.5)
+"""Through-velocity scales tried (`through_velocities`), quickest first."""
+SAMPLE_S = 0.005
+"""Time step of the samples a non-stop leg is checked at [s]: between two of them the
+motion leaves its chord by under 0.1 mm on the Panda's limits."""
+MIN_GAIN_S = 1e-3
+"""A run re-timed non-stop must save at least this much to be tried [s]."""
+_TINY = 1e-12
+
+
+def runs(times: np.ndarray, positions: np.ndarray, limits: JointLimits) -> list[tuple[int, int]]:
+    """Waypoint index pairs (i, j), j >= i + 2, of the maximal stretches made of quickest
+    moves back to back (each as long as its rest-to-rest minimum, none standing still)."""
+    t, q = np.asarray(times, float), np.atleast_2d(positions)
+    if len(t) < 3:
+        return []
+    dq = np.diff(q, axis=0)
+    moving = np.abs(dq).max(axis=1) > _TINY
+    tight = moving & (np.diff(t) <= min_duration(dq, limits) + 1e-6)
+    out, i = [], None
+    for k, ok in enumerate(list(tight) + [False]):
+        if ok and i is None:
+            i = k
+        elif not ok and i is not None:
+            if k - i >= 2:
+                out.append((i, k))
+            i = None
+    return out
+
+
+def nonstop_leg(world, fine, times: np.ndarray, positions: np.ndarray, limits: JointLimits, lower: np.ndarray,
+                upper: np.ndarray, *, t_min: float = 0.0, hold_s: float = 0.0, forever: bool = False
+                ) -> Trajectory | None:
+    """The leg (times (K,), positions (K, n), stopping at each) with its runs passed through,
+    or None when no version arrives sooner and is free.
+
+    Args:
+        world, fine: the leg's collision world at the planner's and at the final resolution
+            (`PlanWorld`: `samples_free` and the `SpaceTimeChecker` questions).
+        t_min: earliest allowed arrival [s]; hold_s / forever: how long the goal must stay
+            free after it.
+    """
+    t, q = np.asarray(times, float), np.atleast_2d(np.asarray(positions, float))
+    found = runs(t, q, limits)
+    if not found:
+        return None
+    options = []  # per run: re-timed pieces from t = 0, quickest first
+    for i, j in found:
+        pieces = []
+        for s in SCALES:
+            p = pass_through(q[i:j + 1], through_velocities(q[i:j + 1], limits, s), limits, lower, upper)
+            if p is not None and p.end_time < t[j] - t[i] - MIN_GAIN_S \
+                    and all(abs(p.end_time - o.end_time) > MIN_GAIN_S for o in pieces):
+                pieces.append(p)
+        options.append(sorted(pieces, key=lambda p: p.end_time))
+    if not any(options):
+        return None
+    arrival0 = float(t[-1])
+    tried = []
+    for rank in range(len(SCALES)):
+        chosen = [o[min(rank, len(o) - 1)] if o else None for o in options]
+        for keep_times in (False, True):
+            leg = _assemble(t, q, found, chosen, keep_times, limits)
+            if leg.end_time < t_min:
+                leg = _delay(leg, t_min - leg.end_time)
+            if leg.end_time >= arrival0 - MIN_GAIN_S or any(_same(leg, o) for o in tried):
+                continue
+            tried.append(leg)
+            if _free(world, leg, 2 * SAMPLE_S) and _free(fine, leg, SAMPLE_S) \
+                    and hold_free(fine, leg.end, leg.end_time, hold_s, forever):
+                return leg
+    return None
+
+
+def _assemble(t, q, found, chosen, keep_times: bool, limits: JointLimits) -> Trajectory:
+    """The leg from t[0]: every run with its chosen piece (None: as planned), every other move
+    as planned; with keep_times, a move that is not in a run starts at its planned time (the
+    arm waits before it when early), else right after the one before."""
+    run_at = {i: (j, p) for (i, j), p in zip(found, chosen) if p is not None}
+    parts, now, k = [], float(t[0]), 0
+    while k < len(t) - 1:
+        if k in run_at:
+            j, p = run_at[k]
+            parts.append(_shifted(p, now))
+            now, k = now + p.end_time, j
+            continue
+        start = max(now, float(t[k])) if keep_times else now
+        dur = float(t[k + 1] - t[k])
+        if start > now + _TINY:
+            parts.append(Trajectory(np.array([now, start]), np.vstack([q[k], q[k]])))
+        parts.append(rest_to_rest(np.array([start, start + dur]), q[k:k + 2], limits))
+        now, k = start + dur, k + 1
+    return _join(parts)
+
+
+def _shifted(p: Trajectory, t0: float) -> Trajectory:
+    return Trajectory(p.times + t0, p.positions, p.velocities, p.accelerations)
+
+
+def _delay(leg: Trajectory, by: float) -> Trajectory:
+    """The leg leaving `by` seconds later (holding its start until then)."""
+    hold = Trajectory(np.array([leg.start_time, leg.start_time + by]), np.vstack([leg.start, leg.start]))
+    return _join([hold, _shifted(leg, by)])
+
+
+def _join(parts: list[Trajectory]) -> Trajectory:
+    """Pieces each starting at rest where and when the one before ends, as one trajectory."""
+    parts = [p for p in parts if len(p.times) > 1] or parts[:1]
+    T = [parts[0].times] + [p.times[1:] for p in parts[1:]]
+    Q = [parts[0].positions] + [p.positions[1:] for p in parts[1:]]
+    V = [parts[0].velocities] + [p.velocities[1:] for p in parts[1:]]
+    A = [parts[0].accelerations] + [p.accelerations[1:] for p in parts[1:]]
+    return Trajectory(np.concatenate(T), np.concatenate(Q), np.concatenate(V), np.concatenate(A))
+
+
+def _same(a: Trajectory, b: Trajectory) -> bool:
+    return len(a.times) == len(b.times) and np.allclose(a.times, b.times) and np.allclose(a.positions, b.positions)
+
+
+def _free(world, leg: Trajectory, step_s: float) -> bool:
+    """Whether the leg is free as executed: samples `step_s` apart, each checked on the way
+    from the one before."""
+    n = max(int(np.ceil((leg.end_time - leg.start_time) / step_s)), 1)
+    ts = np.linspace(leg.start_time, leg.end_time, n + 1)
+    return bool(world.samples_free(ts, leg.at(ts)).all())
