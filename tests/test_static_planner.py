@@ -89,7 +89,13 @@ def test_a_path_planned_without_objects_serves_every_layout_it_is_free_in(bin2):
     w = paths.world(0, None, blocked)
     assert w.motions_free(own[:-1], None, own[1:], None).all()
     assert not w.motions_free(bare[:-1], None, bare[1:], None).all()
+    # more cubes that the bare path misses: the path planned among just the one it hits serves
+    more = tuple(blocked[0] if m == 0 else (resting[m] if m >= 4 else None) for m in range(len(resting)))
+    wm = paths.world(0, None, more)
+    assert wm.motions_free(own[:-1], None, own[1:], None).all()
+    assert paths.path(0, a.rest, goal, None, more) is own and paths.planned == 2
     # the same answers asked in another order
     other = StaticPaths(bin2.scene, seed=0)
+    np.testing.assert_array_equal(other.path(0, a.rest, goal, None, more), own)
     np.testing.assert_array_equal(other.path(0, a.rest, goal, None, blocked), own)
     np.testing.assert_array_equal(other.path(0, a.rest, goal, None, layout), bare)

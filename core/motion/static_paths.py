@@ -28,7 +28,11 @@ class StaticPaths:
         self.scene = scene
         self.seed = seed
         self.settings = settings or StaticSettings()
-        self.layout_settings = replace(self.settings, restarts=1, polish_iterations=self.settings.polish_iterations // 2)
+        self.layout_settings = replace(self.settings, restarts=1,
+                                       polish_iterations=self.settings.polish_iterations // 2)
+        """For a path among one layout's objects: one run, half the polish."""
+        self.one_off_settings = replace(self.settings, restarts=1, polish_iterations=0)
+        """For a path from a configuration unlikely to come back: one run, as it comes."""
         self.resolution_m = resolution_m
         self._worlds: dict = {}
         self._cache: dict = {}
@@ -44,32 +48,45 @@ class StaticPaths:
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
-             layout: tuple[np.ndarray | None, ...] | None = None) -> np.ndarray | None:
+             layout: tuple[np.ndarray | None, ...] | None = None, *, one_off: bool = False) -> np.ndarray | None:
         """(K, n) path from qa to qb free of the static scene and of the resting objects in
         `layout` (see `SoloWorld`), or None if none was found.
 
         With objects, the path planned without any (the same for every layout) is taken when
-        it is free of them too, which it mostly is: the objects move in every sequence, so
-        paths per layout would rarely be asked for twice. Either way the answer depends only
-        on the query, never on what was asked before (parallel workers agree)."""
+        it is free of them too, which it mostly is; where it is not, the path planned among
+        just the objects it runs into, when free of the rest; only then one for the whole
+        layout. The objects move in every sequence, so paths per whole layout would rarely
+        be asked for twice. Every answer depends only on the query, never on what was asked
+        before (parallel workers agree).
+
+        Args:
+            one_off: qa is a configuration unlikely to come back (a point along an escape):
+                planned for the layout at once, with `one_off_settings`.
+        """
         key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout))
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
         a = self.scene.arms[arm]
         p = None
-        if layout is not None and any(x is not None for x in layout):
+        if layout is not None and any(x is not None for x in layout) and not one_off:
             bare = self.path(arm, qa, qb, carry, None)
-            if bare is not None and self._free(arm, carry, layout, bare):
-                p = bare
+            if bare is not None:
+                hit = self._blocking(arm, carry, layout, bare)
+                if hit is None:
+                    p = bare
+                elif _layout_key(hit) != _layout_key(layout):
+                    sub = self.path(arm, qa, qb, carry, hit)
+                    if sub is not None and self._free(arm, carry, layout, sub):
+                        p = sub
         if p is None:
             world = self.world(arm, carry, layout)
             self.planned += 1
             rng = np.random.default_rng(
                 [self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")]
             )
-            # a path for one layout is rarely asked for again: less effort on it
-            st = self.settings if layout is None else self.layout_settings
+            # a path for one layout is asked for again less often: less effort on it
+            st = self.one_off_settings if one_off else self.settings if layout is None else self.layout_settings
             p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
             if p is not None and not self._fine_ok(arm, carry, layout, p):
                 # planned at the coarse step; a guide that grazes at the final step is planned again there
@@ -77,6 +94,14 @@ class StaticPaths:
                 p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
         self._cache[key] = p
         return p
+
+    def _blocking(self, arm, carry, layout, p):
+        """`layout` reduced to the objects path p runs into (None: it runs into none)."""
+        if self._free(arm, carry, layout, p):
+            return None
+        hit = tuple(x if x is not None and not self._free(arm, carry, _only(layout, m), p) else None
+                    for m, x in enumerate(layout))
+        return hit if any(x is not None for x in hit) else layout
 
     def _free(self, arm, carry, layout, p) -> bool:
         """Whether path p is free in `layout` at the search's and at the final step."""
@@ -88,6 +113,10 @@ class StaticPaths:
             return True
         fine = self.world(arm, carry, layout, self.final_resolution_m)
         return bool(fine.motions_free(p[:-1], None, p[1:], None).all())
+
+
+def _only(layout, m):
+    return tuple(x if k == m else None for k, x in enumerate(layout))
 
 
 def _layout_key(layout):

@@ -141,6 +141,8 @@ class _Motion:
     what: str
     """Names the motion in failures: 'the motion to the pick pose'."""
     carry: tuple | None = None
+    one_off: bool = False
+    """q0 is a point unlikely to come back (along an escape): its guide paths get less effort."""
 
 
 class _Failed(Exception):
@@ -308,7 +310,8 @@ def _back_along_escape(ctx: _Pair, world: PlanWorld, t_start: float, m: _Motion,
         times = path_times(path, limits, t_start)
         if not world.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
             continue
-        found = _solve(ctx, world, replace(m, q0=path[-1], t0=float(times[-1])), tree=False, midway=False)
+        found = _solve(ctx, world, replace(m, q0=path[-1], t0=float(times[-1]), one_off=True), tree=False,
+                       midway=False)
         if found is None:
             continue
         fine = world.refined(ctx.settings.final_resolution_m)
@@ -361,11 +364,11 @@ def _attempt(ctx: _Pair, world: PlanWorld, m: _Motion, tree: bool, midway: bool)
     guides, detours = [], []
     if paths is not None:  # static paths, planned (once, cached) only when the planner gets to them
         def guide(t):
-            return lambda: paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry))
+            return lambda: paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry), one_off=m.one_off)
 
         def via_rest():
             layout = _layout(world.plan, max(t0, world.horizon), carry)
-            g1 = paths.path(arm, q0, a.rest, carry, layout)
+            g1 = paths.path(arm, q0, a.rest, carry, layout, one_off=m.one_off)
             g2 = paths.path(arm, a.rest, q1, carry, layout) if g1 is not None else None
             return np.vstack([g1, g2[1:]]) if g2 is not None else None
 
