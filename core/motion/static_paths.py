@@ -2,10 +2,11 @@
 
 The same pairs of configurations (rest, task goals) come back in every sequence the search
 evaluates, and the hard part of most motions is static (reaching into a bin, around the
-table edge). So each path is planned once, with a seed derived from the user's seed and
-the query itself (the result does not depend on the order of the calls), and the
-space-time planner tries it first, as quickly as the joint limits allow (stopping at each
-waypoint) after the shortest wait that works.
+table edge). So each path is planned once and polished for time (`quickest_static`), with
+a seed derived from the user's seed and the query itself (the result does not depend on
+the order of the calls), and the space-time planner tries it first, as quickly as the joint
+limits allow after the shortest wait that works (stopping at each waypoint; then passing
+them without stopping where that is free, `core.motion.nonstop`).
 """
 from __future__ import annotations
 
