@@ -177,3 +177,22 @@ def test_motions_are_checked_as_executed_forward_and_backward_in_time(g2):
     np.testing.assert_array_equal(fwd, world.motions_free(qb, tb, qa, ta))
     quick = ta + min_duration(qb - qa, a.limits) * 0.9
     assert not world.motions_free(qa, ta, qb, quick).any()
+
+
+def test_a_pick_passes_its_guide_corners_without_stopping_and_verifies(bin2):
+    """Rest -> into the bin -> over the wall: the guide's corners are passed at speed (fewer
+    rests), sooner than stopping at each, and the plan still verifies."""
+    chk = CollisionChecker(bin2.scene)
+    solver = TaskSolver(bin2.scene, seed=0)
+    task = bin2.tasks[0]
+    goal = solver.solve(task, 0, 0)
+    out = {}
+    for nonstop in (False, True):
+        out[nonstop] = plan_task(Plan.initial(bin2.scene), chk, task, goal, 0, rng=np.random.default_rng(0),
+                                 paths=StaticPaths(bin2.scene, seed=0), settings=PlannerSettings(nonstop=nonstop))
+    assert out[False].stats.nonstop == 0 and out[True].stats.nonstop >= 1
+    assert out[True].record.finish_s < out[False].record.finish_s - 0.05
+    stops = {k: len(o.plan.trajectories[0].rest_knots()) for k, o in out.items()}
+    assert stops[True] < stops[False]  # fewer places where the arm comes to rest
+    rep = verify(out[True].plan, [task])
+    assert rep.ok, rep.summary()
