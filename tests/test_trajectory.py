@@ -84,3 +84,14 @@ def test_until_then_and_bad_input():
         cut.then(rest_to_rest(np.array([2.0, 4.0]), np.array([[0.0], [1.0]]), lim))  # starts elsewhere
     assert list(longer.rest_knots()) == [i for i in range(len(longer.times))
                                          if longer.times[i] in (0.0, 2.0, 3.0, 5.0)]
+
+
+def test_a_hold_with_an_end_joins_two_motions():
+    from core.model.trajectory import Trajectory as T
+
+    q = np.array([0.3, -0.2])
+    w = T.hold(q, 1.0, 2.5)
+    assert list(w.times) == [1.0, 2.5] and np.allclose(w.at(1.7), q) and w.at_rest(1.7)
+    assert len(T.hold(q, 1.0).times) == 1 and len(T.hold(q, 1.0, 1.0).times) == 1
+    joined = T.hold(q, 0.0, 1.0).then(w)
+    assert list(joined.times) == [0.0, 1.0, 2.5]

@@ -11,6 +11,8 @@ geometry travels more than the resolution between two of them.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from core.collision.checker import CollisionChecker, WorldBatch
@@ -54,8 +56,12 @@ class PlanWorld:
         """States checked so far (a cost counter for benchmarks)."""
 
     def refined(self, resolution_m: float) -> PlanWorld:
-        """The same world checked at another motion resolution."""
-        return PlanWorld(self.checker, self.plan, self.arm, carry=self.carry, resolution_m=resolution_m)
+        """The same world checked at another motion resolution (the obstacles' speed profile,
+        which does not depend on it, is shared rather than computed again)."""
+        w = copy.copy(self)
+        w.resolution_m = resolution_m
+        w.checks = 0
+        return w
 
     # ------------------------------------------------------------------ protocol
     def states_free(self, q: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -70,9 +70,13 @@ class Trajectory:
 
     # ------------------------------------------------------------------ constructors
     @staticmethod
-    def hold(q: np.ndarray, t: float = 0.0) -> Trajectory:
-        """Stand still at q for all time."""
-        return Trajectory(np.array([t]), np.asarray(q, float)[None])
+    def hold(q: np.ndarray, t: float = 0.0, until: float | None = None) -> Trajectory:
+        """Stand still at q for all time; with `until`, knots at t and until (a wait that
+        `then` can join between two motions)."""
+        q = np.asarray(q, float)
+        if until is None or until <= t:
+            return Trajectory(np.array([t]), q[None])
+        return Trajectory(np.array([t, until]), np.vstack([q, q]))
 
     # ------------------------------------------------------------------ queries
     @property

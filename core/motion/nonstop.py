@@ -13,6 +13,8 @@ other arms were timed around those), which only helps the last stretch into the 
 """
 from __future__ import annotations
 
+from functools import reduce
+
 import numpy as np
 
 from core.model.limits import JointLimits
@@ -110,10 +112,10 @@ def _assemble(t, q, found, chosen, keep_times: bool, limits: JointLimits) -> Tra
         start = max(now, float(t[k])) if keep_times else now
         dur = float(t[k + 1] - t[k])
         if start > now + _TINY:
-            parts.append(Trajectory(np.array([now, start]), np.vstack([q[k], q[k]])))
+            parts.append(Trajectory.hold(q[k], now, start))
         parts.append(rest_to_rest(np.array([start, start + dur]), q[k:k + 2], limits))
         now, k = start + dur, k + 1
-    return _join(parts)
+    return reduce(Trajectory.then, parts)
 
 
 def _shifted(p: Trajectory, t0: float) -> Trajectory:
@@ -122,18 +124,7 @@ def _shifted(p: Trajectory, t0: float) -> Trajectory:
 
 def _delay(leg: Trajectory, by: float) -> Trajectory:
     """The leg leaving `by` seconds later (holding its start until then)."""
-    hold = Trajectory(np.array([leg.start_time, leg.start_time + by]), np.vstack([leg.start, leg.start]))
-    return _join([hold, _shifted(leg, by)])
-
-
-def _join(parts: list[Trajectory]) -> Trajectory:
-    """Pieces each starting at rest where and when the one before ends, as one trajectory."""
-    parts = [p for p in parts if len(p.times) > 1] or parts[:1]
-    T = [parts[0].times] + [p.times[1:] for p in parts[1:]]
-    Q = [parts[0].positions] + [p.positions[1:] for p in parts[1:]]
-    V = [parts[0].velocities] + [p.velocities[1:] for p in parts[1:]]
-    A = [parts[0].accelerations] + [p.accelerations[1:] for p in parts[1:]]
-    return Trajectory(np.concatenate(T), np.concatenate(Q), np.concatenate(V), np.concatenate(A))
+    return Trajectory.hold(leg.start, leg.start_time, leg.start_time + by).then(_shifted(leg, by))
 
 
 def _same(a: Trajectory, b: Trajectory) -> bool:

@@ -237,7 +237,7 @@ def _legs(ctx: _Pair, work: Plan, traj, t_cur: float, q_cur: np.ndarray, leg):
         if seg is not None:
             events.append((seg.kind, piece.end_time))
             if seg.hold_s > 0:
-                piece = piece.then(Trajectory(piece.end_time + np.array([0.0, seg.hold_s]), np.vstack([piece.end] * 2)))
+                piece = piece.then(Trajectory.hold(piece.end, piece.end_time, piece.end_time + seg.hold_s))
         traj = traj.then(piece)
         t_cur, q_cur = traj.end_time, (seg.q if seg is not None else a.rest)
         if seg is not None and seg.kind == "pick":
