@@ -99,3 +99,16 @@ def test_a_path_planned_without_objects_serves_every_layout_it_is_free_in(bin2):
     np.testing.assert_array_equal(other.path(0, a.rest, goal, None, more), own)
     np.testing.assert_array_equal(other.path(0, a.rest, goal, None, blocked), own)
     np.testing.assert_array_equal(other.path(0, a.rest, goal, None, layout), bare)
+
+
+def test_a_one_off_path_and_the_polished_one_do_not_depend_on_which_came_first(bin2):
+    from core.planning.ik import TaskSolver
+
+    a = bin2.scene.arms[0]
+    goal = TaskSolver(bin2.scene, seed=0).solve(bin2.tasks[0], 0, 0).configurations[0]
+    one, two = StaticPaths(bin2.scene, seed=0), StaticPaths(bin2.scene, seed=0)
+    quick1, full1 = one.path(0, a.rest, goal, one_off=True), one.path(0, a.rest, goal)
+    full2, quick2 = two.path(0, a.rest, goal), two.path(0, a.rest, goal, one_off=True)
+    np.testing.assert_array_equal(quick1, quick2)
+    np.testing.assert_array_equal(full1, full2)
+    assert path_times(full1, a.limits)[-1] < path_times(quick1, a.limits)[-1]  # the polish did something

@@ -61,10 +61,12 @@ class StaticPaths:
         before (parallel workers agree).
 
         Args:
-            one_off: qa is a configuration unlikely to come back (a point along an escape):
-                planned for the layout at once, with `one_off_settings`.
+            one_off: a path whose polish would not pay (from a point along an escape, which
+                rarely comes back; the estimate's timing, which only ranks sequences):
+                planned for the layout at once, with `one_off_settings`, and cached apart
+                from the polished one (so neither depends on which was asked first).
         """
-        key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout))
+        key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout), one_off)
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
@@ -83,8 +85,8 @@ class StaticPaths:
         if p is None:
             world = self.world(arm, carry, layout)
             self.planned += 1
-            rng = np.random.default_rng(
-                [self.seed, int.from_bytes(hashlib.sha1(repr(key).encode()).digest()[:8], "little")]
+            rng = np.random.default_rng(  # the query's seed, whatever the effort
+                [self.seed, int.from_bytes(hashlib.sha1(repr(key[:-1]).encode()).digest()[:8], "little")]
             )
             # a path for one layout is asked for again less often: less effort on it
             st = self.one_off_settings if one_off else self.settings if layout is None else self.layout_settings
