@@ -34,6 +34,9 @@ class StaticPaths:
         """For a path among one layout's objects: one run, half the polish."""
         self.one_off_settings = replace(self.settings, restarts=1, polish_iterations=0)
         """For a path from a configuration unlikely to come back: one run, as it comes."""
+        self.estimate_settings = replace(self.settings, restarts=1)
+        """For the estimate's timing of every blocked hop, up front: one run, polished (it must
+        stay about as quick as the planner's guides; four runs cost grid-2 3 s of every budget)."""
         self.resolution_m = resolution_m
         self._worlds: dict = {}
         self._cache: dict = {}
@@ -49,7 +52,8 @@ class StaticPaths:
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
-             layout: tuple[np.ndarray | None, ...] | None = None, *, one_off: bool = False) -> np.ndarray | None:
+             layout: tuple[np.ndarray | None, ...] | None = None, *, one_off: bool = False,
+             estimate: bool = False) -> np.ndarray | None:
         """(K, n) path from qa to qb free of the static scene and of the resting objects in
         `layout` (see `SoloWorld`), or None if none was found.
 
@@ -62,17 +66,17 @@ class StaticPaths:
 
         Args:
             one_off: a path whose polish would not pay (from a point along an escape, which
-                rarely comes back; the estimate's timing, which only ranks sequences):
-                planned for the layout at once, with `one_off_settings`, and cached apart
-                from the polished one (so neither depends on which was asked first).
+                rarely comes back): planned for the layout at once, with `one_off_settings`.
+            estimate: for the estimate's timing: `estimate_settings`. Each effort is cached
+                apart (so no answer depends on which was asked first).
         """
-        key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout), one_off)
+        key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout), (one_off, estimate))
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
         a = self.scene.arms[arm]
         p = None
-        if layout is not None and any(x is not None for x in layout) and not one_off:
+        if layout is not None and any(x is not None for x in layout) and not (one_off or estimate):
             bare = self.path(arm, qa, qb, carry, None)
             if bare is not None:
                 hit = self._blocking(arm, carry, layout, bare)
@@ -89,7 +93,8 @@ class StaticPaths:
                 [self.seed, int.from_bytes(hashlib.sha1(repr(key[:-1]).encode()).digest()[:8], "little")]
             )
             # a path for one layout is asked for again less often: less effort on it
-            st = self.one_off_settings if one_off else self.settings if layout is None else self.layout_settings
+            st = (self.one_off_settings if one_off else self.estimate_settings if estimate
+                  else self.settings if layout is None else self.layout_settings)
             p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
             if p is not None and not self._fine_ok(arm, carry, layout, p):
                 # planned at the coarse step; a guide that grazes at the final step is planned again there

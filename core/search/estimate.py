@@ -74,9 +74,9 @@ class DurationTable:
 
 class _StaticTiming:
     """Durations of motions of one arm as its direct motions would take them: straight where
-    the straight line is free of the static scene, else along a cached static path as one
-    RRT-Connect run gives it, stopping at its waypoints (optimistic about other arms and the
-    objects' layout; polishing these up front cost grid-2 3 s of every budget for nothing)."""
+    the straight line is free of the static scene, else along a cached static path (one
+    RRT-Connect run, polished), stopping at its waypoints (optimistic about other arms and
+    the objects' layout)."""
 
     def __init__(self, problem: Problem, arm: int):
         self.problem, self.arm = problem, arm
@@ -92,7 +92,8 @@ class _StaticTiming:
         world = paths.world(self.arm, carry, _static_layout(self.problem, carry))
         free = world.motions_free(qa[moving], None, qb[moving], None)
         for e in moving[~free]:
-            path = paths.path(self.arm, qa[e], qb[e], carry, _static_layout(self.problem, carry), one_off=True)
+            path = paths.path(self.arm, qa[e], qb[e], carry, _static_layout(self.problem, carry),
+                                  estimate=True)
             if path is not None:
                 out[e] = path_times(path, self.limits)[-1]
         return out
