@@ -54,12 +54,18 @@ def _execute(path: str):
 
 
 def _texts(nb) -> str:
+    """Everything the notebook printed. Stream outputs are joined as written: the kernel may flush one
+    print in several pieces ("both arms at rest:", " no contact"), and a separator between them would
+    break the line a claim reads (it did once in CI)."""
     out = []
     for cell in nb.cells:
         for o in cell.get("outputs", []):
-            stream = o.get("output_type") == "stream"
-            out.append(o.get("text", "") if stream else o.get("data", {}).get("text/plain", ""))
-    return "\n".join(out)
+            if o.get("output_type") == "stream":
+                out.append(o.get("text", ""))
+            else:
+                out.append("\n" + o.get("data", {}).get("text/plain", "") + "\n")
+        out.append("\n")
+    return "".join(out)
 
 
 def _figures(nb) -> int:
