@@ -112,3 +112,28 @@ def test_a_one_off_path_and_the_polished_one_do_not_depend_on_which_came_first(b
     np.testing.assert_array_equal(quick1, quick2)
     np.testing.assert_array_equal(full1, full2)
     assert path_times(full1, a.limits)[-1] < path_times(quick1, a.limits)[-1]  # the polish did something
+
+
+def test_paths_shared_between_processes_are_taken_not_planned_again(bin2):
+    """What one search worker planned, another takes from the shared store: the same path,
+    nothing planned; a store whose process is gone is dropped and the path planned here."""
+    import multiprocessing as mp
+
+    from core.planning.ik import TaskSolver
+
+    a = bin2.scene.arms[0]
+    goal = TaskSolver(bin2.scene, seed=0).solve(bin2.tasks[0], 0, 0).configurations[0]
+    manager = mp.get_context("fork").Manager()
+    store = manager.dict()
+    one, two = StaticPaths(bin2.scene, seed=0), StaticPaths(bin2.scene, seed=0)
+    one.share(store)
+    two.share(store)
+    mine = one.path(0, a.rest, goal)
+    theirs = two.path(0, a.rest, goal)
+    assert one.planned == 1 and two.planned == 0 and two.shared_hits == 1
+    np.testing.assert_array_equal(mine, theirs)
+    manager.shutdown()
+    three = StaticPaths(bin2.scene, seed=0)
+    three.share(store)
+    np.testing.assert_array_equal(three.path(0, a.rest, goal), mine)
+    assert three.planned == 1 and three.shared is None

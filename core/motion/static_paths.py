@@ -11,6 +11,7 @@ them without stopping where that is free, `core.motion.nonstop`).
 from __future__ import annotations
 
 import hashlib
+from collections.abc import MutableMapping
 from dataclasses import replace
 
 import numpy as np
@@ -40,8 +41,19 @@ class StaticPaths:
         self.resolution_m = resolution_m
         self._worlds: dict = {}
         self._cache: dict = {}
+        self.shared: MutableMapping | None = None
+        """A store other processes write to as well (`share`)."""
         self.planned = 0
         self.hits = 0
+        self.shared_hits = 0
+
+    def share(self, store: MutableMapping) -> None:
+        """Also look paths up in, and add them to, `store`, a mapping other processes use too
+        (the search's workers: a `multiprocessing.Manager` dict). Every path depends on its
+        query only, so taking another worker's answer changes no plan; it saves planning the
+        same path once per worker (bin-2: 40% of a cold worker's time goes to static paths).
+        Values are stored as 1-tuples (a query without a path is stored too)."""
+        self.shared = store
 
     def world(self, arm: int, carry: tuple[int, np.ndarray] | None = None,
               layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float | None = None) -> SoloWorld:
@@ -74,6 +86,11 @@ class StaticPaths:
         if key in self._cache:
             self.hits += 1
             return self._cache[key]
+        got = self._shared_get(key)
+        if got is not None:
+            self.shared_hits += 1
+            self._cache[key] = got[0]
+            return got[0]
         a = self.scene.arms[arm]
         p = None
         if layout is not None and any(x is not None for x in layout) and not (one_off or estimate):
@@ -101,7 +118,25 @@ class StaticPaths:
                 fine = self.world(arm, carry, layout, self.final_resolution_m)
                 p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
         self._cache[key] = p
+        self._shared_put(key, p)
         return p
+
+    def _shared_get(self, key):
+        if self.shared is None:
+            return None
+        try:
+            return self.shared.get(key)
+        except (OSError, EOFError):  # the store's process is gone (the search is ending): plan here
+            self.shared = None
+            return None
+
+    def _shared_put(self, key, p) -> None:
+        if self.shared is None:
+            return
+        try:
+            self.shared[key] = (p,)
+        except (OSError, EOFError):
+            self.shared = None
 
     def _blocking(self, arm, carry, layout, p):
         """`layout` reduced to the objects path p runs into (None: it runs into none)."""

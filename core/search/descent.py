@@ -25,6 +25,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from multiprocessing.managers import SyncManager
 
 import numpy as np
 
@@ -173,13 +174,19 @@ def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator)
 _WORKER: dict = {}
 
 
-def _init_worker(problem: Problem) -> None:
-    # out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
-    # to the group reach only the main process, which stops the search and keeps its best;
-    # the pool still ends its workers when the search is done
+def _detach() -> None:
+    """Out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
+    to the group reach only the main process, which stops the search and keeps its best; the
+    pool still ends its workers (and the manager) when the search is done."""
     os.setpgrp()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
+
+
+def _init_worker(problem: Problem, paths_store=None) -> None:
+    _detach()
+    if paths_store is not None:
+        problem.paths.share(paths_store)
     _WORKER["evaluator"] = CachedEvaluator(problem)
 
 
@@ -189,16 +196,22 @@ def _evaluate_in_worker(args):
 
 class _ProcessPool:
     """Worker processes on this machine (forked, so the problem is not pickled), with the
-    same `map` / `close` as `RayPool`."""
+    same `map` / `close` as `RayPool`. The workers share their static paths through a
+    manager process (`StaticPaths.share`): each one planned by one worker only."""
 
     def __init__(self, problem: Problem, workers: int):
-        self._pool = mp.get_context("fork").Pool(workers, initializer=_init_worker, initargs=(problem,))
+        ctx = mp.get_context("fork")
+        self._manager = SyncManager(ctx=ctx)
+        self._manager.start(initializer=_detach)
+        store = self._manager.dict()
+        self._pool = ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store))
 
     def map(self, items):
         return self._pool.map(_evaluate_in_worker, items)
 
     def close(self) -> None:
         self._pool.terminate()
+        self._manager.shutdown()
 
 
 def _pool(problem: Problem, s: SearchSettings):
