@@ -30,6 +30,7 @@ from multiprocessing.managers import SyncManager
 import numpy as np
 
 from core.model.errors import CoreError
+from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 from core.search.sweep import sweep_starts
@@ -69,6 +70,14 @@ class SearchSettings:
     the same moves, this many neighbours long (about 0.2 s for 16 tasks; 0: the paper's
     plain random start). Where the arms keep apart the estimate is the makespan, so this
     alone often finds a plan better than hours of blind descent would."""
+    rank_by_conflicts: bool = True
+    """Of the neighbours drawn for a batch (`batch` x `screen_tries`, less the screened), plan
+    the `batch` that `core.search.conflicts` (the estimate with the arms waiting for each
+    other) ranks best, instead of the first drawn. Where arms share the workspace the plain
+    estimate does not rank at all (bin-2: rank correlation 0.01 with planned makespans, the
+    conflict estimate 0.32-0.40). Only with two arms or more and up to
+    `rank_max_tasks` tasks (its cost grows with the pairs of motions that meet)."""
+    rank_max_tasks: int = 40
     sweep_starts: int = 2
     """Structured starts (`core.search.sweep`: each arm sweeps its own region, all the same
     way) planned together with the first start, the best complete one starting the first
@@ -249,6 +258,8 @@ class Search:
         self._stop = stop if stop is not None else threading.Event()
         self.evaluator = CachedEvaluator(problem)
         self.table = DurationTable.build(problem) if settings.screen or settings.polish_iterations else None
+        self.conflicts = (ConflictEstimate(problem) if settings.rank_by_conflicts and settings.screen
+                          and problem.n_robots > 1 and problem.n_tasks <= settings.rank_max_tasks else None)
         self.screened = 0
         self._hits = 0
         self._lookups = 0
@@ -326,7 +337,8 @@ class Search:
 
     # ------------------------------------------------------------------ helpers
     def _neighbours(self, current, current_ms, rng) -> tuple[list[tuple[Pair, ...]], int]:
-        """Up to `batch` neighbours worth planning, and how many were skipped on their estimate."""
+        """Up to `batch` neighbours worth planning, and how many were skipped on their estimate:
+        the first drawn, or (`rank_by_conflicts`) the best ranked of all drawn."""
         s = self.settings
         cands: list[tuple[Pair, ...]] = []
         skipped = 0
@@ -336,8 +348,10 @@ class Search:
                 skipped += 1
                 continue
             cands.append(cand)
-            if len(cands) == s.batch:
+            if len(cands) == s.batch and self.conflicts is None:
                 break
+        if self.conflicts is not None and len(cands) > s.batch:
+            cands = sorted(dict.fromkeys(cands), key=self.conflicts)[: s.batch]  # stable: ties in draw order
         self.screened += skipped
         return cands, skipped
 
