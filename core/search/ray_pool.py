@@ -1,7 +1,8 @@
 """Sequence evaluations on a Ray cluster, for when one machine's cores are not enough.
 
 The problem goes to the cluster once (`ray.put`); each worker is an actor holding it and its
-own prefix cache, so only sequences and evaluations travel. An evaluation depends only on
+own prefix cache, so only sequences and evaluations travel; the static paths they plan go to
+one store actor that all of them read (`StaticPaths.share`), so each is planned once. An evaluation depends only on
 the problem, the sequence and the bound (every pair draws its random stream from the seed
 and its prefix), so which actor evaluates what changes nothing: the search gets the same
 results as serially, in the same order. Ray is an optional extra
@@ -74,8 +75,9 @@ class RayPool:
         self._ray = ray
         n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         ref = ray.put(problem)
-        actor = ray.remote(num_cpus=1)(CachedEvaluator)
-        self._actors = [actor.remote(ref) for _ in range(n)]
+        self._store = ray.remote(num_cpus=0)(_PathStore).remote()
+        actor = ray.remote(num_cpus=1)(_SharingEvaluator)
+        self._actors = [actor.remote(ref, self._store) for _ in range(n)]
 
     @property
     def size(self) -> int:
@@ -88,8 +90,46 @@ class RayPool:
         return self._ray.get(futures)
 
     def close(self) -> None:
-        for a in self._actors:
+        for a in self._actors + [self._store]:
             self._ray.kill(a)
         self._actors = []
         if self._started:
             self._ray.shutdown()
+
+
+class _PathStore:
+    """The actors' shared static paths (a Ray actor): what `StaticPaths.share` reads and adds to."""
+
+    def __init__(self):
+        self._d: dict = {}
+
+    def get(self, key):
+        return self._d.get(key)
+
+    def put(self, key, value) -> None:
+        self._d[key] = value
+
+
+class _StoreView:
+    """`StaticPaths.share`'s mapping over a `_PathStore` actor: a lookup waits for its answer
+    (a millisecond against the tenths of a second a path takes to plan), an addition does not."""
+
+    def __init__(self, store):
+        self._store = store
+
+    def get(self, key):
+        import ray
+
+        return ray.get(self._store.get.remote(key))
+
+    def __setitem__(self, key, value) -> None:
+        self._store.put.remote(key, value)
+
+
+class _SharingEvaluator(CachedEvaluator):
+    """A worker actor: the problem, its own prefix cache, static paths shared with the others
+    (each path depends only on its query, so sharing changes no plan)."""
+
+    def __init__(self, problem: Problem, store):
+        problem.paths.share(_StoreView(store))
+        super().__init__(problem)
