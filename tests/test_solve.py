@@ -192,15 +192,17 @@ def test_progress_piped_into_a_log_writes_short_lines_not_a_rewritten_bar():
 
 def test_the_time_limit_is_the_whole_wall_clock(grid2, tmp_path):
     """Baselines, search, verification, smoothing and the files fit in the budget (to the
-    5% + 5 s the issue allows for the last verification and files)."""
+    5% + 5 s the issue allows for the last verification and files). 15 s: with 8 s the
+    baselines and the estimate's table (about 3 s alone) left no search in a clean-clone CI
+    run under the parallel suite, numba compiling its kernels on first use."""
     from core.solve import solve, write
 
     t0 = time.perf_counter()
-    r = solve(grid2, time_limit_s=8.0, seed=0)
+    r = solve(grid2, time_limit_s=15.0, seed=0)
     write(r, str(tmp_path / "b"), png=False)
     took = time.perf_counter() - t0
-    assert r.evaluations > 0 and r.report.ok
-    assert took <= 8.0 * 1.05 + 5.0, took
+    assert r.evaluations > 0 and r.report.ok, r.notes
+    assert took <= 15.0 * 1.05 + 5.0, took
 
 
 def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_path):
