@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.model.timing import min_duration, path_times
-from core.search.estimate import _carry, _static_layout
+from core.model.timing import path_times
+from core.search.estimate import _carry, _StaticTiming
 from core.search.sequence import Pair, Problem
 
 
@@ -44,6 +44,7 @@ class ConflictEstimate:
         self.samples = samples
         self.wait_step_s = wait_step_s
         self.max_wait_s = max_wait_s
+        self._timing = [_StaticTiming(problem, r) for r in range(problem.n_robots)]
         self._motions: dict = {}
         self._meets: dict = {}
         self._dwell = [t.dwell_s for t in problem.scenario.tasks]
@@ -135,21 +136,11 @@ class ConflictEstimate:
                 qb, carry = confs[0], None
             else:
                 qa, qb, carry = confs[k - 1], confs[k], _carry(problem, t, r, confs)
-            path = self._path(r, qa, qb, carry)
-            duration = (float(path_times(path, arm.limits)[-1]) if len(path) > 2
-                        else float(min_duration((qb - qa)[None], arm.limits)[0]))
+            path = self._timing[r].path(qa, qb, carry)  # as the plain estimate times it
+            duration = float(path_times(path, arm.limits)[-1])
             c, rad = problem.checker.model.arm_spheres(r, arm.fk(_spread(path, self.samples)))
             self._motions[key] = _Motion(duration, c, rad)
         return self._motions[key]
-
-    def _path(self, r, qa, qb, carry) -> np.ndarray:
-        """The path the estimate times: straight, or the static path where that hits the scene."""
-        problem = self.problem
-        layout = _static_layout(problem, carry)
-        if problem.paths.world(r, carry, layout).motions_free(qa[None], None, qb[None], None)[0]:
-            return np.vstack([qa, qb])
-        p = problem.paths.path(r, qa, qb, carry, layout, estimate=True)
-        return p if p is not None else np.vstack([qa, qb])
 
 
 def _spread(path: np.ndarray, k: int) -> np.ndarray:

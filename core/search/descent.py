@@ -75,8 +75,9 @@ class SearchSettings:
     the `batch` that `core.search.conflicts` (the estimate with the arms waiting for each
     other) ranks best, instead of the first drawn. Where arms share the workspace the plain
     estimate does not rank at all (bin-2: rank correlation 0.01 with planned makespans, the
-    conflict estimate 0.32-0.40). Only with two arms or more and up to
-    `rank_max_tasks` tasks (its cost grows with the pairs of motions that meet)."""
+    conflict estimate 0.32-0.40). Only with `screen` (without it a batch draws just `batch`
+    neighbours), two arms or more and up to `rank_max_tasks` tasks (its cost grows with the
+    pairs of motions that meet)."""
     rank_max_tasks: int = 40
     sweep_starts: int = 2
     """Structured starts (`core.search.sweep`: each arm sweeps its own region, all the same

@@ -88,15 +88,27 @@ class _StaticTiming:
         moving = np.flatnonzero(out > 0)
         if len(moving) == 0:
             return out
-        paths = self.problem.paths
-        world = paths.world(self.arm, carry, _static_layout(self.problem, carry))
-        free = world.motions_free(qa[moving], None, qb[moving], None)
+        free = self._world(carry).motions_free(qa[moving], None, qb[moving], None)
         for e in moving[~free]:
-            path = paths.path(self.arm, qa[e], qb[e], carry, _static_layout(self.problem, carry),
-                                  estimate=True)
+            path = self._static(qa[e], qb[e], carry)
             if path is not None:
                 out[e] = path_times(path, self.limits)[-1]
         return out
+
+    def path(self, qa: np.ndarray, qb: np.ndarray, carry=None) -> np.ndarray:
+        """(K, n) the path this timing follows: the straight line where it is free of the
+        static scene, else the cached static path (straight when there is none)."""
+        straight = np.vstack([qa, qb])
+        if self._world(carry).motions_free(straight[:1], None, straight[1:], None)[0]:
+            return straight
+        p = self._static(qa, qb, carry)
+        return p if p is not None else straight
+
+    def _world(self, carry):
+        return self.problem.paths.world(self.arm, carry, _static_layout(self.problem, carry))
+
+    def _static(self, qa, qb, carry):
+        return self.problem.paths.path(self.arm, qa, qb, carry, _static_layout(self.problem, carry), estimate=True)
 
 
 def _static_layout(problem: Problem, carry):

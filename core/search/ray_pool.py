@@ -2,10 +2,10 @@
 
 The problem goes to the cluster once (`ray.put`); each worker is an actor holding it and its
 own prefix cache, so only sequences and evaluations travel; the static paths they plan go to
-one store actor that all of them read (`StaticPaths.share`), so each is planned once. An evaluation depends only on
-the problem, the sequence and the bound (every pair draws its random stream from the seed
-and its prefix), so which actor evaluates what changes nothing: the search gets the same
-results as serially, in the same order. Ray is an optional extra
+one store actor that all of them read (`StaticPaths.share`), so each is planned once. An
+evaluation depends only on the problem, the sequence and the bound (every pair draws its
+random stream from the seed and its prefix), so which actor evaluates what changes nothing:
+the search gets the same results as serially, in the same order. Ray is an optional extra
 (`requirements-cluster.txt`); it is imported only when asked for.
 """
 from __future__ import annotations
