@@ -133,7 +133,8 @@ def _cmd_solve(args) -> int:
     with _StopOnSignal() as guard:
         result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                        baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
-                       max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray)
+                       max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray,
+                       serial=not args.free_order)
         result.interrupted = guard.name
         if bar is not None:
             bar.close()
@@ -219,6 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="result", help="output directory (default: ./result)")
     p.add_argument("--no-baselines", action="store_true", help="skip the greedy and single-arm baselines")
     p.add_argument("--no-smooth", action="store_true", help="keep the planned trajectories as they are (no smoothing)")
+    p.add_argument("--free-order", action="store_true",
+                   help="a pair of a sequence waits only for its arm's previous task and the scenario's precedence, "
+                        "not for the pairs before it (the order then only says who is planned first)")
     p.add_argument("--rate", type=float, default=100.0, help="rows per second of trajectories.csv (default 100; "
                    "a Panda's joint position interface takes 1000)")
     p.add_argument("--csv-columns", nargs="+", default=["position"], choices=["position", "velocity", "acceleration"],

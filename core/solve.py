@@ -62,6 +62,8 @@ class SolveResult:
     """Set by the caller: the signal that stopped the run ('SIGINT', 'SIGTERM'), for the files."""
     deadline: float | None = None
     """`time.perf_counter()` by which a descent's budget is used up (what `write` may skip after)."""
+    serial: bool = True
+    """Sequences were evaluated under the serial rule (`Problem.serial`)."""
 
     @property
     def makespan(self) -> float:
@@ -86,13 +88,16 @@ class SolveResult:
 def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
           baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
           callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
-          stop: threading.Event | None = None, ray_address: str | None = None) -> SolveResult:
+          stop: threading.Event | None = None, ray_address: str | None = None, serial: bool = True) -> SolveResult:
     """Args:
         time_limit_s: for the descent, the whole wall-clock budget: the baselines, the search,
             verification, smoothing and the files `write` then writes all fit in it (to a few
             percent); what did not fit is skipped and said in `notes`.
         ray_address: evaluate the search's sequences on Ray ('local', 'auto', 'HOST:PORT'; see
             `core.search.ray_pool`), with `workers` actors (1: one per CPU of the cluster).
+        serial: each pair of a sequence finishes no earlier than the one before it (the
+            paper's rule); False: only after its arm's previous task and the user's
+            precedence (`Problem.serial`).
         stop: set from another thread or a signal handler to end the run early: the
             evaluation under way finishes, nothing new starts, and the best plan found so
             far is verified and returned (smoothing is skipped then).
@@ -105,7 +110,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     after_smoothing = 0.0  # seconds smoothing leaves for the verifications and files after it
     notes: list[str] = []
     verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
-    problem = Problem.build(scenario, seed=seed)
+    problem = Problem.build(scenario, seed=seed, serial=serial)
     lb = lower_bound(problem)
     greedy = single = None
     greedy_seq = greedy_sequence(problem)
@@ -184,7 +189,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     if chosen is None:
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
-                       time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline)
+                       time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline,
+                       serial=serial)
 
 
 def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, verified: dict,
@@ -247,6 +253,7 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         "scenario": sc.name,
         "method": result.method,
         "seed": result.seed,
+        "serial": result.serial,
         "makespan": finite_or_none(result.makespan),
         "lower_bound": finite_or_none(result.lower_bound),
         "gap": finite_or_none(result.gap),

@@ -245,3 +245,71 @@ def test_the_first_descent_starts_from_the_rival_only_when_it_estimates_better(f
     monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: good)
     kept = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0, rival=bad).run()
     assert kept.complete[0].sequence == good
+
+
+# ---------------------------------------------------------------------- without the serial rule
+def test_without_the_serial_rule_a_pair_finishes_when_it_is_done(five_dots):
+    """serial=False: a pair no longer waits for the pairs of other arms before it, so some
+    finish before the pair ahead of them; the plans still verify, the optimistic bound stays
+    below them, and the estimate is never above the serial one (it drops constraints)."""
+    from dataclasses import replace
+
+    from core.search.estimate import DurationTable, estimate
+    from core.verify.verifier import verify
+
+    free = replace(five_dots, serial=False)
+    t_serial, t_free = DurationTable.build(five_dots), DurationTable.build(free)
+    rng = np.random.default_rng(5)
+    seq = random_round_robin(free, rng)
+    overtaken = 0
+    for _ in range(5):
+        ser, fr = evaluate(five_dots, seq), evaluate(free, seq)
+        assert ser.ok and fr.ok
+        fins = [r.finish_s for r in ser.plan.tasks]
+        assert all(b >= a - 1e-9 for a, b in zip(fins, fins[1:]))  # the serial rule holds there
+        fins = [r.finish_s for r in fr.plan.tasks]
+        overtaken += sum(b < a - 1e-6 for a, b in zip(fins, fins[1:]))
+        report = verify(fr.plan, free.scenario.tasks)
+        assert report.ok, report.summary()
+        assert optimistic_makespan(free, Plan.initial(free.scenario.scene), 0.0, seq) <= fr.makespan + 1e-9
+        assert estimate(t_free, seq) <= estimate(t_serial, seq) + 1e-9
+        seq, _ = neighbour(free, seq, rng)
+    assert overtaken > 0
+
+
+def test_without_the_serial_rule_the_user_precedence_still_holds(five_dots):
+    from dataclasses import replace
+
+    pb = replace(five_dots, serial=False, precedence=((4, 0),))  # dot-15 before dot-00
+    seq = ((4, 0), (1, 1), (0, 1), (2, 0), (3, 1))  # dot-00 by the other arm, right after
+    ev = evaluate(pb, seq)
+    assert ev.ok
+    done = {r.task: r.finish_s for r in ev.plan.tasks}
+    names = [t.name for t in pb.scenario.tasks]
+    assert done[names[0]] >= done[names[4]] - 1e-9
+
+
+def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
+    """`_others_clear`: the object the left arm puts down at t=1 s is where the right arm's
+    hand is until t=3 s; once that arm is back at rest nothing is in the way."""
+    from core.model.plan import Carry
+    from core.model.timing import path_times, rest_to_rest
+    from core.model.trajectory import Trajectory
+    from core.search.sequence import _others_clear
+
+    pb = Problem.build(bin2, seed=0)
+    scene = bin2.scene
+    right = 1
+    q = pb.reach.goals[(3, right)].configurations[0]  # the right arm at cube-3's pick pose
+    hand = scene.arms[right].tcp_pose(q)
+    hand[:3, 3] += hand[:3, 2] * -0.08  # a cube's width up the gripper, into the hand
+    m = scene.object_index(bin2.tasks[0].object)
+    grasp = np.linalg.inv(scene.arms[0].tcp_pose(scene.arms[0].rest)) @ scene.objects[m].pose
+    limits = scene.arms[right].limits
+    way = np.vstack([q, scene.arms[right].rest])
+    away = rest_to_rest(path_times(way, limits, 3.0), way, limits)  # from t=3 s back to rest
+    plan = Plan.initial(scene).with_arm(right, Trajectory.hold(q, 0.0, 3.0).then(away), escape_from=None)
+    plan = plan.with_arm(0, Trajectory.hold(scene.arms[0].rest, 0.0, 1.0), escape_from=1.0,
+                         carries={m: Carry(0, 0.5, 1.0, grasp, hand)})
+    assert not _others_clear(pb, plan, 0, 1.0)
+    assert _others_clear(pb, plan, 0, away.end_time)

@@ -51,15 +51,17 @@ class ConflictEstimate:
 
     def __call__(self, seq: tuple[Pair, ...]) -> float:
         finishes = self.finishes(seq)
-        return finishes[-1] if finishes else 0.0
+        return max(finishes) if finishes else 0.0
 
     def finishes(self, seq: tuple[Pair, ...]) -> list[float]:
-        """When each pair is done [s] (non-decreasing, as the planner's pairs; inf from a pair
-        its robot cannot do)."""
+        """When each pair is done [s] (non-decreasing under `Problem.serial`, as the planner's
+        pairs; inf from a pair its robot cannot do)."""
         R = self.problem.n_robots
+        serial = self.problem.serial
         last = [-1] * R
         free = [0.0] * R
         finish = 0.0
+        done: dict[int, float] = {}
         out: list[float] = []
         # per arm, its motions so far in time order: keys, starts, ends (each arm's timeline only grows)
         keys: list[list] = [[] for _ in range(R)]
@@ -81,9 +83,12 @@ class ConflictEstimate:
                 starts[r].append(s)
                 ends[r].append(s + m.duration)
                 s += m.duration + self._dwell[t]
-            finish = max(finish, s)
+            if serial:
+                finish = max(finish, s)
+            else:
+                finish = max([s] + [done[b] for b in self.problem.predecessors(t) if b in done])
             out.append(float(finish))
-            free[r] = finish
+            done[t] = free[r] = finish
             last[r] = t
         return out
 

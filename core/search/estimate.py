@@ -3,7 +3,8 @@
 A full evaluation plans every pair (about half a second for 16 stipple dots); this model
 times a sequence in microseconds: each task's motions are straight joint motions, rest to
 rest, timed exactly as the planner times its direct motions (`timing.min_duration`), plus
-the dwells, and each pair finishes no earlier than the one before it. Where the arms stay
+the dwells, and each pair finishes no earlier than the one before it (with
+`Problem.serial`; else after its arm's previous task and the user's precedence). Where the arms stay
 out of each other's way that is what the planner produces, so the estimate ranks sequences
 well; where they meet it is optimistic. A motion whose straight line runs into the static
 scene (a bin wall) is timed along the static path the planner's guide would take
@@ -36,6 +37,10 @@ class DurationTable:
     """(R, N) from the rest pose to task j done [s] (inf where robot r cannot do j)."""
     step: np.ndarray
     """(R, N, N) from the end of task i to task j done [s]."""
+    serial: bool = True
+    """As `Problem.serial`: each pair finishes no earlier than the one before it."""
+    preds: tuple[tuple[int, ...], ...] = ()
+    """Per task, the tasks the user's precedence puts before it (used when not serial)."""
 
     @staticmethod
     def build(problem: Problem, *, bound: bool = False) -> DurationTable:
@@ -69,7 +74,7 @@ class DurationTable:
             M = len(mine)
             hop = move(np.repeat(ends, M, axis=0), np.tile(starts, (M, 1))).reshape(M, M)
             step[r, idx[:, None], idx[None, :]] = hop + inner[None, :]
-        return DurationTable(first, step)
+        return DurationTable(first, step, problem.serial, tuple(problem.predecessors(j) for j in range(N)))
 
 
 class _StaticTiming:
@@ -135,6 +140,15 @@ def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:
     free = [0.0] * R
     finish = 0.0
     first, step = table.first, table.step
+    if not table.serial:
+        done: dict[int, float] = {}
+        for t, r in seq:
+            p = last[r]
+            d = first[r, t] if p < 0 else step[r, p, t]
+            free[r] = max([free[r] + d] + [done[b] for b in table.preds[t] if b in done])
+            done[t] = free[r]
+            last[r] = t
+        return float(max(free))
     for t, r in seq:
         p = last[r]
         d = first[r, t] if p < 0 else step[r, p, t]

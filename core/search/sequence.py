@@ -1,10 +1,12 @@
 """Serialized sequences of (task, robot) pairs and their evaluation into plans.
 
 A sequence lists every task once with the robot that does it; its order is a precedence:
-each pair finishes no earlier than the one before it. `evaluate` plans the pairs one by
-one with the space-time planner (every earlier trajectory fixed, an escape path after each
-task, dropped when that robot's next task is planned). Two things make many evaluations
-cheap:
+each pair finishes no earlier than the one before it (the paper's serialized sequences;
+`Problem.serial`). `evaluate` plans the pairs one by one with the space-time planner (every
+earlier trajectory fixed, an escape path after each task, dropped when that robot's next
+task is planned). With `serial=False` the order is only the planning priority: a pair
+waits for its arm's previous task and the user's precedence, not for the pairs of other
+arms before it (see `Problem.serial`). Two things make many evaluations cheap:
 
 * a prefix cache: the plan after the first m pairs depends only on those m pairs (each
   pair's random seed is derived from the user's seed and the prefix up to it), so a
@@ -26,9 +28,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from core.collision.checker import CollisionChecker
+from core.collision.worlds import PlanWorld
 from core.io.scenario import Scenario, precedence_cycle
 from core.model.errors import CoreError
 from core.model.plan import Plan
+from core.model.tasks import PickPlace
 from core.model.timing import joint_min_duration
 from core.motion.static_paths import StaticPaths
 from core.planning.reachability import Reachability, analyse
@@ -50,10 +54,18 @@ class Problem:
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     precedence: tuple[tuple[int, int], ...] = ()
     """(before, after) task indices the user wants kept in order (stacking)."""
+    serial: bool = True
+    """Each pair finishes no earlier than the pair before it in the sequence (the paper's
+    serialized sequences). False: a pair only finishes after the tasks the user's precedence
+    puts before it, and its arm's previous one; the sequence still decides who is planned
+    first (and so who makes way). Measured on random round-robin sequences, planned both
+    ways: grid-2 mean 7.45 -> 7.07 s (better in 15 of 16), bin-2 10.64 -> 10.22 s (better in
+    4 of 12, worse in 1), four arms sweeping a 128-dot drawing 40.4 -> 28.4 s: under the
+    serial rule one arm's wait holds up every pair after it, of every arm."""
 
     @staticmethod
     def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
-              precedence: tuple[tuple[int, int], ...] = ()) -> Problem:
+              precedence: tuple[tuple[int, int], ...] = (), serial: bool = True) -> Problem:
         reach = analyse(scenario, seed=seed, posture=True)
         missing = reach.unreachable_tasks(len(scenario.tasks))
         if missing:
@@ -67,7 +79,7 @@ class Problem:
                             + " before ".join(scenario.tasks[i].name for i in cycle))
         settings = settings or PlannerSettings()
         return Problem(scenario, reach, CollisionChecker(scenario.scene), _static_paths(scenario, seed, settings),
-                       seed, settings, pairs)
+                       seed, settings, pairs, serial)
 
     def with_fresh_paths(self) -> Problem:
         """The same problem with an empty static-path cache (to time planning from cold)."""
@@ -83,6 +95,10 @@ class Problem:
 
     def robots_for(self, task: int) -> list[int]:
         return self.reach.arms_for(task)
+
+    def predecessors(self, task: int) -> tuple[int, ...]:
+        """The tasks the user's precedence puts right before `task`."""
+        return tuple(a for a, b in self.precedence if b == task)
 
     def ready(self, task: int, done: set[int]) -> bool:
         """Whether every task the precedence puts before `task` is in `done`."""
@@ -205,12 +221,39 @@ def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[P
         e = plan.escape_from[r]
         q.append(plan.trajectories[r].at(e) if e is not None else arm.rest)
         t.append(e if e is not None else 0.0)
-    finish = t_lb
+    if problem.serial:
+        finish = t_lb
+        for task, r in rest:
+            dur, q[r] = problem.motion_time(r, q[r], task)
+            finish = max(finish, t[r] + dur)
+            t[r] = finish
+        return max(finish, plan.makespan)
+    done = _finishes(problem, plan)
+    finish = plan.makespan
     for task, r in rest:
         dur, q[r] = problem.motion_time(r, q[r], task)
-        finish = max(finish, t[r] + dur)
-        t[r] = finish
-    return max(finish, plan.makespan)
+        t[r] = max([t[r] + dur] + [done[p] for p in problem.predecessors(task) if p in done])
+        done[task] = t[r]
+        finish = max(finish, t[r])
+    return finish
+
+
+def _finishes(problem: Problem, plan: Plan) -> dict[int, float]:
+    """Task index -> when it is done, for the tasks in `plan`."""
+    index = {t.name: i for i, t in enumerate(problem.scenario.tasks)}
+    return {index[rec.task]: rec.finish_s for rec in plan.tasks}
+
+
+def _t_min(problem: Problem, plan: Plan, t_lb: float, task: int) -> float:
+    """When pair `task` may finish at the earliest: after the pair before it (serial), or
+    after the tasks the user's precedence puts before it."""
+    if problem.serial:
+        return t_lb
+    preds = problem.predecessors(task)
+    if not preds:
+        return 0.0
+    done = _finishes(problem, plan)
+    return max(done[p] for p in preds)
 
 
 def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache | None = None,
@@ -234,13 +277,11 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
                               f"optimistic makespan {lb:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
         task, r = seq[k]
         try:
-            out = plan_task(plan, problem.checker, problem.scenario.tasks[task], problem.reach.goals[(task, r)], r,
-                            rng=pair_seed(problem.seed, seq[: k + 1]), t_min=t_lb, paths=problem.paths,
-                            settings=problem.settings)
+            out = _plan_pair(problem, plan, task, r, _t_min(problem, plan, t_lb, task), seq[: k + 1])
         except PlanningError as exc:
             return Evaluation(seq, "failed", math.inf, None, m, k - m, time.perf_counter() - clock, k, str(exc),
                               fallbacks, tuple(stats))
-        plan, t_lb = out.plan, out.record.finish_s
+        plan, t_lb = out.plan, max(t_lb, out.record.finish_s)
         fallbacks += int(out.stats.fallback)
         stats.append(out.stats)
         if cache is not None:
@@ -250,6 +291,38 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
                           f"makespan {plan.makespan:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
     return Evaluation(seq, "complete", plan.makespan, plan, m, len(seq) - m, time.perf_counter() - clock, None, "",
                       fallbacks, tuple(stats))
+
+
+def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, prefix: tuple[Pair, ...]):
+    """`plan_task` for one pair. Without the serial rule an object may be put down while arms
+    planned before are still at work (they were planned with it where it was); if one of
+    them then meets it, the pair is planned again to finish after everything planned so far
+    (as under the serial rule, where the others are only on their escapes by then)."""
+    goal = problem.reach.goals[(task, r)]
+    t = problem.scenario.tasks[task]
+    out = plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=t_min,
+                    paths=problem.paths, settings=problem.settings)
+    if problem.serial or not isinstance(t, PickPlace) or out.record.finish_s >= plan.makespan:
+        return out
+    if _others_clear(problem, out.plan, r, out.record.finish_s):
+        return out
+    return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix),
+                     t_min=max(t_min, plan.makespan), paths=problem.paths, settings=problem.settings)
+
+
+def _others_clear(problem: Problem, plan: Plan, arm: int, t_place: float, step_s: float = 0.01) -> bool:
+    """Whether every other arm, from `t_place` on, keeps clear of the objects where `plan`
+    has them (the one just put down included), sampled every `step_s` and on the way
+    between samples, up to where it holds still for good."""
+    for b, tr in enumerate(plan.trajectories):
+        if b == arm:
+            continue
+        # after its last knot an arm holds that configuration for good: checked once
+        times = np.append(np.arange(t_place, tr.end_time, step_s), max(tr.end_time, t_place))
+        world = PlanWorld(problem.checker, plan, b, resolution_m=problem.settings.final_resolution_m)
+        if not world.samples_free(times, tr.at(times)).all():
+            return False
+    return True
 
 
 def _static_paths(scenario: Scenario, seed: int, settings: PlannerSettings) -> StaticPaths:

@@ -214,7 +214,7 @@ def crowding(problem: Problem, table: DurationTable, seq: tuple[Pair, ...], poin
     for k, (j, r) in enumerate(seq):
         d = table.first[r, j] if last[r] < 0 else table.step[r, last[r], j]
         start[k] = free[r]
-        t_fin = max(t_fin, free[r] + d)
+        t_fin = max(t_fin, free[r] + d) if table.serial else free[r] + d  # (precedence waits left out: a heuristic)
         finish[k] = free[r] = t_fin
         last[r] = j
     arms = np.array([r for _, r in seq])
