@@ -72,8 +72,14 @@ table_view(sc, height=420).show()
 # %%
 result = solve(sc, method="descent", time_limit_s=BUDGET_S, seed=SEED)
 files = write(result, OUT, rate_hz=RATE_HZ, csv_columns=("position", "velocity", "acceleration"), png=False)
-print(f"makespan {result.makespan:.2f} s (greedy {result.greedy_makespan:.2f} s, single arm "
-      f"{result.single_arm_makespan:.2f} s, lower bound {result.lower_bound:.2f} s), verified: {result.report.ok}")
+def seconds(x):  # a baseline the budget had no room for is None
+    return "skipped" if x is None else f"{x:.2f} s"
+
+
+print(f"makespan {result.makespan:.2f} s (greedy {seconds(result.greedy_makespan)}, single arm "
+      f"{seconds(result.single_arm_makespan)}, lower bound {result.lower_bound:.2f} s), verified: {result.report.ok}")
+if result.notes:
+    print("notes:", "; ".join(result.notes))
 print("written:", ", ".join(sorted(os.path.basename(f) for f in files)))
 
 # %% [markdown]
