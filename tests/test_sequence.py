@@ -194,23 +194,26 @@ def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
     assert lb > 0 and all(lb <= m + 1e-9 for m in makespans), (lb, makespans)
 
 
-def test_the_tree_bound_is_what_informs_on_a_dense_drawing(grid2):
+def test_the_path_bound_is_what_informs_on_a_dense_drawing(grid2):
     """40 dots close together: the cheapest way into each dot is a tiny hop, but the arms'
-    paths still have to span every dot: the tree bound is well above the sum of cheapest
-    hops, and it is what `lower_bound` reports at this size."""
+    paths still have to span every dot: the path bound is well above the sum of cheapest
+    hops and at least the plain spanning tree shared by the arms, and it is what
+    `lower_bound` reports at this size."""
     import yaml
 
     from core.io import authoring
     from core.io.scenario import from_dict, resolve
     from core.io.stipple import picture_dots, word_image
-    from core.search.baselines import _sum_bound, _tree_bound
+    from core.search.baselines import _hop_graph, _path_bound, _spanning_tree, _sum_bound
+    from core.search.estimate import DurationTable
 
     dots = picture_dots(word_image("HI"), 40, centre=(0.0, 0.35), width_m=0.3)
     with open(resolve("grid-2")) as f:
         data = authoring.with_dots(yaml.safe_load(f), dots)
     pb = Problem.build(from_dict(data), seed=0)
-    tree, cheap = _tree_bound(pb), _sum_bound(pb)
-    assert tree > 1.05 * cheap, (tree, cheap)
+    tree, cheap = _path_bound(pb), _sum_bound(pb)
+    plain = _spanning_tree(_hop_graph(DurationTable.build(pb, bound=True)))[0] / pb.n_robots
+    assert tree > 1.05 * cheap and tree >= plain - 1e-12, (tree, cheap, plain)
     assert lower_bound(pb) == pytest.approx(tree)
     ev = evaluate(pb, greedy_sequence(pb))
     assert ev.ok and tree <= ev.makespan
@@ -313,3 +316,31 @@ def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
                          carries={m: Carry(0, 0.5, 1.0, grasp, hand)})
     assert not _others_clear(pb, plan, 0, 1.0)
     assert _others_clear(pb, plan, 0, away.end_time)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_the_path_forest_bound_is_below_the_best_k_paths(k):
+    """Brute force over every order and split of six nodes into k paths from node 0: the
+    relaxation stays below the best of them (any multipliers keep it valid) and never falls
+    below the plain spanning tree."""
+    import itertools
+
+    from core.search.baselines import _spanning_tree, path_forest_bound
+
+    rng = np.random.default_rng(k)
+    for trial in range(5):
+        pts = rng.uniform(0, 1, (7, 2))
+        w = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+        w[0, 1:] = w[1:, 0] = w[0, 1:] + rng.uniform(0.5, 1.5)  # leaving rest costs more than a hop
+        np.fill_diagonal(w, np.inf)
+        best = math.inf
+        for order in itertools.permutations(range(1, 7)):
+            for cuts in itertools.combinations(range(1, 6), k - 1):
+                total, start = 0.0, 0
+                for end in list(cuts) + [6]:
+                    path = (0,) + order[start:end]
+                    total += sum(w[a, b] for a, b in zip(path, path[1:]))
+                    start = end
+                best = min(best, total)
+        bound = path_forest_bound(w, k)
+        assert _spanning_tree(w)[0] - 1e-9 <= bound <= best + 1e-9, (trial, bound, best)

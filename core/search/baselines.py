@@ -10,14 +10,21 @@
   included, each arm starting from rest at its rest pose: with one or two arms and up to
   `EXACT_MAX_TASKS` tasks, the exact best min-max split and order (a subset DP over each
   arm's open tour from rest); otherwise the best of: the slowest task's quickest reach from
-  rest; the sum over tasks of the cheapest way in, shared by R arms at best; and the tree
-  bound: the arms' paths from their rests, joined at one root, form a spanning tree of the
-  tasks, so together they take at least a minimum spanning tree of the hops (each hop at
-  its quickest over the arms and both directions), again shared by R arms at best. For
-  dense drawings the tree is the tight one (128 stippled dots on grid-2: 5.25 s against
-  4.56 s for the cheapest ways in).
+  rest; the sum over tasks of the cheapest way in, shared by R arms at best; and the path
+  bound: the k arms a plan uses leave their rests, joined at one root, on k paths through
+  every task: a spanning tree with k edges at the root and at most two at every task, of
+  weight at most k times the makespan (each hop at its quickest over the arms and both
+  directions). Its Lagrangian relaxation (a minimum spanning tree with a multiplier per
+  node, `path_forest_bound`) is valid for any multipliers, and the subgradient steps only
+  tighten it; the smallest over k is kept. Without the multipliers this is the plain tree
+  bound (a minimum spanning tree shared by R arms), which it never falls below. For dense
+  drawings it is the tight one (128 stippled dots on grid-2: 5.25 s against 4.56 s for the
+  cheapest ways in; on grid-4's 128 dots, four arms each paying its own way from rest:
+  3.08 s -> 3.70 s).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
@@ -73,7 +80,7 @@ def single_arm_sequences(problem: Problem) -> list[tuple[Pair, ...]]:
 def lower_bound(problem: Problem) -> float:
     """A makespan no plan can beat (see the module docstring)."""
     table = DurationTable.build(problem, bound=True)
-    simple = max(_sum_bound(problem, table), _tree_bound(problem, table))
+    simple = max(_sum_bound(problem, table), _path_bound(problem, table))
     if problem.n_robots <= 2 and problem.n_tasks <= EXACT_MAX_TASKS:
         return max(simple, _exact_min_max(problem, table))
     return simple
@@ -112,20 +119,84 @@ def _exact_min_max(problem: Problem, table: DurationTable | None = None) -> floa
     return float(np.min(np.maximum(tours[0][masks], tours[1][full ^ masks])))
 
 
-def _tree_bound(problem: Problem, table: DurationTable | None = None) -> float:
-    """Minimum spanning tree over the tasks plus a root joined to each task by its quickest
-    reach from rest (see the module docstring), over the number of arms."""
+def _path_bound(problem: Problem, table: DurationTable | None = None) -> float:
+    """The path bound of the module docstring: the smallest over k = 1..R arms in use."""
     table = table if table is not None else DurationTable.build(problem, bound=True)
-    N = problem.n_tasks
+    weight = _hop_graph(table)
+    plain = _spanning_tree(weight)[0]
+    best = math.inf
+    for k in range(problem.n_robots, 0, -1):
+        if plain / k >= best:  # the multipliers only raise it: k arms cannot do better
+            continue
+        best = min(best, path_forest_bound(weight, k) / k)
+    return best
+
+
+def _hop_graph(table: DurationTable) -> np.ndarray:
+    """(N+1, N+1) symmetric edge weights, node 0 the arms' rests, inf where no arm makes the
+    hop: root to task j its quickest reach from rest, task i to task j the quickest hop over
+    the arms and both directions."""
+    N = table.first.shape[1]
     hop = table.step.min(axis=0)  # (N, N): end of task i -> task j done, quickest arm
     weight = np.full((N + 1, N + 1), np.inf)
-    weight[0, 1:] = table.first.min(axis=0)
+    weight[0, 1:] = weight[1:, 0] = table.first.min(axis=0)
     weight[1:, 1:] = np.minimum(hop, hop.T)  # an edge of the tree may be used in either direction
     np.fill_diagonal(weight, np.inf)
-    edge = np.isfinite(weight)  # no arm makes that hop: not an edge
-    # scipy reads 0 as "no edge": a free hop (two tasks at one pose) becomes a tiny one
-    graph = np.where(edge, np.where(weight > 0.0, weight, 1e-12), 0.0)
-    return float(minimum_spanning_tree(graph).sum()) / problem.n_robots
+    return weight
+
+
+def _spanning_tree(weight: np.ndarray) -> tuple[float, np.ndarray]:
+    """Weight of a minimum spanning tree of `weight` (inf: no edge; any sign) and each node's
+    degree in it."""
+    finite = np.isfinite(weight)
+    lowest = float(weight[finite].min()) if finite.any() else 0.0
+    shift = max(0.0, -lowest) + 1.0  # scipy reads 0 as "no edge": every edge made positive
+    graph = np.where(finite, weight + shift, 0.0)
+    np.fill_diagonal(graph, 0.0)
+    tree = minimum_spanning_tree(graph).tocoo()
+    n = len(weight)
+    degree = np.bincount(tree.row, minlength=n) + np.bincount(tree.col, minlength=n)
+    return float((tree.data - shift).sum()), degree
+
+
+def path_forest_bound(weight: np.ndarray, k: int, iterations: int = 200) -> float:
+    """A lower bound on the weight of k paths from node 0 that together visit every node.
+
+    Such paths form a spanning tree with degree k at node 0 and at most 2 elsewhere. With a
+    multiplier pi_i per node (pi_0 of any sign, pi_i >= 0 elsewhere), the minimum spanning
+    tree under w_ij + pi_i + pi_j, less k pi_0 + 2 sum pi_i, is at most the paths' weight
+    (Held and Karp's relaxation of a tour); subgradient steps on the degrees raise it.
+
+    Args:
+        weight: (n, n) symmetric edge weights, inf where there is no edge.
+    """
+    n = len(weight)
+    target = np.full(n, 2.0)
+    target[0] = k
+    pi = np.zeros(n)
+    best = -math.inf
+    plain = _spanning_tree(weight)[0]
+    aim = 1.3 * plain  # the step's guess of the optimum; any guess keeps the bound valid
+    step, stall = 2.0, 0
+    for _ in range(iterations):
+        tree, degree = _spanning_tree(weight + pi[:, None] + pi[None, :])
+        value = tree - float(pi @ target)
+        if value > best + 1e-9:
+            best, stall = value, 0
+        else:
+            stall += 1
+            if stall >= 10:
+                step, stall = step / 2, 0
+                if step < 1e-3:
+                    break
+        grad = degree - target
+        grad[1:] = np.where((pi[1:] <= 0) & (grad[1:] < 0), 0.0, grad[1:])
+        norm = float(grad @ grad)
+        if norm == 0.0:  # the tree is k paths: the bound is exact
+            break
+        pi = pi + step * max(aim - value, 1e-9) / norm * grad
+        pi[1:] = np.maximum(pi[1:], 0.0)
+    return best
 
 
 def _sum_bound(problem: Problem, table: DurationTable | None = None) -> float:
