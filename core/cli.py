@@ -134,7 +134,7 @@ def _cmd_solve(args) -> int:
         result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                        baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
                        max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray,
-                       serial=not args.free_order)
+                       serial=not args.free_order, pose_options=args.pose_options)
         result.interrupted = guard.name
         if bar is not None:
             bar.close()
@@ -223,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--free-order", action="store_true",
                    help="a pair of a sequence waits only for its arm's previous task and the scenario's precedence, "
                         "not for the pairs before it (the order then only says who is planned first)")
+    p.add_argument("--pose-options", type=int, default=1, metavar="N",
+                   help="goals kept per task and arm (other IK branches, other grasps; default 1): a pair the other "
+                        "arms hold up is also planned to the others and the soonest kept")
     p.add_argument("--rate", type=float, default=100.0, help="rows per second of trajectories.csv (default 100; "
                    "a Panda's joint position interface takes 1000)")
     p.add_argument("--csv-columns", nargs="+", default=["position"], choices=["position", "velocity", "acceleration"],

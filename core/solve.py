@@ -64,6 +64,8 @@ class SolveResult:
     """`time.perf_counter()` by which a descent's budget is used up (what `write` may skip after)."""
     serial: bool = True
     """Sequences were evaluated under the serial rule (`Problem.serial`)."""
+    pose_options: int = 1
+    """Goals kept per task and arm (`Problem.pose_options`)."""
 
     @property
     def makespan(self) -> float:
@@ -88,7 +90,8 @@ class SolveResult:
 def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 60.0, seed: int = 0, workers: int = 1,
           baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
           callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
-          stop: threading.Event | None = None, ray_address: str | None = None, serial: bool = True) -> SolveResult:
+          stop: threading.Event | None = None, ray_address: str | None = None, serial: bool = True,
+          pose_options: int = 1) -> SolveResult:
     """Args:
         time_limit_s: for the descent, the whole wall-clock budget: the baselines, the search,
             verification, smoothing and the files `write` then writes all fit in it (to a few
@@ -98,6 +101,8 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         serial: each pair of a sequence finishes no earlier than the one before it (the
             paper's rule); False: only after its arm's previous task and the user's
             precedence (`Problem.serial`).
+        pose_options: goals kept per task and arm; a pair held up by the other arms is also
+            planned to the others (`Problem.pose_options`).
         stop: set from another thread or a signal handler to end the run early: the
             evaluation under way finishes, nothing new starts, and the best plan found so
             far is verified and returned (smoothing is skipped then).
@@ -110,7 +115,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     after_smoothing = 0.0  # seconds smoothing leaves for the verifications and files after it
     notes: list[str] = []
     verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
-    problem = Problem.build(scenario, seed=seed, serial=serial)
+    problem = Problem.build(scenario, seed=seed, serial=serial, pose_options=pose_options)
     lb = lower_bound(problem)
     greedy = single = None
     greedy_seq = greedy_sequence(problem)
@@ -190,7 +195,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
                        time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline,
-                       serial=serial)
+                       serial=serial, pose_options=pose_options)
 
 
 def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, verified: dict,
@@ -254,6 +259,7 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         "method": result.method,
         "seed": result.seed,
         "serial": result.serial,
+        "pose_options": result.pose_options,
         "makespan": finite_or_none(result.makespan),
         "lower_bound": finite_or_none(result.lower_bound),
         "gap": finite_or_none(result.gap),

@@ -69,3 +69,33 @@ def test_reach_bound_is_an_upper_bound(grid2):
     q = np.random.default_rng(0).uniform(arm.model.lower, arm.model.upper, (3000, 7))
     d = np.linalg.norm(arm.tcp_pose(q)[:, :3, 3] - anchor, axis=1)
     assert d.max() <= reach + 1e-9
+
+
+def test_options_are_other_solutions_of_the_same_task(grid2):
+    """With options the first goal is the one a single goal would be, and each option also
+    touches the dot with the pen vertical, within the joint limits, free of the static
+    scene, and is another solution (some joint differs by the separation) from every goal
+    kept before it."""
+    from core.planning.ik import OPTION_SEPARATION_RAD
+
+    arm = grid2.scene.arms[1]
+    solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles))
+    counted = 0
+    for i in (0, 7, 15):
+        task = grid2.tasks[i]
+        one = TaskSolver(grid2.scene, seed=2).solve(task, 1, i)
+        many = TaskSolver(grid2.scene, seed=2, options=3).solve(task, 1, i)
+        assert one.options == () and len(many.options) <= 2
+        np.testing.assert_array_equal(one.configurations[0], many.configurations[0])
+        kept = [many.configurations[0]]
+        for option in many.options:
+            (q,) = option.configurations
+            T = arm.tcp_pose(q)
+            assert np.linalg.norm(T[:3, 3] - task.point) < POSITION_TOL_M
+            assert T[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(1e-3)
+            assert np.all(q >= arm.model.lower - 1e-12) and np.all(q <= arm.model.upper + 1e-12)
+            assert solo.check_configuration([q]) == []
+            assert all(np.abs(q - k).max() > OPTION_SEPARATION_RAD for k in kept)
+            kept.append(q)
+        counted += len(many.options)
+    assert counted > 0  # a 7-joint arm has other ways to touch a dot

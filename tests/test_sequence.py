@@ -344,3 +344,65 @@ def test_the_path_forest_bound_is_below_the_best_k_paths(k):
                 best = min(best, total)
         bound = path_forest_bound(w, k)
         assert _spanning_tree(w)[0] - 1e-9 <= bound <= best + 1e-9, (trial, bound, best)
+
+
+def test_pose_options_keep_the_bound_below_every_plan_and_change_nothing_unhindered(five_dots):
+    """With options the bound's table takes the quickest goal of each task (never above the
+    table of the first goals), the bound stays below plans that may use any option, and a
+    single arm, which nothing holds up, plans exactly as without options."""
+    from core.search.estimate import DurationTable
+
+    pb3 = Problem.build(five_dots.scenario, seed=0, pose_options=3)
+    assert any(g.options for g in pb3.reach.goals.values())
+    for (t, r), g in pb3.reach.goals.items():
+        np.testing.assert_array_equal(g.configurations[0], five_dots.reach.goals[(t, r)].configurations[0])
+    one, three = DurationTable.build(five_dots, bound=True), DurationTable.build(pb3, bound=True)
+    assert np.all(three.first <= one.first + 1e-12) and np.all(three.step <= one.step + 1e-12)
+    lb = lower_bound(pb3)
+    assert lb <= lower_bound(five_dots) + 1e-12
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        ev = evaluate(pb3, random_round_robin(pb3, rng))
+        assert ev.ok and lb <= ev.makespan + 1e-9
+    for seq in single_arm_sequences(pb3):
+        assert evaluate(pb3, seq).makespan == evaluate(five_dots, seq).makespan
+
+
+def test_a_pair_held_up_at_its_first_goal_takes_an_option(grid2):
+    """The other arm stands for 6 s at one of its dots, where the first goal of a dot runs
+    into it and an option does not. The pair never finishes later than at its first goal,
+    and where the option's way in and out is clear too it finishes long before 6 s, there."""
+    from core.model.plan import Plan
+    from core.model.timing import min_duration, rest_to_rest
+    from core.search.sequence import _plan_goal, _plan_pair
+
+    pb = Problem.build(grid2, seed=0, pose_options=3)
+    scene = grid2.scene
+    blocked = []
+    for (t, b), g in sorted(pb.reach.goals.items()):
+        for (_u, a), h in sorted(pb.reach.goals.items()):
+            qs = list(scene.rest_configurations())
+            if a == b:
+                continue
+            qs[a], qs[b] = h.configurations[0], g.configurations[0]
+            if pb.checker.check_configuration(qs) and any(
+                    not pb.checker.check_configuration(qs[:b] + [o.configurations[0]] + qs[b + 1:]) for o in g.options):
+                blocked.append((t, b, a, h.configurations[0]))
+    assert blocked, "grid-2 has a dot whose first goal meets the other arm at some dot and an option does not"
+    taken = 0
+    for t, b, a, q_block in blocked:
+        arm = scene.arms[a]
+        d = float(min_duration(q_block - arm.rest, arm.limits)) + 1e-6
+        stand = rest_to_rest(np.array([0.0, d, 6.0, 6.0 + d]), np.stack([arm.rest, q_block, q_block, arm.rest]),
+                             arm.limits)
+        plan = Plan.initial(scene).with_arm(a, stand)
+        goal = pb.reach.goals[(t, b)]
+        out = _plan_pair(pb, plan, t, b, 0.0, ((t, b),))
+        first = _plan_goal(pb, plan, t, b, goal, 0.0, ((t, b),))
+        assert out.record.finish_s <= first.record.finish_s + 1e-9
+        if out.record.finish_s < 3.0 <= first.record.finish_s:
+            (touch,) = [time for kind, time in out.record.events if kind == "touch"]
+            q = out.plan.trajectories[b].at(np.array([touch]))[0]
+            assert min(np.abs(q - o.configurations[0]).max() for o in goal.options) < 1e-6
+            taken += 1
+    assert taken, blocked

@@ -3,11 +3,14 @@
 Batched damped least squares from many seeds at once (the rest pose first, then random
 configurations from the caller's seed), projected onto the joint limits each step. Among
 the converged, collision-free solutions the one the arm reaches soonest from its rest pose
-is kept, so the same seed always gives the same goal.
+is kept, so the same seed always gives the same goal. With `options`, a few other
+solutions are kept beside it (`TaskGoal.options`): each differs from those before it by
+`OPTION_SEPARATION_RAD` in some joint and costs at most `OPTION_EXTRA_S` more, so the
+planner has another elbow or grasp to turn to where another arm is in the way.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,6 +22,10 @@ from core.model.transforms import rotation_log
 
 POSITION_TOL_M = 1e-4
 ANGLE_TOL_RAD = 1e-3
+OPTION_SEPARATION_RAD = 0.4
+"""An option differs from every goal kept before it by at least this in some joint of some pose."""
+OPTION_EXTRA_S = 0.5
+"""An option's home -> task -> home chain is at most this slower than the best one's."""
 
 
 @dataclass(frozen=True)
@@ -31,6 +38,13 @@ class TaskGoal:
     """One (n,) configuration per pose of the task, in order (stipple: dot; pick-place: pick, place)."""
     alternative: int = 0
     """Which grasp alternative of the task was chosen (pick-place)."""
+    options: tuple[TaskGoal, ...] = ()
+    """Other ways to do the task on this arm (another IK branch, another grasp), best
+    first; the planner tries them when this one is blocked by the other arms."""
+
+    def choices(self) -> tuple[TaskGoal, ...]:
+        """This goal, then its options."""
+        return (self,) + self.options
 
 
 def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
@@ -119,10 +133,13 @@ class TaskSolver:
     """Solves tasks for the arms of one scene, each arm checked alone with the static scene
     (obstacles and resting objects); conflicts between arms are the planner's business."""
 
-    def __init__(self, scene: Scene, *, seed: int = 0, n_seeds: int = 48):
+    def __init__(self, scene: Scene, *, seed: int = 0, n_seeds: int = 48, options: int = 1):
+        """Args:
+            options: how many goals to keep per task and arm, the best one included."""
         self.scene = scene
         self.seed = seed
         self.n_seeds = n_seeds
+        self.options = options
         self._solo = [CollisionChecker(Scene((a,), scene.obstacles, scene.objects)) for a in scene.arms]
 
     def solve(self, task: Task, arm_index: int, task_index: int = 0, *, posture: np.ndarray | None = None
@@ -150,7 +167,7 @@ class TaskSolver:
                         arm.name,
                         f"the target is {d:.3f} m from the shoulder; the arm reaches at most {reach:.3f} m",
                     )
-        best, best_cost, reasons = None, np.inf, []
+        found, reasons = [], []  # (cost, alternative, chain) of every solution
         vel = arm.velocity_limits
         for alt, poses in enumerate(alternatives):
             sols = []
@@ -165,7 +182,8 @@ class TaskSolver:
                 sols.append(Q)
             if len(sols) != len(poses):
                 continue
-            # cheapest chain home -> pose 1 -> ... -> home, in the slowest joint's time
+            # cheapest chain home -> pose 1 -> ... -> home, in the slowest joint's time, ending
+            # in each solution of the last pose
             cost = np.zeros(1)
             prev = home[None]
             choice = []
@@ -177,17 +195,23 @@ class TaskSolver:
                 cost = total[j, np.arange(len(Q))]
                 prev = Q
             back = cost + np.max(np.abs(prev - home) / vel, axis=1)
-            k = int(np.argmin(back))
-            if back[k] < best_cost:
+            for k in range(len(back)):
                 path = [k]
                 for j in reversed(choice[1:]):
                     path.append(int(j[path[-1]]))
                 path.reverse()
-                best_cost = float(back[k])
-                best = TaskGoal(task.name, arm.name, tuple(sols[i][path[i]] for i in range(len(sols))), alt)
-        if best is None:
+                found.append((float(back[k]), alt, tuple(sols[i][path[i]] for i in range(len(sols)))))
+        if not found:
             raise UnreachableError(task.name, arm.name, _summarize(reasons))
-        return best
+        found.sort(key=lambda f: f[0])  # stable: ties keep the alternative and IK order
+        kept = [found[0]]
+        for f in found[1:]:
+            if len(kept) >= self.options or f[0] > found[0][0] + OPTION_EXTRA_S:
+                break
+            if all(max(np.abs(a - b).max() for a, b in zip(f[2], g[2])) > OPTION_SEPARATION_RAD for g in kept):
+                kept.append(f)
+        goals = [TaskGoal(task.name, arm.name, chain, alt) for _, alt, chain in kept]
+        return replace(goals[0], options=tuple(goals[1:]))
 
     def _collision_free(self, task, arm_index, Q, pose_index, alt, reasons) -> np.ndarray:
         checker = self._solo[arm_index]

@@ -6,7 +6,7 @@ a feasible sequence: a task no arm reaches is reported, not silently dropped.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,7 +38,8 @@ class Reachability:
                          if (task, a) in self.reasons)
 
 
-def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, posture: bool = False) -> Reachability:
+def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, posture: bool = False,
+            options: int = 1) -> Reachability:
     """Solve IK for every task on every arm and check the rest poses.
 
     Args:
@@ -48,14 +49,17 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, post
             own (`sequence.Problem`) rather than reusing these.
         posture: re-solve each arm's tasks near one working posture (`_consistent_goals`),
             as the search does: far shorter motions between neighbouring tasks.
+        options: goals kept per task and arm (`TaskGoal.options`); those of them that run
+            into another arm at rest are dropped.
     """
     scene = scenario.scene
-    solver = TaskSolver(scene, seed=seed)
+    solver = TaskSolver(scene, seed=seed, options=options)
     statics = repr((seed, [(b.name, b.size.tolist(), b.pose.tolist()) for b in scene.obstacles + scene.objects]))
     goals, reasons = {}, {}
     for t, task in enumerate(scenario.tasks):
         for a, arm in enumerate(scene.arms):
-            key = (statics, arm.model.urdf_path, arm.base.tobytes(), arm.rest.tobytes(), arm.tcp_link, repr(task))
+            key = (statics, arm.model.urdf_path, arm.base.tobytes(), arm.rest.tobytes(), arm.tcp_link, repr(task),
+                   options)
             if memo is None or key not in memo:
                 try:
                     found: TaskGoal | str = solver.solve(task, a, t)
@@ -71,7 +75,30 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, post
                 goals[(t, a)] = found
     if posture:
         goals = _consistent_goals(scenario, solver, goals)
+    if options > 1:
+        goals = _options_clear_of_rests(scenario, goals)
     return Reachability(goals, reasons, rest_conflicts(scenario, goals))
+
+
+def _options_clear_of_rests(scenario: Scenario, goals: dict) -> dict:
+    """Each goal with only the options that keep clear of every other arm at rest (the
+    planner's escapes end there: an option in the way of a resting arm is no way out)."""
+    scene = scenario.scene
+    checker = CollisionChecker(scene)
+    rests = scene.rest_configurations()
+    out = {}
+    for (t, a), goal in goals.items():
+        if not goal.options:
+            out[(t, a)] = goal
+            continue
+        keep = []
+        for option in goal.options:
+            Q = np.stack(option.configurations)
+            qs = tuple(Q if r == a else np.broadcast_to(rests[r], (len(Q), len(rests[r]))) for r in range(len(rests)))
+            if not checker.check(WorldBatch(qs), focus=a).any():
+                keep.append(option)
+        out[(t, a)] = replace(goal, options=tuple(keep))
+    return out
 
 
 def _consistent_goals(scenario: Scenario, solver: TaskSolver, goals: dict) -> dict:

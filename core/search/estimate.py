@@ -57,7 +57,14 @@ class DurationTable:
             mine = [j for j in range(N) if (j, r) in problem.reach.goals]
             if not mine:
                 continue
-            confs = [problem.reach.goals[(j, r)].configurations for j in mine]
+            # the bound's timing takes the quickest of each task's goals (`TaskGoal.choices`),
+            # the estimate the planner's first one
+            if bound:
+                goals = [(j, g.configurations) for j in mine for g in problem.reach.goals[(j, r)].choices()]
+            else:
+                goals = [(j, problem.reach.goals[(j, r)].configurations) for j in mine]
+            which = np.searchsorted(mine, [j for j, _ in goals])  # goal -> index into `mine`
+            confs = [c for _, c in goals]
             move = (
                 (lambda qa, qb, carry=None, limits=arm.limits: timing(qb - qa, limits))
                 if bound
@@ -66,14 +73,18 @@ class DurationTable:
             # within each task: its own motions (pick -> place, carrying the object) and dwells
             inner = np.array([sum(float(move(c[k][None], c[k + 1][None], _carry(problem, j, r, c))[0])
                                   for k in range(len(c) - 1)) + len(c) * problem.scenario.tasks[j].dwell_s
-                              for j, c in zip(mine, confs)])
-            starts = np.stack([c[0] for c in confs])  # (M, n)
+                              for j, c in goals])
+            starts = np.stack([c[0] for c in confs])  # (G, n)
             ends = np.stack([c[-1] for c in confs])
             idx = np.array(mine)
-            first[r, idx] = move(np.broadcast_to(arm.rest, starts.shape), starts) + inner
-            M = len(mine)
-            hop = move(np.repeat(ends, M, axis=0), np.tile(starts, (M, 1))).reshape(M, M)
-            step[r, idx[:, None], idx[None, :]] = hop + inner[None, :]
+            G, M = len(goals), len(mine)
+            into = np.full(M, math.inf)
+            np.minimum.at(into, which, move(np.broadcast_to(arm.rest, starts.shape), starts) + inner)
+            first[r, idx] = into
+            hop = move(np.repeat(ends, G, axis=0), np.tile(starts, (G, 1))).reshape(G, G) + inner[None, :]
+            between = np.full((M, M), math.inf)
+            np.minimum.at(between, (which[:, None], which[None, :]), hop)
+            step[r, idx[:, None], idx[None, :]] = between
         return DurationTable(first, step, problem.serial, tuple(problem.predecessors(j) for j in range(N)))
 
 

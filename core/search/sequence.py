@@ -33,8 +33,9 @@ from core.io.scenario import Scenario, precedence_cycle
 from core.model.errors import CoreError
 from core.model.plan import Plan
 from core.model.tasks import PickPlace
-from core.model.timing import joint_min_duration
+from core.model.timing import joint_min_duration, min_duration
 from core.motion.static_paths import StaticPaths
+from core.planning.ik import TaskGoal
 from core.planning.reachability import Reachability, analyse
 from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, plan_task
 
@@ -62,11 +63,15 @@ class Problem:
     ways: grid-2 mean 7.45 -> 7.07 s (better in 15 of 16), bin-2 10.64 -> 10.22 s (better in
     4 of 12, worse in 1), four arms sweeping a 128-dot drawing 40.4 -> 28.4 s: under the
     serial rule one arm's wait holds up every pair after it, of every arm."""
+    pose_options: int = 1
+    """Goals kept per task and arm (`TaskGoal.options`); a pair whose first goal is held
+    up by the other arms is planned to each option as well and the earliest finish kept."""
 
     @staticmethod
     def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
-              precedence: tuple[tuple[int, int], ...] = (), serial: bool = True) -> Problem:
-        reach = analyse(scenario, seed=seed, posture=True)
+              precedence: tuple[tuple[int, int], ...] = (), serial: bool = True,
+              pose_options: int = 1) -> Problem:
+        reach = analyse(scenario, seed=seed, posture=True, options=pose_options)
         missing = reach.unreachable_tasks(len(scenario.tasks))
         if missing:
             arms = [a.name for a in scenario.scene.arms]
@@ -79,7 +84,7 @@ class Problem:
                             + " before ".join(scenario.tasks[i].name for i in cycle))
         settings = settings or PlannerSettings()
         return Problem(scenario, reach, CollisionChecker(scenario.scene), _static_paths(scenario, seed, settings),
-                       seed, settings, pairs, serial)
+                       seed, settings, pairs, serial, pose_options)
 
     def with_fresh_paths(self) -> Problem:
         """The same problem with an empty static-path cache (to time planning from cold)."""
@@ -116,16 +121,26 @@ class Problem:
 
     def motion_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
         """Optimistic duration of `task` from rest at configuration q_from (the quickest
-        motions between rest states the joint limits allow, plus dwells) and the
-        configuration it ends in."""
-        arm = self.scenario.scene.arms[robot]
-        t = 0.0
-        q = q_from
+        motions between rest states the joint limits allow, plus dwells) by its first goal,
+        and the configuration it ends in."""
+        return self._timed(robot, task, np.atleast_2d(q_from), self.reach.goals[(task, robot)].configurations)
+
+    def quickest_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
+        """As `motion_time`, from the nearest of the configurations q_from (m, n) by the
+        quickest of the task's goals (`TaskGoal.choices`): a lower bound whichever goal the
+        planner takes, and every configuration the task may end in, (k, n)."""
+        q_from = np.atleast_2d(q_from)
+        timed = [self._timed(robot, task, q_from, g.configurations) for g in self.reach.goals[(task, robot)].choices()]
+        return min(t for t, _ in timed), np.stack([q for _, q in timed])
+
+    def _timed(self, robot: int, task: int, q_from: np.ndarray, goals) -> tuple[float, np.ndarray]:
+        """Quickest time from any row of q_from (m, n) through `goals`, and the last goal."""
+        limits = self.scenario.scene.arms[robot].limits
         dwell = self.scenario.tasks[task].dwell_s
-        for goal in self.reach.goals[(task, robot)].configurations:
-            t += float(joint_min_duration(goal - q, arm.limits)) + dwell
-            q = goal
-        return t, q
+        t = float(np.min(joint_min_duration(goals[0][None] - q_from, limits))) + dwell
+        for a, b in zip(goals, goals[1:]):
+            t += float(joint_min_duration(b - a, limits)) + dwell
+        return t, goals[-1]
 
 
 @dataclass(frozen=True)
@@ -214,24 +229,18 @@ def pair_seed(seed: int, prefix: tuple[Pair, ...]) -> np.random.Generator:
 
 def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[Pair, ...]) -> float:
     """Lower bound on the makespan of `plan` extended by the pairs `rest`."""
-    scene = problem.scenario.scene
-    q = []
-    t = []
-    for r, arm in enumerate(scene.arms):
-        e = plan.escape_from[r]
-        q.append(plan.trajectories[r].at(e) if e is not None else arm.rest)
-        t.append(e if e is not None else 0.0)
+    t, q = (list(x) for x in zip(*(_set_off(problem, plan, r) for r in range(problem.n_robots))))
     if problem.serial:
         finish = t_lb
         for task, r in rest:
-            dur, q[r] = problem.motion_time(r, q[r], task)
+            dur, q[r] = problem.quickest_time(r, q[r], task)
             finish = max(finish, t[r] + dur)
             t[r] = finish
         return max(finish, plan.makespan)
     done = _finishes(problem, plan)
     finish = plan.makespan
     for task, r in rest:
-        dur, q[r] = problem.motion_time(r, q[r], task)
+        dur, q[r] = problem.quickest_time(r, q[r], task)
         t[r] = max([t[r] + dur] + [done[p] for p in problem.predecessors(task) if p in done])
         done[task] = t[r]
         finish = max(finish, t[r])
@@ -294,11 +303,33 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
 
 
 def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, prefix: tuple[Pair, ...]):
-    """`plan_task` for one pair. Without the serial rule an object may be put down while arms
-    planned before are still at work (they were planned with it where it was); if one of
-    them then meets it, the pair is planned again to finish after everything planned so far
-    (as under the serial rule, where the others are only on their escapes by then)."""
+    """`plan_task` for one pair, to the goal that finishes first: the task's first goal, and
+    when the other arms hold that one up (`_held_up`), each of its options too.
+
+    Without the serial rule an object may be put down while arms planned before are still
+    at work (they were planned with it where it was); if one of them then meets it, the
+    pair is planned again to finish after everything planned so far (as under the serial
+    rule, where the others are only on their escapes by then)."""
     goal = problem.reach.goals[(task, r)]
+    out = _plan_goal(problem, plan, task, r, goal, t_min, prefix)
+    if goal.options and _held_up(problem, plan, task, r, goal, t_min, out.record.finish_s):
+        limits = problem.scenario.scene.arms[r].limits
+        start, q = _set_off(problem, plan, r)
+        best = out.record.finish_s
+        for option in goal.options:
+            # the arm's other tasks were solved near the first goal's branch: an option is
+            # worth it only if it is sooner by more than the way back to that branch
+            back = float(joint_min_duration(goal.configurations[-1] - option.configurations[-1], limits))
+            if max(t_min, start + problem._timed(r, task, q[None], option.configurations)[0]) + back >= best:
+                continue  # not even its quickest motions would be
+            other = _plan_goal(problem, plan, task, r, option, t_min, prefix)
+            if other.record.finish_s + back < best - 1e-9:
+                out, best = other, other.record.finish_s + back
+    return out
+
+
+def _plan_goal(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, t_min: float,
+               prefix: tuple[Pair, ...]):
     t = problem.scenario.tasks[task]
     out = plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=t_min,
                     paths=problem.paths, settings=problem.settings)
@@ -308,6 +339,34 @@ def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, pr
         return out
     return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix),
                      t_min=max(t_min, plan.makespan), paths=problem.paths, settings=problem.settings)
+
+
+HELD_UP_S = 0.1
+"""A pair finishing this much later than its arm alone could (`_held_up`) tries its goal's options."""
+
+
+def _held_up(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, t_min: float,
+             finish: float) -> bool:
+    """Whether the pair finished later than arm r alone, setting off when its escape began
+    and moving as its direct motions do (`timing.min_duration`), would (and than `t_min`),
+    by more than `HELD_UP_S` and a quarter of that time: the other arms were in the way."""
+    limits = problem.scenario.scene.arms[r].limits
+    start, q = _set_off(problem, plan, r)
+    alone = 0.0
+    dwell = problem.scenario.tasks[task].dwell_s
+    for c in goal.configurations:
+        alone += float(min_duration(c - q, limits)) + dwell
+        q = c
+    return finish > max(t_min, start + alone) + HELD_UP_S + 0.25 * alone
+
+
+def _set_off(problem: Problem, plan: Plan, r: int) -> tuple[float, np.ndarray]:
+    """When and where arm r may set off for its next task: where its escape begins (the
+    escape is dropped then), or at rest at time 0."""
+    e = plan.escape_from[r]
+    if e is None:
+        return 0.0, problem.scenario.scene.arms[r].rest
+    return e, plan.trajectories[r].at(e)
 
 
 def _others_clear(problem: Problem, plan: Plan, arm: int, t_place: float, step_s: float = 0.01) -> bool:
