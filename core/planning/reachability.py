@@ -75,30 +75,28 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, post
                 goals[(t, a)] = found
     if posture:
         goals = _consistent_goals(scenario, solver, goals)
+    checker = CollisionChecker(scene)
     if options > 1:
-        goals = _options_clear_of_rests(scenario, goals)
-    return Reachability(goals, reasons, rest_conflicts(scenario, goals))
+        goals = _options_clear_of_rests(scenario, goals, checker)
+    return Reachability(goals, reasons, rest_conflicts(scenario, goals, checker))
 
 
-def _options_clear_of_rests(scenario: Scenario, goals: dict) -> dict:
+def _options_clear_of_rests(scenario: Scenario, goals: dict, checker: CollisionChecker) -> dict:
     """Each goal with only the options that keep clear of every other arm at rest (the
     planner's escapes end there: an option in the way of a resting arm is no way out)."""
-    scene = scenario.scene
-    checker = CollisionChecker(scene)
-    rests = scene.rest_configurations()
+    rests = scenario.scene.rest_configurations()
     out = {}
     for (t, a), goal in goals.items():
-        if not goal.options:
-            out[(t, a)] = goal
-            continue
-        keep = []
-        for option in goal.options:
-            Q = np.stack(option.configurations)
-            qs = tuple(Q if r == a else np.broadcast_to(rests[r], (len(Q), len(rests[r]))) for r in range(len(rests)))
-            if not checker.check(WorldBatch(qs), focus=a).any():
-                keep.append(option)
-        out[(t, a)] = replace(goal, options=tuple(keep))
+        clear = tuple(o for o in goal.options if not checker.check(_among_rests(rests, a, o), focus=a).any())
+        out[(t, a)] = replace(goal, options=clear) if goal.options else goal
     return out
+
+
+def _among_rests(rests, arm: int, goal: TaskGoal) -> WorldBatch:
+    """Arm `arm` at each configuration of `goal`, every other arm at its rest pose."""
+    Q = np.stack(goal.configurations)
+    return WorldBatch(tuple(Q if r == arm else np.broadcast_to(rests[r], (len(Q), len(rests[r])))
+                            for r in range(len(rests))))
 
 
 def _consistent_goals(scenario: Scenario, solver: TaskSolver, goals: dict) -> dict:
@@ -119,21 +117,20 @@ def _consistent_goals(scenario: Scenario, solver: TaskSolver, goals: dict) -> di
     return out
 
 
-def rest_conflicts(scenario: Scenario, goals: dict[tuple[int, int], TaskGoal]) -> list[str]:
+def rest_conflicts(scenario: Scenario, goals: dict[tuple[int, int], TaskGoal],
+                   checker: CollisionChecker | None = None) -> list[str]:
     """Every arm at rest must be collision-free with the others at rest, and must not touch
     another arm standing at any of its task goals (objects at rest)."""
     scene = scenario.scene
-    checker = CollisionChecker(scene)
+    checker = checker if checker is not None else CollisionChecker(scene)
     rests = scene.rest_configurations()
     out = []
     for c in checker.check_configuration(rests):
         out.append(f"rest poses collide: {c}")
     for (t, a), goal in sorted(goals.items()):
-        Q = np.stack(goal.configurations)
-        qs = tuple(Q if r == a else np.broadcast_to(rests[r], (len(Q), len(rests[r]))) for r in range(len(scene.arms)))
-        hit = checker.check(WorldBatch(qs), focus=a)
-        if hit.any():
-            for c in checker.contacts(WorldBatch(qs), focus=a):
+        batch = _among_rests(rests, a, goal)
+        if checker.check(batch, focus=a).any():
+            for c in checker.contacts(batch, focus=a):
                 if c.kind == "robot-robot":
                     out.append(
                         f"task '{scenario.tasks[t].name}' on {scene.arms[a].name}: {c} (a rest pose is in the way)"

@@ -150,20 +150,16 @@ def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:
     last = [-1] * R
     free = [0.0] * R
     finish = 0.0
-    first, step = table.first, table.step
-    if not table.serial:
-        done: dict[int, float] = {}
-        for t, r in seq:
-            p = last[r]
-            d = first[r, t] if p < 0 else step[r, p, t]
-            free[r] = max([free[r] + d] + [done[b] for b in table.preds[t] if b in done])
-            done[t] = free[r]
-            last[r] = t
-        return float(max(free))
+    first, step, serial, preds = table.first, table.step, table.serial, table.preds
+    done: dict[int, float] = {}
     for t, r in seq:
         p = last[r]
         d = first[r, t] if p < 0 else step[r, p, t]
-        finish = max(finish, free[r] + d)
+        if serial:  # no earlier than the pair before
+            finish = max(finish, free[r] + d)
+        else:  # after its arm's previous task and the user's precedence
+            finish = max([free[r] + d] + [done[b] for b in preds[t] if b in done])
+            done[t] = finish
         free[r] = finish
         last[r] = t
-    return float(finish)
+    return float(max(free))

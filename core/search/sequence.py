@@ -133,13 +133,15 @@ class Problem:
         timed = [self._timed(robot, task, q_from, g.configurations) for g in self.reach.goals[(task, robot)].choices()]
         return min(t for t, _ in timed), np.stack([q for _, q in timed])
 
-    def _timed(self, robot: int, task: int, q_from: np.ndarray, goals) -> tuple[float, np.ndarray]:
-        """Quickest time from any row of q_from (m, n) through `goals`, and the last goal."""
+    def _timed(self, robot: int, task: int, q_from: np.ndarray, goals, timing=joint_min_duration
+               ) -> tuple[float, np.ndarray]:
+        """Quickest time from any row of q_from (m, n) through `goals`, dwells included, each
+        move timed by `timing` (default: the quickest any motion can be), and the last goal."""
         limits = self.scenario.scene.arms[robot].limits
         dwell = self.scenario.tasks[task].dwell_s
-        t = float(np.min(joint_min_duration(goals[0][None] - q_from, limits))) + dwell
+        t = float(np.min(timing(goals[0][None] - q_from, limits))) + dwell
         for a, b in zip(goals, goals[1:]):
-            t += float(joint_min_duration(b - a, limits)) + dwell
+            t += float(timing(b - a, limits)) + dwell
         return t, goals[-1]
 
 
@@ -312,9 +314,11 @@ def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, pr
     rule, where the others are only on their escapes by then)."""
     goal = problem.reach.goals[(task, r)]
     out = _plan_goal(problem, plan, task, r, goal, t_min, prefix)
-    if goal.options and _held_up(problem, plan, task, r, goal, t_min, out.record.finish_s):
+    if not goal.options:
+        return out
+    start, q = _set_off(problem, plan, r)
+    if _held_up(problem, task, r, goal, start, q, t_min, out.record.finish_s):
         limits = problem.scenario.scene.arms[r].limits
-        start, q = _set_off(problem, plan, r)
         best = out.record.finish_s
         for option in goal.options:
             # the arm's other tasks were solved near the first goal's branch: an option is
@@ -331,32 +335,29 @@ def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, pr
 def _plan_goal(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, t_min: float,
                prefix: tuple[Pair, ...]):
     t = problem.scenario.tasks[task]
-    out = plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=t_min,
-                    paths=problem.paths, settings=problem.settings)
+
+    def planned(finish_after: float):
+        return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=finish_after,
+                         paths=problem.paths, settings=problem.settings)
+
+    out = planned(t_min)
     if problem.serial or not isinstance(t, PickPlace) or out.record.finish_s >= plan.makespan:
         return out
     if _others_clear(problem, out.plan, r, out.record.finish_s):
         return out
-    return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix),
-                     t_min=max(t_min, plan.makespan), paths=problem.paths, settings=problem.settings)
+    return planned(max(t_min, plan.makespan))
 
 
 HELD_UP_S = 0.1
 """A pair finishing this much later than its arm alone could (`_held_up`) tries its goal's options."""
 
 
-def _held_up(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, t_min: float,
+def _held_up(problem: Problem, task: int, r: int, goal: TaskGoal, start: float, q: np.ndarray, t_min: float,
              finish: float) -> bool:
-    """Whether the pair finished later than arm r alone, setting off when its escape began
-    and moving as its direct motions do (`timing.min_duration`), would (and than `t_min`),
-    by more than `HELD_UP_S` and a quarter of that time: the other arms were in the way."""
-    limits = problem.scenario.scene.arms[r].limits
-    start, q = _set_off(problem, plan, r)
-    alone = 0.0
-    dwell = problem.scenario.tasks[task].dwell_s
-    for c in goal.configurations:
-        alone += float(min_duration(c - q, limits)) + dwell
-        q = c
+    """Whether the pair finished later than arm r alone, setting off at `start` from q and
+    moving as its direct motions do (`timing.min_duration`), would (and than `t_min`), by
+    more than `HELD_UP_S` and a quarter of that time: the other arms were in the way."""
+    alone = problem._timed(r, task, q[None], goal.configurations, timing=min_duration)[0]
     return finish > max(t_min, start + alone) + HELD_UP_S + 0.25 * alone
 
 
