@@ -67,3 +67,62 @@ def test_the_search_plans_the_sweeps_with_its_first_start(word64):
     off = Search(word64, SearchSettings(max_evaluations=1, time_limit_s=600, workers=1, sweep_starts=0), seed=0).run()
     assert on.evaluations == 3 and off.evaluations == 1
     assert on.best.makespan < off.best.makespan
+
+
+def test_arms_level_along_an_axis_are_tried_in_every_order():
+    """Bases level along the axis (arm0 and arm3 on one side, arm1 and arm2 on the other)
+    give every order within each side, the order the bases sort in first; none level, one."""
+    from core.search.sweep import _level_orders
+
+    along = np.array([-0.5, 0.5, 0.5, -0.5])
+    assert _level_orders((0, 3, 1, 2), along) == [(0, 3, 1, 2), (0, 3, 2, 1), (3, 0, 1, 2), (3, 0, 2, 1)]
+    assert _level_orders((0, 1), np.array([-0.5, 0.5])) == [(0, 1)]
+
+
+def test_a_probe_plans_the_first_pairs_and_the_full_plan_reuses_them(word64):
+    from core.search.sequence import PrefixCache
+
+    pb = word64
+    seq = greedy_sequence(pb)
+    cache = PrefixCache()
+    part = evaluate(pb, seq, cache=cache, upto=10)
+    assert part.status == "partial" and not part.ok and part.planned == 10 and len(part.plan.tasks) == 10
+    assert part.makespan == pytest.approx(max(r.finish_s for r in part.plan.tasks))
+    full = evaluate(pb, seq, cache=cache)
+    assert full.ok and full.reused == 10
+    assert full.makespan == pytest.approx(evaluate(pb, seq).makespan)
+
+
+def test_the_probed_score_is_the_estimate_scaled_by_a_late_start(word64):
+    from core.search.sweep import probed_score
+
+    table = DurationTable.build(word64)
+    sw = sweep_starts(word64, table, 1)[0]
+    e = estimate(table, sw.sequence[:12])
+    assert probed_score(table, sw, 2 * e, 12) == pytest.approx(2 * sw.estimate_s)
+    assert probed_score(table, sw, 0.5 * e, 12) == pytest.approx(sw.estimate_s)  # never below the estimate
+    assert probed_score(table, sw, float("inf"), 12) == float("inf")
+
+
+def test_after_the_first_batch_the_best_probed_sweep_is_planned(word64):
+    """The first batch plans the first start and the best sweep; then the next sweeps by
+    score are planned over their first fifth and the best of them by probed score, if it
+    beats the batch, in full."""
+    import math
+
+    from core.search.sweep import probed_score
+
+    settings = SearchSettings(max_evaluations=3, time_limit_s=600, workers=1, sweep_starts=1, sweep_probes=3,
+                              probe_min_tasks=0)
+    r = Search(word64, settings, seed=0).run()
+    table = DurationTable.build(word64)
+    first = sweep_starts(word64, table, 1)[0].sequence
+    cands = [w for w in sweep_starts(word64, table, 3, crowded_share=None, ties=True) if w.sequence != first]
+    n = math.ceil(0.2 * word64.n_tasks)
+    scores = [probed_score(table, w, evaluate(word64, w.sequence, upto=n).makespan, n) for w in cands]
+    planned = [e.sequence for e in r.complete]
+    assert first in planned
+    best_of_batch = min(e.makespan for e in r.complete if e.sequence == first or e.sequence not in
+                        [w.sequence for w in cands])
+    pick = cands[int(np.argmin(scores))].sequence
+    assert (pick in planned) == (min(scores) < best_of_batch), (scores, best_of_batch)

@@ -33,7 +33,7 @@ from core.model.errors import CoreError
 from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
-from core.search.sweep import sweep_starts
+from core.search.sweep import probed_score, sweep_starts
 
 MOVES = ("swap-robot", "swap-two", "reverse-subtour")
 
@@ -84,6 +84,16 @@ class SearchSettings:
     way) planned together with the first start, the best complete one starting the first
     descent; only those whose arms keep apart by the estimate's timeline (0: none). On 128
     stippled dots with two arms one such start plans to 7.04 s against greedy's 12.63 s."""
+    sweep_probes: int = 8
+    """From `probe_min_tasks` tasks on, after the first batch and if the budget allows, this
+    many more sweeps (crowded ones and the other orders of arms level along an axis
+    included) are planned over their first `probe_share` of pairs, and the `sweep_starts`
+    best by `sweep.probed_score` planned in full where that score beats the first batch:
+    crowding cannot tell which of two arms on one side should take the outer slab (0: no
+    probes). Between grid-4's pens this finds three arms at 8.91 s where two planned 9.41 s
+    (`--free-order`)."""
+    probe_min_tasks: int = 40
+    probe_share: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -294,7 +304,8 @@ class Search:
                             and estimate(self.table, self.rival) < estimate(self.table, current)):
                         current = self.rival
                 firsts = [current]
-                if result.evaluations == 0 and self.table is not None and s.sweep_starts > 0:
+                first_batch = result.evaluations == 0 and self.table is not None and s.sweep_starts > 0
+                if first_batch:
                     firsts += [w.sequence for w in sweep_starts(self.problem, self.table, s.sweep_starts)
                                if w.sequence != current]
                     if s.max_evaluations is not None:
@@ -302,6 +313,11 @@ class Search:
                 evs = self._evaluate(firsts, math.inf, pool)
                 for e in evs:
                     best_ms, pruned = self._record(result, e, clock, math.inf, best_ms, pruned)
+                if first_batch:
+                    more = self._probed_sweeps(result, clock, pool, set(firsts), best_ms)
+                    for e in more:
+                        best_ms, pruned = self._record(result, e, clock, math.inf, best_ms, pruned)
+                    evs += more
                 ev = min(evs, key=lambda e: (not e.ok, e.makespan))
                 current = ev.sequence
                 if not ev.ok:
@@ -390,15 +406,41 @@ class Search:
             return "time limit"
         return ""
 
-    def _evaluate(self, seqs, bound, pool) -> list[Evaluation]:
+    def _probed_sweeps(self, result, clock, pool, tried: set, best: float) -> list[Evaluation]:
+        """After the first batch, from `probe_min_tasks` tasks on and when the budget allows:
+        the `sweep_probes` best sweeps by score not planned yet (crowded ones and the other
+        orders of arms level along an axis included) planned over their first `probe_share`
+        of pairs, and the `sweep_starts` best by `sweep.probed_score`, if below `best`,
+        planned in full (see `sweep_probes`)."""
+        s, pb = self.settings, self.problem
+        if pb.n_tasks < s.probe_min_tasks or s.sweep_probes <= 0:
+            return []
+        cands = [w for w in sweep_starts(pb, self.table, s.sweep_probes, crowded_share=None, ties=True)
+                 if w.sequence not in tried]
+        n = max(1, math.ceil(s.probe_share * pb.n_tasks))
+        cost = math.ceil(len(cands) * s.probe_share) + s.sweep_starts  # in whole sequences
+        if not cands or self._should_stop(result, clock, cost):
+            return []
+        probes = self._evaluate([w.sequence for w in cands], math.inf, pool, upto=n)
+        if len(probes) < len(cands):  # stopped
+            return []
+        score = {w.sequence: probed_score(self.table, w, e.makespan, n) for w, e in zip(cands, probes)}
+        picks = [w.sequence for w in sorted(cands, key=lambda w: score[w.sequence]) if score[w.sequence] < best]
+        picks = picks[: s.sweep_starts]
+        if s.max_evaluations is not None:
+            picks = picks[: max(0, s.max_evaluations - result.evaluations)]
+        return self._evaluate(picks, math.inf, pool) if picks else []
+
+    def _evaluate(self, seqs, bound, pool, upto: int | None = None) -> list[Evaluation]:
+        items = [(q, bound) if upto is None else (q, bound, upto) for q in seqs]
         if pool is None:
             res = []
-            for q in seqs:
-                res.append(self.evaluator.evaluate(q, bound))
+            for item in items:
+                res.append(self.evaluator.evaluate(*item))
                 if self._stop.is_set():
                     break
         else:
-            res = pool.map([(q, bound) for q in seqs])
+            res = pool.map(items)
         for _, h, l in res:
             self._hits += h
             self._lookups += l

@@ -14,7 +14,7 @@ import os
 import socket
 
 from core.model.errors import CoreError
-from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
+from core.search.sequence import CachedEvaluator, Evaluation, Problem
 
 LOCAL = "local"
 """`address` that starts a private Ray instance on this machine (and stops it afterwards)."""
@@ -83,10 +83,9 @@ class RayPool:
     def size(self) -> int:
         return len(self._actors)
 
-    def map(self, items: list[tuple[tuple[Pair, ...], float]]) -> list[tuple[Evaluation, int, int]]:
-        """(evaluation, cache hits, cache lookups) per (sequence, bound), in order."""
-        futures = [self._actors[k % len(self._actors)].evaluate.remote(seq, bound)
-                   for k, (seq, bound) in enumerate(items)]
+    def map(self, items: list[tuple]) -> list[tuple[Evaluation, int, int]]:
+        """(evaluation, cache hits, cache lookups) per (sequence, bound[, upto]), in order."""
+        futures = [self._actors[k % len(self._actors)].evaluate.remote(*item) for k, item in enumerate(items)]
         return self._ray.get(futures)
 
     def close(self) -> None:

@@ -149,7 +149,7 @@ class Problem:
 class Evaluation:
     sequence: tuple[Pair, ...]
     status: str
-    """'complete' | 'pruned' | 'failed'."""
+    """'complete' | 'pruned' | 'failed' | 'partial' (only the first pairs asked for: `evaluate(upto=)`)."""
     makespan: float
     """Makespan of the plan (inf unless complete)."""
     plan: Plan | None = None
@@ -216,9 +216,9 @@ class CachedEvaluator:
         self.problem = problem
         self.cache = PrefixCache()
 
-    def evaluate(self, seq: tuple[Pair, ...], bound: float) -> tuple[Evaluation, int, int]:
+    def evaluate(self, seq: tuple[Pair, ...], bound: float, upto: int | None = None) -> tuple[Evaluation, int, int]:
         h, lookups = self.cache.hits, self.cache.lookups
-        ev = evaluate(self.problem, seq, cache=self.cache, bound=bound)
+        ev = evaluate(self.problem, seq, cache=self.cache, bound=bound, upto=upto)
         return ev, self.cache.hits - h, self.cache.lookups - lookups
 
 
@@ -268,20 +268,26 @@ def _t_min(problem: Problem, plan: Plan, t_lb: float, task: int) -> float:
 
 
 def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache | None = None,
-             bound: float = math.inf) -> Evaluation:
-    """Plan `sequence`; stop early when its makespan cannot get below `bound`."""
+             bound: float = math.inf, upto: int | None = None) -> Evaluation:
+    """Plan `sequence`; stop early when its makespan cannot get below `bound`.
+
+    Args:
+        upto: plan only the first `upto` pairs (a probe of how the sequence starts): the
+            result is 'partial', its makespan that of the prefix.
+    """
     clock = time.perf_counter()
     seq = tuple((int(t), int(r)) for t, r in sequence)
     if not problem.feasible(seq):
         raise CoreError("infeasible sequence: every task once, by a robot that reaches it, precedence kept")
-    m, entry = cache.longest(seq) if cache is not None else (0, None)
+    end = len(seq) if upto is None else max(0, min(int(upto), len(seq)))
+    m, entry = cache.longest(seq[:end]) if cache is not None else (0, None)
     if cache is not None:
-        cache.lookups += len(seq)
+        cache.lookups += end
         cache.hits += m
     plan, t_lb, fallbacks = (entry.plan, entry.t_lb, entry.fallbacks) if entry else (
         Plan.initial(problem.scenario.scene), 0.0, 0)
     stats = []
-    for k in range(m, len(seq)):
+    for k in range(m, end):
         lb = optimistic_makespan(problem, plan, t_lb, seq[k:])
         if lb >= bound:
             return Evaluation(seq, "pruned", math.inf, None, m, k - m, time.perf_counter() - clock, k,
@@ -297,6 +303,9 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
         stats.append(out.stats)
         if cache is not None:
             cache.put(seq[: k + 1], _Entry(plan, t_lb, fallbacks))
+    if end < len(seq):
+        return Evaluation(seq, "partial", plan.makespan, plan, m, end - m, time.perf_counter() - clock, end, "",
+                          fallbacks, tuple(stats))
     if plan.makespan >= bound:
         return Evaluation(seq, "pruned", math.inf, None, m, len(seq) - m, time.perf_counter() - clock, len(seq),
                           f"makespan {plan.makespan:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))

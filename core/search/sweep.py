@@ -36,6 +36,8 @@ CROWDED_SHARE = 0.15
 arms cannot keep apart that way (four arms around one drawing; a drawing smaller than the
 arms' spacing), and its plan is far above its estimate."""
 AXES_DEG = (0.0, 45.0, 90.0, 135.0)
+TIE_M = 0.01
+"""Bases closer than this along a slab axis are level on it (`_families(ties=True)`)."""
 
 
 @dataclass(frozen=True)
@@ -54,10 +56,10 @@ class Sweep:
 
 
 def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
-                 crowded_share: float | None = CROWDED_SHARE) -> list[Sweep]:
+                 crowded_share: float | None = CROWDED_SHARE, ties: bool = False) -> list[Sweep]:
     """The `count` best structured starts by score, leaving out crowded ones (crowding over
     `crowded_share` of the estimate; None keeps them), and fewer when there is one arm or a
-    start would break the user's precedence."""
+    start would break the user's precedence. `ties`: see `_families`."""
     if problem.n_robots < 2 or count <= 0 or problem.n_tasks < 2 * problem.n_robots:
         return []
     points = task_points(problem)
@@ -68,7 +70,7 @@ def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
         if not reach[list(arms)].any(axis=0).all():
             continue
         team = f"arms {'+'.join(problem.scenario.scene.arms[r].name for r in arms)}: "
-        for name, u, v, order in _families(points.mean(axis=1), bases[list(arms)]):
+        for name, u, v, order in _families(points.mean(axis=1), bases[list(arms)], ties):
             for direction in (1.0, -1.0):
                 sw = _sweep(problem, table, points, bases, u, v, tuple(arms[k] for k in order), direction,
                             f"{team}{name}, sweep {direction:+.0f}")
@@ -100,14 +102,21 @@ def task_points(problem: Problem) -> np.ndarray:
     return np.array(out)
 
 
-def _families(points: np.ndarray, bases: np.ndarray):
+def _families(points: np.ndarray, bases: np.ndarray, ties: bool = False):
     """(name, sweep coordinate u (N,), band coordinate v (N,), arm order) per way of cutting
-    the table: slabs across each axis, and sectors around the tasks' centre."""
+    the table: slabs across each axis, and sectors around the tasks' centre.
+
+    Args:
+        ties: also every other order of the arms whose bases are level along the axis
+            (within `TIE_M`): which of them takes the slab further along is otherwise
+            decided by the other coordinate, and the arms are not mirror images of each
+            other (`SearchSettings.sweep_probes`)."""
     for deg in AXES_DEG:
         d = np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
         n = np.array([-d[1], d[0]])
         order = tuple(int(r) for r in np.lexsort((bases @ n, bases @ d)))
-        yield f"slabs across {deg:.0f} deg", points @ d, points @ n, order
+        for k, o in enumerate(_level_orders(order, bases @ d) if ties else [order]):
+            yield f"slabs across {deg:.0f} deg" + (f" (order {k + 1})" if k else ""), points @ d, points @ n, o
     c = points.mean(axis=0)
     ang = np.arctan2(*(points - c).T[::-1])
     base_ang = np.arctan2(*(bases - c).T[::-1])
@@ -115,6 +124,19 @@ def _families(points: np.ndarray, bases: np.ndarray):
     u = np.mod(ang - cut, 2 * math.pi)
     order = tuple(int(r) for r in np.argsort(np.mod(base_ang - cut, 2 * math.pi)))
     yield "sectors", u, np.linalg.norm(points - c, axis=1), order
+
+
+def _level_orders(order: tuple[int, ...], along: np.ndarray) -> list[tuple[int, ...]]:
+    """`order` first, then every order that permutes only the arms level along the axis."""
+    groups: list[list[int]] = []
+    for r in order:
+        if groups and abs(along[r] - along[groups[-1][0]]) <= TIE_M:
+            groups[-1].append(r)
+        else:
+            groups.append([r])
+    out = [tuple(sum(p, [])) for p in itertools.product(*(
+        [list(x) for x in itertools.permutations(g)] for g in groups))]
+    return [order] + [o for o in out if o != order]
 
 
 def _widest_gap(angles: np.ndarray) -> float:
@@ -161,6 +183,18 @@ def _sweep(problem, table, points, bases, u, v, arm_order, direction, name) -> S
     if len(seq) != N:
         return None
     return Sweep(seq, estimate(table, seq), crowding(problem, table, seq, points, bases), name)
+
+
+def probed_score(table: DurationTable, sweep: Sweep, prefix_makespan: float, n: int) -> float:
+    """The sweep's estimate, scaled by how much later than estimated its first `n` pairs
+    finished when planned (`evaluate(upto=n)`; inf if they could not be). Neither the
+    estimate nor `crowding` sees how the arms' links meet: between grid-4's pens three arms
+    whose sweeps score 9.65-9.84 s plan to 8.9-23.4 s (`--free-order`), and their first
+    fifth planned already tells them apart (1.0-2.4 times its estimate)."""
+    est = estimate(table, sweep.sequence[:n])
+    if not math.isfinite(prefix_makespan) or est <= 0:
+        return math.inf
+    return sweep.estimate_s * max(prefix_makespan / est, 1.0)
 
 
 def merge_tours(table: DurationTable, tours: dict[int, list[int]]) -> tuple[Pair, ...]:
