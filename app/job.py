@@ -22,6 +22,10 @@ class Job:
     time_limit_s: float
     seed: int
     workers: int = 1
+    serial: bool = True
+    """The paper's rule: each pair finishes no earlier than the one before (`Problem.serial`)."""
+    pose_options: int = 1
+    """Goals kept per task and arm (`Problem.pose_options`)."""
     log: list[Progress] = field(default_factory=list)
     result: SolveResult | None = None
     error: str = ""
@@ -43,7 +47,8 @@ class Job:
 
         try:
             self.result = solve(self.scenario, method=self.method, time_limit_s=self.time_limit_s, seed=self.seed,
-                                workers=self.workers, callback=self.log.append, search_hook=hook)
+                                workers=self.workers, callback=self.log.append, search_hook=hook,
+                                serial=self.serial, pose_options=self.pose_options)
         except CoreError as exc:
             self.error = str(exc)
         except Exception as exc:  # the page shows a message, never a traceback

@@ -41,11 +41,18 @@ def search_settings(scenario) -> None:
     seed = st.sidebar.number_input("Seed", 0, 10_000, 0, key="seed", help="same seed, same plan")
     workers = st.sidebar.number_input("Workers", 1, max(1, os.cpu_count() or 1), 1, key="workers",
                                       help="candidate sequences evaluated in parallel processes")
+    free = st.sidebar.checkbox("Free order", False, key="free_order",
+                               help="a task waits only for its own arm's previous task and the precedence, not for "
+                                    "every task before it in the sequence (plans four arms sharing a drawing quicker)")
+    poses = st.sidebar.number_input("Poses per task", 1, 6, 1, key="pose_options",
+                                    help="other IK solutions or grasps per task and arm, tried when the other arms "
+                                         "hold the first one up (more planning per sequence)")
     job: Job | None = state.get("job")
     running = job is not None and job.running
     c1, c2 = st.sidebar.columns(2)
     if c1.button("Run", type="primary", disabled=running or scenario is None, key="run", width="stretch"):
-        state["job"] = Job(scenario, method, float(budget), int(seed), workers=int(workers)).start()
+        state["job"] = Job(scenario, method, float(budget), int(seed), workers=int(workers), serial=not free,
+                           pose_options=int(poses)).start()
         state.pop("result_view", None)
         st.rerun()
     if c2.button("Stop", disabled=not running, key="stop", width="stretch"):

@@ -105,10 +105,13 @@ def test_run_a_greedy_search_and_get_the_result():
     at = fresh()
     at.sidebar.radio(key="method").set_value("greedy")
     at.sidebar.slider(key="time_limit").set_value(5)
+    at.sidebar.checkbox(key="free_order").check()
+    at.sidebar.number_input(key="pose_options").set_value(2)
     at.sidebar.button(key="run").click().run()
     job = at.session_state["job"]
     job.wait(300)
     assert job.error == "" and job.result is not None
+    assert not job.result.serial and job.result.pose_options == 2  # the sidebar's choices reach solve
     at.run()
     assert not at.exception
     assert any(s.value.startswith("verified") for s in at.success)

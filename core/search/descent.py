@@ -429,7 +429,9 @@ class Search:
         picks = picks[: s.sweep_starts]
         if s.max_evaluations is not None:
             picks = picks[: max(0, s.max_evaluations - result.evaluations)]
-        return self._evaluate(picks, math.inf, pool) if picks else []
+        if not picks or self._should_stop(result, clock, len(picks)):
+            return []
+        return self._evaluate(picks, math.inf, pool)
 
     def _evaluate(self, seqs, bound, pool, upto: int | None = None) -> list[Evaluation]:
         items = [(q, bound) if upto is None else (q, bound, upto) for q in seqs]
