@@ -85,9 +85,10 @@ class SearchSettings:
     descent; only those whose arms keep apart by the estimate's timeline (0: none). On 128
     stippled dots with two arms one such start plans to 7.04 s against greedy's 12.63 s."""
     sweep_probes: int = 8
-    """From `probe_min_tasks` tasks on, after the first batch and if the budget allows, this
-    many more sweeps (crowded ones and the other orders of arms level along an axis
-    included) are planned over their first `probe_share` of pairs, and the `sweep_starts`
+    """From `probe_min_tasks` tasks on, after the first batch and if the budget allows, of
+    this many best sweeps by score (crowded ones and the other orders of arms level along
+    an axis included) those not planned yet are planned over their first `probe_share` of
+    pairs, and the `sweep_starts`
     best by `sweep.probed_score` planned in full where that score beats the first batch:
     crowding cannot tell which of two arms on one side should take the outer slab (0: no
     probes). Between grid-4's pens this finds three arms at 8.91 s where two planned 9.41 s
@@ -408,9 +409,9 @@ class Search:
 
     def _probed_sweeps(self, result, clock, pool, tried: set, best: float) -> list[Evaluation]:
         """After the first batch, from `probe_min_tasks` tasks on and when the budget allows:
-        the `sweep_probes` best sweeps by score not planned yet (crowded ones and the other
-        orders of arms level along an axis included) planned over their first `probe_share`
-        of pairs, and the `sweep_starts` best by `sweep.probed_score`, if below `best`,
+        of the `sweep_probes` best sweeps by score (crowded ones and the other orders of arms
+        level along an axis included), those not planned yet planned over their first
+        `probe_share` of pairs, and the `sweep_starts` best by `sweep.probed_score`, if below `best`,
         planned in full (see `sweep_probes`)."""
         s, pb = self.settings, self.problem
         if pb.n_tasks < s.probe_min_tasks or s.sweep_probes <= 0:
