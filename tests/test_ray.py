@@ -44,8 +44,8 @@ def test_search_on_ray_equals_the_serial_search(grid2, tmp_path):
     try:
         out = tmp_path / "on-cluster"
         r = subprocess.run([sys.executable, "-m", "core", "solve", "grid-2", "--ray", f"127.0.0.1:{port}",
-                            "--workers", "2", "--max-evaluations", "12", "--seed", "0", "--no-baselines",
-                            "--no-smooth", "--no-png", "-q", "--out", str(out)],
+                            "--workers", "2", "--max-evaluations", "12", "--time-limit", "600", "--seed", "0",
+                            "--no-baselines", "--no-smooth", "--no-png", "-q", "--out", str(out)],
                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
         assert r.returncode == 0, r.stdout + r.stderr
         summary = json.loads((out / "summary.json").read_text())
