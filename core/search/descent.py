@@ -88,10 +88,9 @@ class SearchSettings:
     """From `probe_min_tasks` tasks on, after the first batch and if the budget allows, of
     this many best sweeps by score (crowded ones and the other orders of arms level along
     an axis included) those not planned yet are planned over their first `probe_share` of
-    pairs, and the `sweep_starts`
-    best by `sweep.probed_score` planned in full where that score beats the first batch:
-    crowding cannot tell which of two arms on one side should take the outer slab (0: no
-    probes). Between grid-4's pens this finds three arms at 8.91 s where two planned 9.41 s
+    pairs, and the `sweep_starts` best by `sweep.probed_score` planned in full where that
+    score beats the first batch: crowding cannot tell which of two arms on one side should
+    take the outer slab (0: no probes). Between grid-4's pens this finds three arms at 8.91 s where two planned 9.41 s
     (`--free-order`)."""
     probe_min_tasks: int = 40
     probe_share: float = 0.2

@@ -189,7 +189,7 @@ def probed_score(table: DurationTable, sweep: Sweep, prefix_makespan: float, n: 
     """The sweep's estimate, scaled by how much later than estimated its first `n` pairs
     finished when planned (`evaluate(upto=n)`; inf if they could not be). Neither the
     estimate nor `crowding` sees how the arms' links meet: between grid-4's pens three arms
-    whose sweeps score 9.65-9.84 s plan to 8.9-23.4 s (`--free-order`), and their first
+    whose sweeps score 9.65-10.25 s plan to 8.9-23.4 s (`--free-order`), and their first
     fifth planned already tells them apart (1.0-2.4 times its estimate)."""
     est = estimate(table, sweep.sequence[:n])
     if not math.isfinite(prefix_makespan) or est <= 0:
