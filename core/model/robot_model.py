@@ -1,4 +1,4 @@
-"""Arm kinematics and collision-shape data parsed once from a URDF, with batched numpy FK.
+"""Arm kinematics and collision-shape data parsed once from a URDF, with batched compiled FK.
 
 yourdfpy only parses here: its own FK (`update_cfg`) costs ~0.4 ms per configuration, so the
 kinematic tree is flattened into arrays and evaluated for many configurations at once.
@@ -15,11 +15,12 @@ import numpy as np
 
 from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
+from core.model.fk_kernel import fk_tree
 
 FilenameHandler = Callable[[str], str]
 
 _FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
-_SOA_MIN_BATCH = 48  # measured crossover of the two FK layouts (benchmarks/bench_fk.py)
+_EYE4 = np.eye(4)
 
 
 @dataclass(frozen=True)
@@ -237,74 +238,25 @@ class RobotModel:
             raise ValueError(f"robot '{self.name}' expects {n} joint values, got shape {q.shape}")
         batch = q.shape[:-1]
         qf = q.reshape(-1, n)
-        B = qf.shape[0]
         L = len(self.link_names)
-        out = self._fk_stacked(qf, base) if B < _SOA_MIN_BATCH else self._fk_soa(qf, base)
+        out = self._fk_compiled(qf, base)
         return out.reshape(batch + (L, 4, 4))
 
-    def _fk_stacked(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
-        """FK with stacked (B, 3, 3) matrix products: least call overhead for small batches."""
-        B, L = qf.shape[0], len(self.link_names)
-        R = np.empty((B, L, 3, 3))
-        t = np.empty((B, L, 3))
-        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
-        R[:, 0] = base[:3, :3]
-        t[:, 0] = base[:3, 3]
-        A, Ks, K2s = self._local_terms
-        origin, axis = self.joint_origin, self.joint_axis
-        for i in range(1, L):
-            p = self.parent[i]
-            Rp = R[:, p]
-            t[:, i] = t[:, p] + Rp @ origin[i, :3, 3]
-            jt = self.joint_type[i]
-            if jt == _FIXED:
-                R[:, i] = Rp @ A[i]
-                continue
-            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
-            if jt == _REVOLUTE:
-                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
-                R[:, i] = Rp @ (A[i] + np.sin(v)[:, None, None] * Ks[i] + (1.0 - np.cos(v))[:, None, None] * K2s[i])
-            else:
-                R[:, i] = Rp @ A[i]
-                t[:, i] += (R[:, i] @ axis[i]) * v[:, None]
-        out = np.zeros((B, L, 4, 4))
-        out[..., :3, :3] = R
-        out[..., :3, 3] = t
-        out[..., 3, 3] = 1.0
+    def _fk_compiled(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+        """FK in one compiled loop (`core.model.fk_kernel`): the quickest at every batch size."""
+        out = np.empty((qf.shape[0], len(self.link_names), 4, 4))
+        fk_tree(np.ascontiguousarray(qf), _EYE4 if base is None else np.asarray(base, dtype=float),
+                *self._kernel_tree, out)
         return out
 
-    def _fk_soa(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
-        """FK in a structure-of-arrays layout (L, 3, 3, B): for large batches numpy multiplies
-        many small matrices faster as long vector operations than as B separate products."""
-        B, L = qf.shape[0], len(self.link_names)
-        R = np.empty((L, 3, 3, B))
-        t = np.empty((L, 3, B))
-        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
-        R[0] = base[:3, :3, None]
-        t[0] = base[:3, 3, None]
+    @cached_property
+    def _kernel_tree(self) -> tuple[np.ndarray, ...]:
+        """The tree's arrays in the order and types `fk_tree` takes them."""
         A, Ks, K2s = self._local_terms
-        origin, axis = self.joint_origin, self.joint_axis
-        for i in range(1, L):
-            p = self.parent[i]
-            Rp = R[p]
-            t[i] = t[p] + np.einsum("ikb,k->ib", Rp, origin[i, :3, 3])
-            jt = self.joint_type[i]
-            if jt == _FIXED:
-                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
-                continue
-            v = qf[:, self.joint_source[i]] * self.joint_multiplier[i] + self.joint_offset[i]
-            if jt == _REVOLUTE:
-                # origin_R @ Rodrigues(axis, v) = A + sin(v) A K + (1 - cos(v)) A K^2
-                local = A[i][:, :, None] + Ks[i][:, :, None] * np.sin(v) + K2s[i][:, :, None] * (1.0 - np.cos(v))
-                np.einsum("ikb,kjb->ijb", Rp, local, out=R[i])
-            else:
-                R[i] = np.einsum("ikb,kj->ijb", Rp, A[i])
-                t[i] += np.einsum("ikb,k->ib", R[i], axis[i]) * v
-        out = np.zeros((B, L, 4, 4))
-        out[..., :3, :3] = R.transpose(3, 0, 1, 2)
-        out[..., :3, 3] = t.transpose(2, 0, 1)
-        out[..., 3, 3] = 1.0
-        return out
+        ints = (np.ascontiguousarray(x, dtype=np.int64) for x in (self.parent, self.joint_type, self.joint_source))
+        floats = (np.ascontiguousarray(x, dtype=float) for x in
+                  (self.joint_multiplier, self.joint_offset, self.joint_origin[:, :3, 3], A, Ks, K2s, self.joint_axis))
+        return (*ints, *floats)
 
     @cached_property
     def link_radii(self) -> np.ndarray:

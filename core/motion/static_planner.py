@@ -13,8 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.model.limits import JointLimits
-from core.model.timing import min_duration, path_times
+from core.model.timing import min_duration, path_times, segment_durations
 from core.motion.space_time import SpaceTimeChecker
+
+SIGHT_BATCH = 8
+"""`_simplify`: candidate shortcuts per batched check."""
 
 
 @dataclass(frozen=True)
@@ -63,17 +66,19 @@ def _polish(path, world, t_frozen, lower, upper, rng, limits, settings):
 
     n_it = settings.polish_iterations
     steps = rng.normal(0.0, 1.0, (n_it, path.shape[1]))
+    seg = segment_durations(path, limits)  # (K-1,), kept up to date as waypoints move
     for it in range(n_it):
         if len(path) < 3:
             break
         k = 1 + it % (len(path) - 2)
         sigma = settings.polish_step_rad * (1.0 - 0.9 * it / n_it)
         c = np.clip(path[k] + sigma * steps[it], lower, upper)
-        now = min_duration(path[k] - path[k - 1], limits) + min_duration(path[k + 1] - path[k], limits)
-        d = min_duration(c - path[k - 1], limits) + min_duration(path[k + 1] - c, limits)
-        if d < now - 1e-4 and free_edges(np.vstack([path[k - 1], c]), np.vstack([c, path[k + 1]])).all():
+        new = min_duration(np.vstack([c - path[k - 1], path[k + 1] - c]), limits)
+        if new.sum() < seg[k - 1] + seg[k] - 1e-4 and \
+                free_edges(np.vstack([path[k - 1], c]), np.vstack([c, path[k + 1]])).all():
             path = path.copy()
             path[k] = c
+            seg[k - 1:k + 1] = new
     return _simplify(path, free_edges, rng, 0)
 
 
@@ -102,15 +107,12 @@ def plan_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q
             continue
         # connect the other tree toward the new node
         target = a[0][new]
-        while True:
-            got = _extend(b, target, step, free_edges)
-            if got is None:
-                break
-            if np.allclose(b[0][got], target):
-                pa, pb = _chain(a, new), _chain(b, got)
-                path = pa + pb[::-1][1:] if it % 2 == 0 else pb + pa[::-1][1:]
-                path = np.array(path)
-                return _simplify(path, free_edges, rng, settings.shortcut_iterations)
+        got = _connect(b, target, step, free_edges)
+        if got is not None:
+            pa, pb = _chain(a, new), _chain(b, got)
+            path = pa + pb[::-1][1:] if it % 2 == 0 else pb + pa[::-1][1:]
+            path = np.array(path)
+            return _simplify(path, free_edges, rng, settings.shortcut_iterations)
     return None
 
 
@@ -127,6 +129,26 @@ def _extend(tree, x, step, free_edges):
     return len(nodes) - 1
 
 
+def _connect(tree, x, step, free_edges):
+    """Grow the tree from its node nearest to x straight toward x in steps of at most `step`
+    (largest joint change), as far as the edges are free; the index of the node at x, or
+    None when an edge on the way is blocked. All steps are checked in one batch (the edges
+    past a blocked one are wasted, but one call costs more than most edges)."""
+    nodes, parents = tree
+    Q = np.asarray(nodes)
+    i = int(np.argmin(np.max(np.abs(Q - x), axis=1)))
+    d = float(np.max(np.abs(Q[i] - x)))
+    m = max(1, int(np.ceil(d / step - 1e-9)))
+    pts = Q[i] + (x - Q[i]) * (np.arange(1, m + 1) / m)[:, None]
+    pts[-1] = x
+    free = free_edges(np.vstack([Q[i][None], pts[:-1]]), pts)
+    n_free = m if free.all() else int(np.argmin(free))
+    for k in range(n_free):
+        nodes.append(pts[k].copy())
+        parents.append(i if k == 0 else len(nodes) - 2)
+    return len(nodes) - 1 if n_free == m else None
+
+
 def _chain(tree, i):
     nodes, parents = tree
     out = []
@@ -137,13 +159,20 @@ def _chain(tree, i):
 
 
 def _simplify(path, free_edges, rng, iterations):
-    """Greedy: from each kept waypoint jump to the farthest one in direct sight (all
-    candidates in one batched check); then a few random shortcuts."""
+    """Greedy: from each kept waypoint jump to the farthest one in direct sight (candidates
+    checked farthest first, `SIGHT_BATCH` per batched check: blocked edges are cheap, free
+    ones are checked to the end, so the free ones short of the farthest are never checked);
+    then a few random shortcuts."""
     out, i = [path[0]], 0
     while i < len(path) - 1:
-        js = np.arange(len(path) - 1, i, -1)
-        free = free_edges(np.broadcast_to(path[i], (len(js), path.shape[1])), path[js])
-        i = int(js[int(np.argmax(free))]) if free.any() else i + 1
+        nxt = i + 1
+        for top in range(len(path) - 1, i, -SIGHT_BATCH):
+            js = np.arange(top, max(top - SIGHT_BATCH, i), -1)
+            free = free_edges(np.broadcast_to(path[i], (len(js), path.shape[1])), path[js])
+            if free.any():
+                nxt = int(js[int(np.argmax(free))])
+                break
+        i = nxt
         out.append(path[i])
     path = np.array(out)
     for _ in range(iterations):
