@@ -1,4 +1,4 @@
-"""Batched numpy FK against yourdfpy's `update_cfg`, same configurations, same process.
+"""Batched compiled (numba) FK against yourdfpy's `update_cfg`, same configurations, same process.
 
     .venv/bin/python -m benchmarks.bench_fk
 """
@@ -39,12 +39,12 @@ def main(n: int = 1000) -> None:
     per_np = t_np / n * 1e6
     per_ref = t_ref / k * 1e6
     print(f"FK, {model.dof}-joint arm, {len(model.link_names)} links, batch of {n}")
-    print(f"  numpy batched FK     : {per_np:8.2f} us per configuration")
+    print(f"  compiled batched FK  : {per_np:8.2f} us per configuration")
     print(f"  yourdfpy update_cfg  : {per_ref:8.2f} us per configuration")
     print(f"  speed-up             : {per_ref / per_np:8.1f}x   (target >= 100x)")
     for b in (1, 10, 100):
         tb = best_of(lambda: model.fk(q[:b]), 20)
-        print(f"  numpy FK, batch {b:>4}: {tb / b * 1e6:8.2f} us per configuration")
+        print(f"  compiled FK, batch {b:>4}: {tb / b * 1e6:8.2f} us per configuration")
 
 
 if __name__ == "__main__":

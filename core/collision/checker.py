@@ -17,7 +17,12 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
+from core.collision.kernels import (
+    points_on_links,
+    sphere_box_candidates,
+    sphere_object_candidates,
+    sphere_pair_candidates,
+)
 from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
 from core.model.scene import Scene
 
@@ -218,20 +223,37 @@ class CollisionChecker:
 
     def _kernel_inputs(self, focus):
         """Per focus, what the compiled first level reads and that never changes: the squared
-        contact distance of each arm-arm pair, and per static box the geometries checked
-        against it with their squared bounding radii, the box's rotation and centre."""
+        contact distance of each arm-arm pair, and over every static box the geometries
+        checked against it (geometry, squared bounding radius, box, pair id), with the boxes'
+        rotations, centres and half extents."""
         key = ("kernel", focus)
         if key not in self._focus_cache:
             t = self._tables_for(focus)["arm-arm"]
             sb_id = self._dense_masks(focus)[1]
             r = self.model.bound_radius
-            boxes = []
-            for k, g_static in enumerate(self.model.static_ids):
-                origin = self.model.geoms[g_static].origin
-                cand = np.flatnonzero(sb_id[:, k] >= 0)
-                boxes.append((cand, r[cand] ** 2, np.ascontiguousarray(origin[:3, :3]),
-                              np.ascontiguousarray(origin[:3, 3])))
+            box, geoms = np.nonzero(sb_id[:, :len(self.model.static_ids)].T >= 0)  # box by box
+            frames = [self.model.geoms[g].origin for g in self.model.static_ids]
+            boxes = (np.ascontiguousarray(geoms, np.int64), r[geoms] ** 2, np.ascontiguousarray(box, np.int64),
+                     np.ascontiguousarray(sb_id[geoms, box], np.int64),
+                     np.array([f[:3, :3] for f in frames]).reshape(-1, 3, 3),
+                     np.array([f[:3, 3] for f in frames]).reshape(-1, 3),
+                     np.array([self.model.geoms[g].half for g in self.model.static_ids], float).reshape(-1, 3))
             self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, boxes)
+        return self._focus_cache[key]
+
+    def _object_kernel_inputs(self, focus):
+        """Per focus, over every object box the geometries checked against it: geometry,
+        squared bounding radius, object index, pair id and the box's half extents."""
+        key = ("object kernel", focus)
+        if key not in self._focus_cache:
+            so_id = self._dense_masks(focus)[2]
+            k, geoms = np.nonzero(so_id[:, :len(self.model.object_ids)].T >= 0)  # object by object
+            g_obj = np.asarray(self.model.object_ids)[k]
+            self._focus_cache[key] = (
+                np.ascontiguousarray(geoms, np.int64), self.model.bound_radius[geoms] ** 2,
+                np.array([self.model.geoms[g].index for g in g_obj], np.int64).reshape(-1),
+                np.ascontiguousarray(so_id[geoms, k], np.int64),
+                np.array([self.model.geoms[g].half for g in g_obj], float).reshape(-1, 3))
         return self._focus_cache[key]
 
     def _per_arm(self, groups, local: np.ndarray) -> dict:
@@ -290,20 +312,20 @@ class CollisionChecker:
             d2 += sq[:, None, :]
             b_idx, ga, gb = np.nonzero(d2 < ss_thr)
             out["arm-arm"] = (b_idx, ss_id[ga, gb])
-        if len(tables["arm-static"]):
+        if len(tables["arm-static"]) and self.compiled:
+            out["arm-static"] = sphere_box_candidates(C, *boxes)
+        elif len(tables["arm-static"]):
             parts = []
             for k, g_static in enumerate(self.model.static_ids):
                 geo = self.model.geoms[g_static]
-                if self.compiled:
-                    cand, r2, R, c = boxes[k]
-                    b_idx, j = sphere_box_candidates(C, cand, r2, R, c, geo.half)
-                    parts.append((b_idx, sb_id[cand[j], k]))
-                    continue
                 near = (_points_box_d2(C, geo.origin[:3, :3], geo.origin[:3, 3], geo.half) < r * r) & (sb_id[:, k] >= 0)
                 b_idx, g = np.nonzero(near)
                 parts.append((b_idx, sb_id[g, k]))
             out["arm-static"] = _cat(parts)
-        if len(tables["arm-object"]):
+        if len(tables["arm-object"]) and self.compiled:
+            geoms, r2, obj, pair, half = self._object_kernel_inputs(focus)
+            out["arm-object"] = sphere_object_candidates(C, geoms, r2, obj, pair, np.ascontiguousarray(obj_pose), half)
+        elif len(tables["arm-object"]):
             parts = []
             for k, g_obj in enumerate(self.model.object_ids):
                 P = obj_pose[:, self.model.geoms[g_obj].index]
