@@ -27,7 +27,7 @@ def _compare_with_yourdfpy(path, n=40, seed=0):
 
 
 @pytest.mark.parametrize("path", OWN_ARMS)
-@pytest.mark.parametrize("n", [40, 120])  # both FK layouts (small and large batches)
+@pytest.mark.parametrize("n", [40, 120])
 def test_fk_matches_yourdfpy_on_own_arms(path, n):
     assert _compare_with_yourdfpy(path, n=n) < 1e-9
 

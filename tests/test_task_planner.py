@@ -185,14 +185,14 @@ def test_a_pick_passes_its_guide_corners_without_stopping_and_verifies(bin2):
     chk = CollisionChecker(bin2.scene)
     solver = TaskSolver(bin2.scene, seed=0)
     task = bin2.tasks[0]
-    goal = solver.solve(task, 0, 0)
+    goal = solver.solve(task, 1, 0)  # the right arm: its guides have corners it can pass
     out = {}
     for nonstop in (False, True):
-        out[nonstop] = plan_task(Plan.initial(bin2.scene), chk, task, goal, 0, rng=np.random.default_rng(0),
+        out[nonstop] = plan_task(Plan.initial(bin2.scene), chk, task, goal, 1, rng=np.random.default_rng(0),
                                  paths=StaticPaths(bin2.scene, seed=0), settings=PlannerSettings(nonstop=nonstop))
     assert out[False].stats.nonstop == 0 and out[True].stats.nonstop >= 1
     assert out[True].record.finish_s < out[False].record.finish_s - 0.05
-    stops = {k: len(o.plan.trajectories[0].rest_knots()) for k, o in out.items()}
+    stops = {k: len(o.plan.trajectories[1].rest_knots()) for k, o in out.items()}
     assert stops[True] < stops[False]  # fewer places where the arm comes to rest
     rep = verify(out[True].plan, [task])
     assert rep.ok, rep.summary()
