@@ -20,7 +20,6 @@ import numpy as np
 from core.collision.kernels import (
     points_on_links,
     sphere_box_candidates,
-    sphere_object_candidates,
     sphere_pair_candidates,
 )
 from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
@@ -224,20 +223,18 @@ class CollisionChecker:
     def _kernel_inputs(self, focus):
         """Per focus, what the compiled first level reads and that never changes: the squared
         contact distance of each arm-arm pair, and over every static box the geometries
-        checked against it (geometry, squared bounding radius, box, pair id), with the boxes'
-        rotations, centres and half extents."""
+        checked against it (geometry, squared bounding radius, box, pair id, the box's half
+        extents), with the boxes' poses (1, K, 4, 4)."""
         key = ("kernel", focus)
         if key not in self._focus_cache:
             t = self._tables_for(focus)["arm-arm"]
             sb_id = self._dense_masks(focus)[1]
             r = self.model.bound_radius
             box, geoms = np.nonzero(sb_id[:, :len(self.model.static_ids)].T >= 0)  # box by box
-            frames = [self.model.geoms[g].origin for g in self.model.static_ids]
+            frames = np.array([self.model.geoms[g].origin for g in self.model.static_ids], float).reshape(1, -1, 4, 4)
+            half = np.array([self.model.geoms[g].half for g in self.model.static_ids], float).reshape(-1, 3)
             boxes = (np.ascontiguousarray(geoms, np.int64), r[geoms] ** 2, np.ascontiguousarray(box, np.int64),
-                     np.ascontiguousarray(sb_id[geoms, box], np.int64),
-                     np.array([f[:3, :3] for f in frames]).reshape(-1, 3, 3),
-                     np.array([f[:3, 3] for f in frames]).reshape(-1, 3),
-                     np.array([self.model.geoms[g].half for g in self.model.static_ids], float).reshape(-1, 3))
+                     np.ascontiguousarray(sb_id[geoms, box], np.int64), frames, np.ascontiguousarray(half[box]))
             self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, boxes)
         return self._focus_cache[key]
 
@@ -324,7 +321,7 @@ class CollisionChecker:
             out["arm-static"] = _cat(parts)
         if len(tables["arm-object"]) and self.compiled:
             geoms, r2, obj, pair, half = self._object_kernel_inputs(focus)
-            out["arm-object"] = sphere_object_candidates(C, geoms, r2, obj, pair, np.ascontiguousarray(obj_pose), half)
+            out["arm-object"] = sphere_box_candidates(C, geoms, r2, obj, pair, np.ascontiguousarray(obj_pose), half)
         elif len(tables["arm-object"]):
             parts = []
             for k, g_obj in enumerate(self.model.object_ids):

@@ -30,50 +30,34 @@ def sphere_pair_candidates(C, pa, pb, thr):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def sphere_box_candidates(C, geoms, r2, box, pair, R, c, h):  # pragma: no cover - compiled
-    """(state, pair[k]) where the bounding sphere of geometry geoms[k] (centre C[b, geoms[k]],
-    squared radius r2[k]) meets box box[k] fixed in the world (rotation R[box[k]] (3, 3),
-    centre c[box[k]] (3,), half extents h[box[k]] (3,)): every box in one call."""
-    B, K = C.shape[0], geoms.shape[0]
-    out_b = np.empty(B * K, np.int64)
-    out_p = np.empty(B * K, np.int64)
-    n = 0
-    for b in range(B):
-        for k in range(K):
-            g, x = geoms[k], box[k]
-            d2 = 0.0
-            for j in range(3):
-                local = ((C[b, g, 0] - c[x, 0]) * R[x, 0, j] + (C[b, g, 1] - c[x, 1]) * R[x, 1, j]
-                         + (C[b, g, 2] - c[x, 2]) * R[x, 2, j])
-                e = abs(local) - h[x, j]
-                if e > 0.0:
-                    d2 += e * e
-            if d2 < r2[k]:
-                out_b[n] = b
-                out_p[n] = pair[k]
-                n += 1
-    return out_b[:n], out_p[:n]
+def _point_box_d2(C, b, g, R, c, h):  # pragma: no cover - compiled
+    """Squared distance from point C[b, g] to the box with rotation R (3, 3), centre c (3,)
+    and half extents h (3,)."""
+    d2 = 0.0
+    for j in range(3):
+        local = (C[b, g, 0] - c[0]) * R[0, j] + (C[b, g, 1] - c[1]) * R[1, j] + (C[b, g, 2] - c[2]) * R[2, j]
+        e = abs(local) - h[j]
+        if e > 0.0:
+            d2 += e * e
+    return d2
 
 
 @njit(cache=True)
-def sphere_object_candidates(C, geoms, r2, obj, pair, P, h):  # pragma: no cover - compiled
-    """(state, pair[k]) where the bounding sphere of geometry geoms[k] meets the box of object
-    obj[k], posed per state: P (B, M, 4, 4) object poses, h (K, 3) the boxes' half extents."""
+def sphere_box_candidates(C, geoms, r2, box, pair, P, h):  # pragma: no cover - compiled
+    """(state, pair[k]) where the bounding sphere of geometry geoms[k] (centre C[b, geoms[k]],
+    squared radius r2[k]) meets box box[k] with half extents h[k] (3,), posed by P (B, NB, 4,
+    4) per state (objects) or (1, NB, 4, 4) for every state (the static boxes): every box of
+    a kind in one call."""
     B, K = C.shape[0], geoms.shape[0]
+    fixed = P.shape[0] == 1
     out_b = np.empty(B * K, np.int64)
     out_p = np.empty(B * K, np.int64)
     n = 0
     for b in range(B):
+        s = 0 if fixed else b
         for k in range(K):
-            g, m = geoms[k], obj[k]
-            d2 = 0.0
-            for j in range(3):
-                local = ((C[b, g, 0] - P[b, m, 0, 3]) * P[b, m, 0, j] + (C[b, g, 1] - P[b, m, 1, 3]) * P[b, m, 1, j]
-                         + (C[b, g, 2] - P[b, m, 2, 3]) * P[b, m, 2, j])
-                e = abs(local) - h[k, j]
-                if e > 0.0:
-                    d2 += e * e
-            if d2 < r2[k]:
+            x = box[k]
+            if _point_box_d2(C, b, geoms[k], P[s, x, :3, :3], P[s, x, :3, 3], h[k]) < r2[k]:
                 out_b[n] = b
                 out_p[n] = pair[k]
                 n += 1
