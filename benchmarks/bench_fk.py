@@ -28,7 +28,7 @@ def main(n: int = 1000) -> None:
     model = RobotModel.from_urdf(path)
     urdf = yourdfpy.URDF.load(path)
     q = np.random.default_rng(0).uniform(model.lower, model.upper, (n, model.dof))
-    t_np = best_of(lambda: model.fk(q))
+    t_fk = best_of(lambda: model.fk(q))
     k = min(n, 200)  # yourdfpy is slow: time a subset and scale per configuration
 
     def ref():
@@ -36,12 +36,12 @@ def main(n: int = 1000) -> None:
             urdf.update_cfg(q[i])
 
     t_ref = best_of(ref, 3)
-    per_np = t_np / n * 1e6
+    per_fk = t_fk / n * 1e6
     per_ref = t_ref / k * 1e6
     print(f"FK, {model.dof}-joint arm, {len(model.link_names)} links, batch of {n}")
-    print(f"  compiled batched FK  : {per_np:8.2f} us per configuration")
+    print(f"  compiled batched FK  : {per_fk:8.2f} us per configuration")
     print(f"  yourdfpy update_cfg  : {per_ref:8.2f} us per configuration")
-    print(f"  speed-up             : {per_ref / per_np:8.1f}x   (target >= 100x)")
+    print(f"  speed-up             : {per_ref / per_fk:8.1f}x   (target >= 100x)")
     for b in (1, 10, 100):
         tb = best_of(lambda: model.fk(q[:b]), 20)
         print(f"  compiled FK, batch {b:>4}: {tb / b * 1e6:8.2f} us per configuration")

@@ -17,11 +17,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from core.collision.kernels import (
-    points_on_links,
-    sphere_box_candidates,
-    sphere_pair_candidates,
-)
+from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
 from core.model.scene import Scene
 
@@ -222,36 +218,38 @@ class CollisionChecker:
 
     def _kernel_inputs(self, focus):
         """Per focus, what the compiled first level reads and that never changes: the squared
-        contact distance of each arm-arm pair, and over every static box the geometries
-        checked against it (geometry, squared bounding radius, box, pair id, the box's half
-        extents), with the boxes' poses (1, K, 4, 4)."""
+        contact distance of each arm-arm pair, and the inputs of `sphere_box_candidates` for
+        the static boxes (posed once for every state)."""
         key = ("kernel", focus)
         if key not in self._focus_cache:
             t = self._tables_for(focus)["arm-arm"]
-            sb_id = self._dense_masks(focus)[1]
             r = self.model.bound_radius
-            box, geoms = np.nonzero(sb_id[:, :len(self.model.static_ids)].T >= 0)  # box by box
-            frames = np.array([self.model.geoms[g].origin for g in self.model.static_ids], float).reshape(1, -1, 4, 4)
-            half = np.array([self.model.geoms[g].half for g in self.model.static_ids], float).reshape(-1, 3)
-            boxes = (np.ascontiguousarray(geoms, np.int64), r[geoms] ** 2, np.ascontiguousarray(box, np.int64),
-                     np.ascontiguousarray(sb_id[geoms, box], np.int64), frames, np.ascontiguousarray(half[box]))
-            self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, boxes)
+            statics = self.model.static_ids
+            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus)[1], statics)
+            frames = np.array([self.model.geoms[g].origin for g in statics], float).reshape(1, -1, 4, 4)
+            self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, (geoms, r2, k, pair, frames, half))
         return self._focus_cache[key]
 
     def _object_kernel_inputs(self, focus):
-        """Per focus, over every object box the geometries checked against it: geometry,
-        squared bounding radius, object index, pair id and the box's half extents."""
+        """Per focus, the inputs of `sphere_box_candidates` for the objects but their poses
+        (per state): the box of candidate k is object `index` of the batch's object poses."""
         key = ("object kernel", focus)
         if key not in self._focus_cache:
-            so_id = self._dense_masks(focus)[2]
-            k, geoms = np.nonzero(so_id[:, :len(self.model.object_ids)].T >= 0)  # object by object
-            g_obj = np.asarray(self.model.object_ids)[k]
-            self._focus_cache[key] = (
-                np.ascontiguousarray(geoms, np.int64), self.model.bound_radius[geoms] ** 2,
-                np.array([self.model.geoms[g].index for g in g_obj], np.int64).reshape(-1),
-                np.ascontiguousarray(so_id[geoms, k], np.int64),
-                np.array([self.model.geoms[g].half for g in g_obj], float).reshape(-1, 3))
+            objects = self.model.object_ids
+            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus)[2], objects)
+            index = np.array([self.model.geoms[objects[j]].index for j in k], np.int64).reshape(-1)
+            self._focus_cache[key] = (geoms, r2, index, pair, half)
         return self._focus_cache[key]
+
+    def _box_candidates(self, ids: np.ndarray, box_geoms) -> tuple[np.ndarray, ...]:
+        """Every (geometry, box) pair checked, box by box, from a (G, K) table of pair ids
+        (-1: not checked) against the K box geometries `box_geoms`: geometry, its squared
+        bounding radius, box column, pair id and the box's half extents (N, 3)."""
+        k, geoms = np.nonzero(ids[:, :len(box_geoms)].T >= 0)
+        half = np.array([self.model.geoms[g].half for g in box_geoms], float).reshape(-1, 3)
+        return (np.ascontiguousarray(geoms, np.int64), self.model.bound_radius[geoms] ** 2,
+                np.ascontiguousarray(k, np.int64), np.ascontiguousarray(ids[geoms, k], np.int64),
+                np.ascontiguousarray(half[k]))
 
     def _per_arm(self, groups, local: np.ndarray) -> dict:
         """Per arm: (link of each point, its local position, its column), for the kernel."""

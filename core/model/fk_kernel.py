@@ -3,15 +3,16 @@
 The planner's motion checks ask for the link poses of a handful of configurations at a time
 (one RRT edge, two polish edges), thousands of times per path; numpy's per-link operations
 then cost more in call overhead than in arithmetic. One compiled loop over configurations
-and links does the same products (parent rotation times the joint's local rotation, in the
-Rodrigues form the numpy layouts use) without that overhead.
+and links does the products (parent rotation times the joint's local rotation in Rodrigues
+form, A + sin(v) A K + (1 - cos(v)) A K^2) without that overhead.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-FIXED, REVOLUTE = 0, 1
+FIXED, REVOLUTE, PRISMATIC = 0, 1, 2
+"""Joint type codes of `RobotModel.joint_type`."""
 
 
 @njit(cache=True)
@@ -55,7 +56,7 @@ def fk_tree(q, base, parent, joint_type, source, mult, offset, origin_t, A, Ks, 
                     for k in range(3):
                         acc += out[b, p, r, k] * M[k, c]
                     out[b, i, r, c] = acc
-            if jt != FIXED and jt != REVOLUTE:  # prismatic: slide along the axis
+            if jt == PRISMATIC:  # slide along the axis
                 v = q[b, source[i]] * mult[i] + offset[i]
                 for r in range(3):
                     acc = 0.0

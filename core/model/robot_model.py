@@ -15,11 +15,13 @@ import numpy as np
 
 from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
+from core.model.fk_kernel import FIXED as _FIXED
+from core.model.fk_kernel import PRISMATIC as _PRISMATIC
+from core.model.fk_kernel import REVOLUTE as _REVOLUTE
 from core.model.fk_kernel import fk_tree
 
 FilenameHandler = Callable[[str], str]
 
-_FIXED, _REVOLUTE, _PRISMATIC = 0, 1, 2
 _EYE4 = np.eye(4)
 
 
