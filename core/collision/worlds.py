@@ -28,8 +28,10 @@ DEFAULT_RESOLUTION_M = 0.01
 """Largest distance any point of the planned arm, or of a moving obstacle arm, travels
 between two checked instants of a motion (bounded through `RobotModel.lever_arms`)."""
 FINAL_RESOLUTION_M = 0.0025
-"""The step of the final check of every returned motion [m]: finer than the verifier's, so
-what the planner returns passes the verifier."""
+"""The step of the final check of every returned motion [m], finer than the verifier's. It
+makes a missed contact rare, not impossible: a graze shallower than the step can fall
+between the checked instants (bin-2, 3 of 20 random sequences at 96bfd76, each one contact
+of about a millisecond), which is why `core.solve` verifies every plan it returns."""
 
 
 class PlanWorld:

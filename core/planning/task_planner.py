@@ -46,7 +46,8 @@ class PlannerSettings:
     resolution_m: float = DEFAULT_RESOLUTION_M
     """Motion-check step of the search [m]."""
     final_resolution_m: float = FINAL_RESOLUTION_M
-    """Step of the final check of every returned motion [m] (finer than the verifier's)."""
+    """Step of the final check of every returned motion [m] (finer than the verifier's; see
+    `core.collision.worlds.FINAL_RESOLUTION_M` for what it does not guarantee)."""
     nonstop: bool = True
     """Pass the interior waypoints of a task's motions without stopping where that is free
     and sooner (`core.motion.nonstop`); False stops at every waypoint."""
