@@ -15,10 +15,7 @@ import numpy as np
 
 from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
-from core.model.fk_kernel import FIXED as _FIXED
-from core.model.fk_kernel import PRISMATIC as _PRISMATIC
-from core.model.fk_kernel import REVOLUTE as _REVOLUTE
-from core.model.fk_kernel import fk_tree
+from core.model.fk_kernel import FIXED, PRISMATIC, REVOLUTE, fk_tree
 
 FilenameHandler = Callable[[str], str]
 
@@ -163,7 +160,7 @@ class RobotModel:
                 continue
             a = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
             axis[i] = a / np.linalg.norm(a)
-            jtype[i] = _PRISMATIC if j.type == "prismatic" else _REVOLUTE
+            jtype[i] = PRISMATIC if j.type == "prismatic" else REVOLUTE
             if j.mimic is not None:
                 if j.mimic.joint not in qidx:
                     raise URDFError(f"URDF {path}: joint '{j.name}' mimics unknown joint '{j.mimic.joint}'")
@@ -222,7 +219,7 @@ class RobotModel:
         """(L,) bool: links whose pose depends on some joint (the others never move)."""
         moving = np.zeros(len(self.link_names), dtype=bool)
         for i in range(1, len(self.link_names)):
-            moving[i] = moving[self.parent[i]] or self.joint_type[i] != _FIXED
+            moving[i] = moving[self.parent[i]] or self.joint_type[i] != FIXED
         return moving
 
     def fk(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
@@ -304,7 +301,7 @@ class RobotModel:
             below = np.array([descends[l, g] for g in links])
             if not below.any():
                 continue
-            if self.joint_type[l] == _PRISMATIC:
+            if self.joint_type[l] == PRISMATIC:
                 reach[j] += mult
                 continue
             d = np.linalg.norm(pts[:, below] - P[:, l][:, None, :3, 3], axis=2) + np.array(radii)[below]
@@ -335,11 +332,11 @@ class RobotModel:
         i = link
         while i > 0:
             t = self.joint_type[i]
-            if t != _FIXED:
+            if t != FIXED:
                 w = link_poses[:, i, :3, :3] @ self.joint_axis[i]
                 col = self.joint_source[i]
                 m = self.joint_multiplier[i]
-                if t == _REVOLUTE:
+                if t == REVOLUTE:
                     J[:, :3, col] += m * np.cross(w, p_end - link_poses[:, i, :3, 3])
                     J[:, 3:, col] += m * w
                 else:
@@ -357,7 +354,7 @@ def _close_over_fixed_joints(pairs: set, parent: np.ndarray, jtype: np.ndarray) 
     L = len(parent)
     body = np.arange(L)
     for i in range(1, L):
-        if jtype[i] == _FIXED:
+        if jtype[i] == FIXED:
             body[i] = body[parent[i]]
     members: dict[int, list[int]] = {}
     for i in range(L):
