@@ -5,8 +5,9 @@ simple collision primitives (cylinders, spheres, boxes), in two tool variants.
 
 Kinematics (joint origins, axes, position and velocity limits) are the Panda's published
 values; the geometry is our own coarse envelope of each link. No mesh files are used.
-The pen's last 15 mm carry no collision geometry, so the tip may touch the paper; the
-gripper's fingers are fixed fully open (80 mm), which is enough for the 60 mm cubes.
+The pen's tip is geometry down to the TCP like the rest (its touching the paper at a dot is
+a designed contact, `core.model.contacts`); the gripper's fingers are fixed fully open
+(80 mm), which is enough for the 60 mm cubes.
 """
 from __future__ import annotations
 
@@ -65,9 +66,10 @@ LINK_GEOMETRY = {
 }
 
 TOOLS = {
-    # pen: holder disk at the flange, thin shaft, 15 mm bare tip; TCP 120 mm below the flange
+    # pen: holder disk at the flange, thin shaft, 15 mm tip of 4 mm radius; TCP (the tip) 120 mm below the flange
     "pen": {
-        "geometry": [cyl((0, 0, 0.0), (0, 0, 0.03), 0.035), cyl((0, 0, 0.03), (0, 0, 0.105), 0.01)],
+        "geometry": [cyl((0, 0, 0.0), (0, 0, 0.03), 0.035), cyl((0, 0, 0.03), (0, 0, 0.105), 0.01),
+                     cyl((0, 0, 0.105), (0, 0, 0.12), 0.004)],
         "tcp": (0.0, 0.0, 0.12),
         "tcp_rpy": (0.0, 0.0, 0.0),
     },

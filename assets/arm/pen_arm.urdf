@@ -169,6 +169,10 @@
       <origin xyz="0 0 0.0675" rpy="0 0 0"/>
       <geometry><cylinder radius="0.01" length="0.075"/></geometry>
     </visual>
+    <visual>
+      <origin xyz="0 0 0.1125" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.004" length="0.015"/></geometry>
+    </visual>
     <collision>
       <origin xyz="0 0 0.015" rpy="0 0 0"/>
       <geometry><cylinder radius="0.035" length="0.03"/></geometry>
@@ -176,6 +180,10 @@
     <collision>
       <origin xyz="0 0 0.0675" rpy="0 0 0"/>
       <geometry><cylinder radius="0.01" length="0.075"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1125" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.004" length="0.015"/></geometry>
     </collision>
   </link>
   <joint name="tool_joint" type="fixed">

@@ -8,6 +8,12 @@ Two stages, so that the common, clearly free state never reaches FCL:
    the first collision of a state.
 
 The broad phase may say "maybe", never "free" where FCL says "collision" (tests check this).
+
+With a clearance c, "free" means every pair is at least c apart (links of one arm: apart),
+the spheres and boxes of the broad phase grown by c and FCL asked for the distance; the
+pairs of a designed contact (`core.model.contacts`) can be exempted per call. `distances`
+gives the exact distance of every pair nearer than a given margin: what the certified
+motion checks (`core.collision.certify`) are built on.
 """
 from __future__ import annotations
 
@@ -18,10 +24,16 @@ import fcl
 import numpy as np
 
 from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
-from core.collision.model import KINDS, OBJECT_MARGIN_M, CollisionModel, PairTable
+from core.collision.model import KIND, KINDS, CollisionModel, PairTable
 from core.model.scene import Scene
 
-__all__ = ["CHUNK_STATES", "KINDS", "OBJECT_MARGIN_M", "CollisionChecker", "CollisionModel", "Contact", "WorldBatch"]
+__all__ = ["CHUNK_STATES", "KINDS", "CollisionChecker", "CollisionModel", "Contact", "Exempt", "NearPairs",
+           "WorldBatch"]
+
+Exempt = frozenset
+"""A set of geometry pairs (i, j), i < j (indices into `CollisionModel.geoms`) left unchecked:
+the pairs of designed contacts in force (`CollisionChecker.exempt_pairs`)."""
+NO_EXEMPT: frozenset = frozenset()
 
 @dataclass(frozen=True)
 class Contact:
@@ -33,9 +45,32 @@ class Contact:
     a: str
     """'robot:link' or object/obstacle name."""
     b: str
+    distance_m: float | None = None
+    """How far apart they are when that is more than zero but less than the clearance."""
 
     def __str__(self) -> str:
+        if self.distance_m is not None and self.distance_m > 0:
+            return f"{self.kind} pair {self.a} and {self.b} {self.distance_m * 1000:.1f} mm apart, within the clearance"
         return f"{self.kind} collision between {self.a} and {self.b}"
+
+
+@dataclass(frozen=True)
+class NearPairs:
+    """The pairs of a batch nearer than a margin, with their exact distances (FCL); every
+    other pair is at least the margin apart."""
+
+    state: np.ndarray
+    """(P,) state of the batch."""
+    a: np.ndarray
+    """(P,) first geometry (index into `CollisionModel.geoms`)."""
+    b: np.ndarray
+    """(P,) second geometry (a < b)."""
+    distance: np.ndarray
+    """(P,) a lower bound on the distance [m] (below 0: the covers overlap, which proves nothing)."""
+    required: np.ndarray
+    """(P,) the clearance the pair must keep [m] (0 for links of one arm)."""
+    contact: np.ndarray
+    """(P,) bool: proven in contact (spheres inside both shapes overlap)."""
 
 
 @dataclass(frozen=True)
@@ -57,68 +92,128 @@ class WorldBatch:
 class CollisionChecker:
     """Checks batches of world states of one `Scene`.
 
-    Call `check` for a verdict per state, `contacts` to name the colliding pairs, and
+    Call `check` for a verdict per state, `contacts` to name the colliding pairs,
     `check_arm` to test one arm against the others at the same instants (straight
     joint-space motions: `core.collision.joint_motions`; timed motions among moving arms:
-    `core.collision.worlds`).
+    `core.collision.worlds`), and `distances` for the exact distances of the pairs that come
+    near (the certified checks: `core.collision.certify`).
     """
 
-    def __init__(self, scene: Scene, *, compiled: bool = True):
+    def __init__(self, scene: Scene, *, compiled: bool = True, clearance_m: float = 0.0):
         """
         Args:
             compiled: the first level's compiled loops (`core.collision.kernels`); False
                 runs the numpy reference (the benchmark's baseline, the tests' oracle).
+            clearance_m: how far apart every pair must stay to count as free [m] (links of
+                one arm: apart); 0 is plain collision checking.
         """
+        if not clearance_m >= 0:
+            raise ValueError(f"the clearance must be at least 0, got {clearance_m}")
         self.scene = scene
         self.compiled = compiled
+        self.clearance_m = float(clearance_m)
         self.model = CollisionModel.from_scene(scene)
         self._request = fcl.CollisionRequest()
-        self._focus_cache: dict = {None: self.model.pairs}
+        self._dist_request = fcl.DistanceRequest()
+        self._cache: dict = {}
 
     def __reduce__(self):
         # FCL objects do not pickle: a checker travels as its scene and is rebuilt (Ray workers)
-        return (_rebuild, (self.scene, self.compiled))
+        return (_rebuild, (self.scene, self.compiled, self.clearance_m))
 
-    def _tables_for(self, focus: int | None) -> dict[str, PairTable]:
-        if focus not in self._focus_cache:
+    def with_clearance(self, clearance_m: float) -> CollisionChecker:
+        """The same scene checked with another clearance (this one if it is the same)."""
+        if float(clearance_m) == self.clearance_m:
+            return self
+        return CollisionChecker(self.scene, compiled=self.compiled, clearance_m=clearance_m)
+
+    # ------------------------------------------------------------------ designed contacts
+    def exempt_pairs(self, *, arm: int | None = None, links: tuple[int, ...] = (), obj: int | None = None,
+                     target: tuple[str, int]) -> Exempt:
+        """The geometry pairs of one designed contact (`core.model.contacts`): links `links`
+        of arm `arm` (or object `obj`) against `target`, ('static', k) or ('object', m)."""
+        m = self.model
+        kind, k = target
+        tgt = int(m.static_ids[k]) if kind == "static" else int(m.object_ids[k])
+        if obj is not None:
+            mine = [int(m.object_ids[obj])]
+        else:
+            mine = [g for g in range(m.n_robot_geoms) if m.geom_arm[g] == arm and m.geom_link[g] in links]
+        return frozenset((min(g, tgt), max(g, tgt)) for g in mine if g != tgt)
+
+    def _tables_for(self, focus: int | None, exempt: Exempt = NO_EXEMPT) -> dict[str, PairTable]:
+        key = ("tables", focus, exempt)
+        if key not in self._cache:
             t = self.model.pairs
             ga = self.model.geom_arm
-            out = {
-                "arm-arm": t["arm-arm"].subset((ga[t["arm-arm"].a] == focus) | (ga[t["arm-arm"].b] == focus)),
-                "arm-static": t["arm-static"].subset(ga[t["arm-static"].a] == focus),
+            out = dict(t)
+            if focus is not None:
+                out["arm-arm"] = t["arm-arm"].subset((ga[t["arm-arm"].a] == focus) | (ga[t["arm-arm"].b] == focus))
+                out["arm-static"] = t["arm-static"].subset(ga[t["arm-static"].a] == focus)
                 # other arms vs objects stay: an object carried by the focus arm may hit them
-                "arm-object": t["arm-object"],
-                "object-static": t["object-static"],
-                "object-object": t["object-object"],
-            }
-            self._focus_cache[focus] = out
-        return self._focus_cache[focus]
+            if exempt:
+                for name, tab in out.items():
+                    lo, hi = np.minimum(tab.a, tab.b), np.maximum(tab.a, tab.b)
+                    drop = np.array([(int(x), int(y)) in exempt for x, y in zip(lo, hi)], bool)
+                    if drop.any():
+                        out[name] = tab.subset(~drop)
+            self._cache[key] = out
+        return self._cache[key]
+
+    def _required(self, t: PairTable, p: np.ndarray) -> np.ndarray:
+        """(P,) the clearance pairs p of table t must keep: 0 for links of one arm."""
+        return np.where(t.kind_ids[p] == KIND["self"], 0.0, self.clearance_m)
 
     # ------------------------------------------------------------------ public API
-    def check(self, batch: WorldBatch, *, focus: int | None = None, broad_phase: bool = True) -> np.ndarray:
-        """(B,) bool, True where the state is in collision.
+    def check(self, batch: WorldBatch, *, focus: int | None = None, broad_phase: bool = True,
+              exempt: Exempt = NO_EXEMPT) -> np.ndarray:
+        """(B,) bool, True where the state is in collision (or closer than the clearance).
 
         Args:
             focus: only pairs that involve this arm (or an object it holds) are checked; the
                 others are assumed checked already (the space-time planner's case).
             broad_phase: False sends every candidate pair to FCL (for benchmarks and tests).
+            exempt: pairs of designed contacts in force, left unchecked.
         """
         hit = np.zeros(batch.size, dtype=bool)
         for lo, part in _chunks(batch):
-            self._run(part, focus, broad_phase, hit[lo : lo + part.size], None)
+            self._run(part, focus, exempt, broad_phase, hit[lo : lo + part.size], None)
         return hit
 
-    def contacts(self, batch: WorldBatch, *, focus: int | None = None) -> list[Contact]:
-        """Every colliding pair of every state, named (one entry per state and pair of names)."""
+    def contacts(self, batch: WorldBatch, *, focus: int | None = None, exempt: Exempt = NO_EXEMPT) -> list[Contact]:
+        """Every colliding (or too near) pair of every state, named (one entry per state and
+        pair of names)."""
         out: list[Contact] = []
         for lo, part in _chunks(batch):
             found: list[Contact] = []
-            self._run(part, focus, True, np.zeros(part.size, dtype=bool), found)
-            out.extend(Contact(c.state + lo, c.kind, c.a, c.b) for c in found)
+            self._run(part, focus, exempt, True, np.zeros(part.size, dtype=bool), found)
+            out.extend(Contact(c.state + lo, c.kind, c.a, c.b, c.distance_m) for c in found)
         return list(dict.fromkeys(out))
 
+    def distances(self, batch: WorldBatch, *, within_m: float, focus: int | None = None,
+                  exempt: Exempt = NO_EXEMPT) -> NearPairs:
+        """Every pair that may be nearer than `within_m` in some state, with a lower bound
+        on its distance from the sphere covers (they contain the shapes; -1 where inner
+        spheres prove a collision). A pair not listed is at least `within_m` apart in that
+        state. `pair_distances` gives the exact distances where the bound is not enough."""
+        parts = []
+        for lo, part in _chunks(batch):
+            p = self._near(part, focus, exempt, float(within_m))
+            parts.append(NearPairs(p.state + lo, p.a, p.b, p.distance, p.required, p.contact))
+        return NearPairs(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                           ("state", "a", "b", "distance", "required", "contact")))
+
+    def pair_distances(self, batch: WorldBatch, state: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(P,) exact distances [m] of geometry pairs (a[p], b[p]) in states state[p] of the
+        batch (at most 0 where they collide)."""
+        link_poses = [arm.fk(batch.q[r]) for r, arm in enumerate(self.scene.arms)]
+        obj_pose = self._object_poses(batch)[0]
+        return np.array([self._distance(int(x), int(y), int(s), link_poses, obj_pose)
+                         for s, x, y in zip(state, a, b)], float)
+
     def check_arm(self, arm: int, q: np.ndarray, others: Sequence[np.ndarray] | None = None, *,
-                  object_poses: np.ndarray | None = None, holder: np.ndarray | None = None) -> np.ndarray:
+                  object_poses: np.ndarray | None = None, holder: np.ndarray | None = None,
+                  exempt: Exempt = NO_EXEMPT) -> np.ndarray:
         """Check arm `arm` at configurations q (B, n) against the other arms at the same instants.
 
         Args:
@@ -136,19 +231,20 @@ class CollisionChecker:
             else:
                 v = a.rest if others is None else np.asarray(others[r], float)
                 qs.append(np.broadcast_to(v, (B, a.model.dof)) if v.ndim == 1 else v)
-        return self.check(WorldBatch(tuple(qs), object_poses, holder), focus=arm)
+        return self.check(WorldBatch(tuple(qs), object_poses, holder), focus=arm, exempt=exempt)
 
     def check_configuration(self, configs: Sequence[np.ndarray]) -> list[Contact]:
         """Contacts of one full-scene state (one configuration per arm, objects at rest)."""
         return self.contacts(WorldBatch(tuple(np.atleast_2d(np.asarray(c, float)) for c in configs)))
 
     # ------------------------------------------------------------------ internals
-    def _dense_masks(self, focus):
+    def _dense_masks(self, focus, exempt, margin):
         """Per focus: (G, G) pair ids of the self/robot-robot table (-1: not a candidate),
-        (G, K) ids of the robot-static table, (G, M) ids of the robot-object table."""
-        key = ("dense", focus)
-        if key not in self._focus_cache:
-            t = self._tables_for(focus)
+        (G, K) ids of the robot-static table, (G, M) ids of the robot-object table, and the
+        squared first-level threshold of each arm-arm candidate."""
+        key = ("dense", focus, exempt, margin)
+        if key not in self._cache:
+            t = self._tables_for(focus, exempt)
             G, K, M = self.model.n_robot_geoms, len(self.model.static_ids), len(self.model.object_ids)
             ss = np.full((G, G), -1, np.int64)
             ss[t["arm-arm"].a, t["arm-arm"].b] = np.arange(len(t["arm-arm"]))
@@ -160,113 +256,207 @@ class CollisionChecker:
             if M:
                 col = np.searchsorted(self.model.object_ids, t["arm-object"].b)
                 so[t["arm-object"].a, col] = np.arange(len(t["arm-object"]))
-            # squared contact distance of each candidate pair, -1 where the pair is not checked
+            # squared first-level distance of each candidate pair, -1 where the pair is not checked
             r = self.model.bound_radius
-            ss_thr = np.where(ss >= 0, (r[:, None] + r[None, :]) ** 2, -1.0)
-            self._focus_cache[key] = (ss, sb, so, ss_thr)
-        return self._focus_cache[key]
+            pad = np.full((G, G), margin)
+            if margin == self.clearance_m:
+                pad[t["arm-arm"].a, t["arm-arm"].b] = self._required(t["arm-arm"], np.arange(len(t["arm-arm"])))
+            ss_thr = np.where(ss >= 0, (r[:, None] + r[None, :] + pad) ** 2, -1.0)
+            self._cache[key] = (ss, sb, so, ss_thr)
+        return self._cache[key]
 
-    def _run(self, batch: WorldBatch, focus, broad_phase, hit, contacts):
+    def _object_poses(self, batch: WorldBatch):
+        B, M = batch.size, len(self.scene.objects)
+        if not M:
+            return None, None
+        obj_pose = batch.object_poses if batch.object_poses is not None else np.broadcast_to(
+            np.stack([o.pose for o in self.scene.objects]), (B, M, 4, 4))
+        holder = batch.holder if batch.holder is not None else np.full((B, M), -1, np.int64)
+        return obj_pose, holder
+
+    def _candidates(self, batch: WorldBatch, focus, exempt, margin, broad_phase):
+        """Link poses, object poses, and the (state, table, pair) candidates that the sphere
+        levels could not clear at `margin`, with the candidates proven in contact."""
         B = batch.size
-        arms = self.scene.arms
-        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(arms)]  # (B, L_r, 4, 4) each
-        M = len(self.scene.objects)
-        if M:
-            obj_pose = batch.object_poses if batch.object_poses is not None else np.broadcast_to(
-                np.stack([o.pose for o in self.scene.objects]), (B, M, 4, 4))
-            holder = batch.holder if batch.holder is not None else np.full((B, M), -1, np.int64)
-        else:
-            obj_pose = holder = None
-        tables = self._tables_for(focus)
+        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(self.scene.arms)]  # (B, L_r, 4, 4) each
+        obj_pose, holder = self._object_poses(batch)
+        tables = self._tables_for(focus, exempt)
         if broad_phase:
-            level1 = self._level1(link_poses, obj_pose, holder, focus, tables)
+            level1 = self._level1(link_poses, obj_pose, holder, focus, exempt, tables, margin)
         else:
             level1 = {name: tuple(np.nonzero(np.ones((B, len(t)), bool))) for name, t in tables.items() if len(t)}
         sphere_cache = {}
-        candidates = []  # (state idx array, table, pair idx array)
+        candidates = []  # (table, state idx array, pair idx array, certain)
         for name, (b_idx, p_idx) in level1.items():
             t = tables[name]
             if len(b_idx) and name in ("arm-object", "object-static", "object-object"):
                 keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
                 b_idx, p_idx = b_idx[keep], p_idx[keep]
+            certain = np.zeros(len(b_idx), bool)
             if len(b_idx) and broad_phase and name in ("arm-arm", "arm-static", "arm-object"):
-                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sphere_cache)
-                # inner spheres overlap: a proven collision, no FCL call needed
-                hit[b_idx[certain]] = True
-                if contacts is not None:
-                    for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
-                        contacts.append(self._contact(b, t, p))
-                b_idx, p_idx = b_idx[~certain], p_idx[~certain]
+                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sphere_cache,
+                                                     margin)
             if len(b_idx):
-                candidates.append((b_idx, t, p_idx))
-        if not candidates:
+                candidates.append((t, b_idx, p_idx, certain))
+        return link_poses, obj_pose, candidates
+
+    def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts):
+        link_poses, obj_pose, candidates = self._candidates(batch, focus, exempt, self.clearance_m, broad_phase)
+        queue = []
+        for t, b_idx, p_idx, certain in candidates:
+            # inner spheres overlap: a proven collision, no FCL call needed
+            hit[b_idx[certain]] = True
+            if contacts is not None:
+                for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
+                    contacts.append(self._contact(b, t, p))
+            if (~certain).any():
+                queue.append((b_idx[~certain], t, p_idx[~certain]))
+        if not queue:
             return
-        b_all = np.concatenate([c[0] for c in candidates])
+        b_all = np.concatenate([c[0] for c in queue])
         order = np.argsort(b_all, kind="stable")
-        table_of = np.concatenate([np.full(len(c[0]), i) for i, c in enumerate(candidates)])[order]
-        pair_of = np.concatenate([c[2] for c in candidates])[order]
+        table_of = np.concatenate([np.full(len(c[0]), i) for i, c in enumerate(queue)])[order]
+        pair_of = np.concatenate([c[2] for c in queue])[order]
         b_all = b_all[order]
         for b, ti, p in zip(b_all.tolist(), table_of.tolist(), pair_of.tolist()):
             if hit[b] and contacts is None:
                 continue
-            t = candidates[ti][1]
+            t = queue[ti][1]
             ga, gb = int(t.a[p]), int(t.b[p])
-            if self._narrow(ga, gb, b, link_poses, obj_pose):
+            need = 0.0 if t.kind_ids[p] == KIND["self"] else self.clearance_m
+            if need > 0:
+                d = self._distance(ga, gb, b, link_poses, obj_pose)
+                if d < need:
+                    hit[b] = True
+                    if contacts is not None:
+                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
+            elif self._narrow(ga, gb, b, link_poses, obj_pose):
                 hit[b] = True
                 if contacts is not None:
                     contacts.append(self._contact(b, t, p))
 
-    def _kernel_inputs(self, focus):
+    def _near(self, batch: WorldBatch, focus, exempt, within: float) -> NearPairs:
+        """`distances` of one chunk: the first level at `within`, then per candidate the
+        smallest gap between its spheres (or its bounding sphere and a box)."""
+        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(self.scene.arms)]
+        obj_pose, holder = self._object_poses(batch)
+        tables = self._tables_for(focus, exempt)
+        level1 = self._level1(link_poses, obj_pose, holder, focus, exempt, tables, within)
+        cache: dict = {}
+        st, ga, gb, dist, req, sure = [], [], [], [], [], []
+        for name, (b_idx, p_idx) in level1.items():
+            t = tables[name]
+            if len(b_idx) and name in ("arm-object", "object-static", "object-object"):
+                keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
+                b_idx, p_idx = b_idx[keep], p_idx[keep]
+            if not len(b_idx):
+                continue
+            d, c = self._gaps(name, t, b_idx, p_idx, link_poses, obj_pose, cache)
+            near = d < within
+            st.append(b_idx[near])
+            ga.append(np.minimum(t.a, t.b)[p_idx][near])
+            gb.append(np.maximum(t.a, t.b)[p_idx][near])
+            dist.append(d[near])
+            req.append(self._required(t, p_idx)[near])
+            sure.append(c[near])
+        cat = (lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dt))
+        return NearPairs(cat(st, np.int64), cat(ga, np.int64), cat(gb, np.int64), cat(dist, float), cat(req, float),
+                         cat(sure, bool))
+
+    def _gaps(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache) -> tuple[np.ndarray, np.ndarray]:
+        """(C,) lower bounds on the distances of candidates (state b_idx, pair p_idx of table
+        t): the smallest gap between the pair's covering spheres, or between an object's
+        bounding sphere and a box; and (C,) whether spheres inside both shapes overlap (a
+        proven contact)."""
+        if name in ("object-static", "object-object"):
+            ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
+            none = np.zeros(len(b_idx), bool)
+            if name == "object-static":
+                R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
+                return np.sqrt(_sphere_box_d2(ca, R, c, h)) - ra, none
+            cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
+            return np.linalg.norm(ca - cb, axis=1) - ra - rb, none
+        counts = t.counts[p_idx]
+        rep = np.repeat(np.arange(len(b_idx)), counts)
+        first = np.cumsum(counts) - counts
+        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
+        b_sub, b_local = np.unique(b_idx, return_inverse=True)
+        key = b_sub.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
+        W = cache[key]
+        sa, bs = t.sphere_a[offs], b_local[rep]
+        if name == "arm-arm":
+            sb = t.sphere_b[offs]
+            d = np.linalg.norm(W[bs, sa] - W[bs, sb], axis=1)
+            gap = d - self.model.sphere_radius[sa] - self.model.sphere_radius[sb]
+            sure = d < self.model.sphere_inner[sa] + self.model.sphere_inner[sb]
+        else:
+            R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
+            d = np.sqrt(_sphere_box_d2(W[bs, sa], R, c, h))
+            gap = d - self.model.sphere_radius[sa]
+            sure = d < self.model.sphere_inner[sa]
+        out = np.full(len(b_idx), np.inf)
+        np.minimum.at(out, rep, gap)
+        proven = np.zeros(len(b_idx), bool)
+        np.logical_or.at(proven, rep, sure)
+        return out, proven
+
+    def _kernel_inputs(self, focus, exempt, margin):
         """Per focus, what the compiled first level reads and that never changes: the squared
-        contact distance of each arm-arm pair, and the inputs of `sphere_box_candidates` for
-        the static boxes (posed once for every state)."""
-        key = ("kernel", focus)
-        if key not in self._focus_cache:
-            t = self._tables_for(focus)["arm-arm"]
+        first-level distance of each arm-arm pair, and the inputs of `sphere_box_candidates`
+        for the static boxes (posed once for every state)."""
+        key = ("kernel", focus, exempt, margin)
+        if key not in self._cache:
+            t = self._tables_for(focus, exempt)["arm-arm"]
             r = self.model.bound_radius
             statics = self.model.static_ids
-            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus)[1], statics)
+            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus, exempt, margin)[1], statics,
+                                                            margin)
             frames = np.array([self.model.geoms[g].origin for g in statics], float).reshape(1, -1, 4, 4)
-            self._focus_cache[key] = ((r[t.a] + r[t.b]) ** 2, (geoms, r2, k, pair, frames, half))
-        return self._focus_cache[key]
+            pad = self._required(t, np.arange(len(t))) if margin == self.clearance_m else np.full(len(t), margin)
+            self._cache[key] = ((r[t.a] + r[t.b] + pad) ** 2, (geoms, r2, k, pair, frames, half))
+        return self._cache[key]
 
-    def _object_kernel_inputs(self, focus):
+    def _object_kernel_inputs(self, focus, exempt, margin):
         """Per focus, the inputs of `sphere_box_candidates` for the objects but their poses
         (per state): the box of candidate k is object `index` of the batch's object poses."""
-        key = ("object kernel", focus)
-        if key not in self._focus_cache:
+        key = ("object kernel", focus, exempt, margin)
+        if key not in self._cache:
             objects = self.model.object_ids
-            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus)[2], objects)
+            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus, exempt, margin)[2], objects,
+                                                            margin)
             index = np.array([self.model.geoms[objects[j]].index for j in k], np.int64).reshape(-1)
-            self._focus_cache[key] = (geoms, r2, index, pair, half)
-        return self._focus_cache[key]
+            self._cache[key] = (geoms, r2, index, pair, half)
+        return self._cache[key]
 
-    def _box_candidates(self, ids: np.ndarray, box_geoms) -> tuple[np.ndarray, ...]:
+    def _box_candidates(self, ids: np.ndarray, box_geoms, margin: float) -> tuple[np.ndarray, ...]:
         """Every (geometry, box) pair checked, box by box, from a (G, K) table of pair ids
         (-1: not checked) against the K box geometries `box_geoms`: geometry, its squared
-        bounding radius, box column, pair id and the box's half extents (N, 3)."""
+        bounding radius grown by `margin`, box column, pair id and the box's half extents (N, 3)."""
         k, geoms = np.nonzero(ids[:, :len(box_geoms)].T >= 0)
         half = np.array([self.model.geoms[g].half for g in box_geoms], float).reshape(-1, 3)
-        return (np.ascontiguousarray(geoms, np.int64), self.model.bound_radius[geoms] ** 2,
+        return (np.ascontiguousarray(geoms, np.int64), (self.model.bound_radius[geoms] + margin) ** 2,
                 np.ascontiguousarray(k, np.int64), np.ascontiguousarray(ids[geoms, k], np.int64),
                 np.ascontiguousarray(half[k]))
 
     def _per_arm(self, groups, local: np.ndarray) -> dict:
         """Per arm: (link of each point, its local position, its column), for the kernel."""
         key = ("points", id(groups))
-        if key not in self._focus_cache:
+        if key not in self._cache:
             arms: dict = {}
             for r, l, idx in groups:
                 links, cols = arms.setdefault(r, ([], []))
                 links.extend([l] * len(idx))
                 cols.extend(idx.tolist())
-            self._focus_cache[key] = {r: (np.array(links, np.int64), np.ascontiguousarray(local[cols]),
-                                          np.array(cols, np.int64)) for r, (links, cols) in arms.items()}
-        return self._focus_cache[key]
+            self._cache[key] = {r: (np.array(links, np.int64), np.ascontiguousarray(local[cols]),
+                                    np.array(cols, np.int64)) for r, (links, cols) in arms.items()}
+        return self._cache[key]
 
-    def _contact(self, b: int, t: PairTable, p: int) -> Contact:
+    def _contact(self, b: int, t: PairTable, p: int, distance: float | None = None) -> Contact:
         g = self.model.geoms
-        return Contact(b, KINDS[t.kind_ids[p]], g[t.a[p]].name, g[t.b[p]].name)
+        return Contact(b, KINDS[t.kind_ids[p]], g[t.a[p]].name, g[t.b[p]].name, distance)
 
     def _link_points(self, link_poses, groups, local: np.ndarray, states=slice(None)) -> np.ndarray:
         """World positions (B', K, 3) of points fixed to links, for some or all states.
@@ -288,15 +478,16 @@ class CollisionChecker:
             out[:, idx] = (P[:, None, :3, :3] @ local[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
         return out
 
-    def _level1(self, link_poses, obj_pose, holder, focus, tables):
+    def _level1(self, link_poses, obj_pose, holder, focus, exempt, tables, margin):
         """Geometry bounding spheres against each other and against boxes, dense over the
-        batch: returns per table the (state, pair) candidates that were not cleared."""
-        ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus)
+        batch, grown by `margin`: returns per table the (state, pair) candidates that were
+        not cleared."""
+        ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus, exempt, margin)
         C = self._link_points(link_poses, self.model.geoms_by_link, self.model.bound_centre)
         out = {}
         t = tables["arm-arm"]
-        r = self.model.bound_radius
-        pair_thr, boxes = self._kernel_inputs(focus) if self.compiled else (None, None)
+        r = self.model.bound_radius + margin
+        pair_thr, boxes = self._kernel_inputs(focus, exempt, margin) if self.compiled else (None, None)
         if len(t) and self.compiled:
             out["arm-arm"] = sphere_pair_candidates(C, t.a, t.b, pair_thr)
         elif len(t):  # the numpy reference: dense over every pair of geometries
@@ -318,7 +509,7 @@ class CollisionChecker:
                 parts.append((b_idx, sb_id[g, k]))
             out["arm-static"] = _cat(parts)
         if len(tables["arm-object"]) and self.compiled:
-            geoms, r2, obj, pair, half = self._object_kernel_inputs(focus)
+            geoms, r2, obj, pair, half = self._object_kernel_inputs(focus, exempt, margin)
             out["arm-object"] = sphere_box_candidates(C, geoms, r2, obj, pair, np.ascontiguousarray(obj_pose), half)
         elif len(tables["arm-object"]):
             parts = []
@@ -341,17 +532,19 @@ class CollisionChecker:
             if name == "object-static":
                 R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
                 oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-                near = _sphere_box(oc, orad, R, c, h)
+                near = _sphere_box(oc, orad + margin, R, c, h)
             else:
                 ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
                 cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
                 d = ca - cb
-                near = np.einsum("ij,ij->i", d, d) < (ra + rb) ** 2
+                near = np.einsum("ij,ij->i", d, d) < (ra + rb + margin) ** 2
             out[name] = (b_idx[near], p_idx[near])
         return out
 
     def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
-        """Which (state, pair) candidates apply, given who holds which object in that state."""
+        """Which (state, pair) candidates apply, given who holds which object in that state:
+        the touch links of an arm never meet the object it holds (the grip is a designed
+        contact), and two objects that both rest never meet."""
         if name == "arm-object":
             arm = self.model.geom_arm[t.a[p_idx]]
             obj = self.model.geom_index[t.b[p_idx]]
@@ -368,8 +561,9 @@ class CollisionChecker:
             return (ha == focus) | (hb == focus)
         return (ha >= 0) | (hb >= 0)
 
-    def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache):
-        """The geometries' own spheres, for the candidates whose bounding spheres met."""
+    def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache, margin):
+        """The geometries' own spheres, grown by `margin`, for the candidates whose bounding
+        spheres met."""
         counts = t.counts[p_idx]
         rep = np.repeat(np.arange(len(b_idx)), counts)
         first = np.cumsum(counts) - counts
@@ -381,18 +575,19 @@ class CollisionChecker:
             cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
         W = cache[key]
         sa, bs = t.sphere_a[offs], b_local[rep]
+        pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
         if name == "arm-arm":
             sb = t.sphere_b[offs]
             d = W[bs, sa] - W[bs, sb]
             d2 = np.einsum("ij,ij->i", d, d)
-            rr = self.model.sphere_radius[sa] + self.model.sphere_radius[sb]
+            rr = self.model.sphere_radius[sa] + self.model.sphere_radius[sb] + pad
             ov = d2 < rr * rr
             ri = self.model.sphere_inner[sa] + self.model.sphere_inner[sb]
             sure = d2 < ri * ri
         else:
             R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
             d2 = _sphere_box_d2(W[bs, sa], R, c, h)
-            ov = d2 < self.model.sphere_radius[sa] ** 2
+            ov = d2 < (self.model.sphere_radius[sa] + pad) ** 2
             sure = d2 < self.model.sphere_inner[sa] ** 2
         keep = np.zeros(len(b_idx), dtype=bool)
         np.logical_or.at(keep, rep, ov)
@@ -431,22 +626,36 @@ class CollisionChecker:
             return obj_pose[b, geo.index]
         return geo.origin
 
-    def _narrow(self, ga, gb, b, link_poses, obj_pose) -> bool:
+    def _posed(self, ga, gb, b, link_poses, obj_pose):
         oa, ob = self.model.geoms[ga].fcl_object, self.model.geoms[gb].fcl_object
         Ta = self._pose_of(ga, b, link_poses, obj_pose)
         Tb = self._pose_of(gb, b, link_poses, obj_pose)
         oa.setTransform(fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
         ob.setTransform(fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
+        return oa, ob
+
+    def _narrow(self, ga, gb, b, link_poses, obj_pose) -> bool:
+        oa, ob = self._posed(ga, gb, b, link_poses, obj_pose)
         return fcl.collide(oa, ob, self._request, fcl.CollisionResult()) > 0
 
+    def _distance(self, ga, gb, b, link_poses, obj_pose) -> float:
+        """FCL's distance of two geometries in state b, less `FCL_TOL_M`; -1 when they collide."""
+        oa, ob = self._posed(ga, gb, b, link_poses, obj_pose)
+        d = fcl.distance(oa, ob, self._dist_request, fcl.DistanceResult())
+        return -1.0 if d < 0 else float(d) - FCL_TOL_M
+
+
+FCL_TOL_M = 1e-6
+"""Taken off every distance FCL reports, so that its convergence tolerance (about 1e-9 m
+measured on boxes and cylinders) can never make a pair look farther than it is."""
 
 CHUNK_STATES = 512
 """States per internal batch, so the dense first level stays in cache (measured on grid-2:
 15.4 us per state in chunks of 512, 18.9 us in one batch of 2,000)."""
 
 
-def _rebuild(scene: Scene, compiled: bool) -> CollisionChecker:
-    return CollisionChecker(scene, compiled=compiled)
+def _rebuild(scene: Scene, compiled: bool, clearance_m: float = 0.0) -> CollisionChecker:
+    return CollisionChecker(scene, compiled=compiled, clearance_m=clearance_m)
 
 
 def _chunks(batch: WorldBatch):

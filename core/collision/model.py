@@ -13,10 +13,6 @@ import numpy as np
 from core.collision.sphere_cover import bounding_sphere, cover, inner_radii
 from core.model.scene import Scene
 
-OBJECT_MARGIN_M = 1e-3
-"""Movable objects are checked shrunk by this much per side, so an object resting on the
-table or in a bin is not in collision with its support."""
-
 KINDS = ("self", "robot-robot", "robot-environment", "robot-object", "object-environment", "object-object")
 """What a contact is between; a pair table's `kind_ids` index this."""
 KIND = {name: i for i, name in enumerate(KINDS)}
@@ -24,6 +20,10 @@ KIND = {name: i for i, name in enumerate(KINDS)}
 PAIR_CLASSES = ("arm-arm", "arm-static", "arm-object", "object-static", "object-object")
 """The pair tables: geometries of arms among themselves (self and robot-robot kinds), arm
 against static box, arm against object, object against static box, object against object."""
+
+CLEARANCE_CLASSES = ("self", "arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
+"""How clearances are reported, one class per contact kind (`KINDS`, in that order): the
+clearance setting applies to every class but "self" (links of one arm only must not touch)."""
 
 
 @dataclass(frozen=True)
@@ -177,7 +177,7 @@ class CollisionModel:
             geoms.append(Geometry("static", k, -1, box.pose, box.name,
                                   _fcl_box(np.asarray(box.size, float)), np.asarray(box.size, float) / 2))
         for m, obj in enumerate(scene.objects):
-            size = np.maximum(np.asarray(obj.size, float) - 2 * OBJECT_MARGIN_M, 1e-4)
+            size = np.asarray(obj.size, float)
             geoms.append(Geometry("object", m, -1, np.eye(4), obj.name, _fcl_box(size), size / 2))
         static_ids = np.array([g for g in range(len(geoms)) if geoms[g].owner == "static"], np.int64)
         object_ids = np.array([g for g in range(len(geoms)) if geoms[g].owner == "object"], np.int64)

@@ -7,7 +7,9 @@ instant; the arm being planned may carry an object. A motion (qa, ta) -> (qb, tb
 as it will be executed: along the straight segment, from rest to rest on its jerk-limited
 profile (`core.model.timing`), so the instant at which the arm is at each point of the
 segment is the real one; the instants checked are chosen so that no point of any moving
-geometry travels more than the resolution between two of them.
+geometry travels more than the resolution between two of them. That is the search's check,
+at instants; `PlanWorld.certified` proves a finished motion free over continuous time
+(`core.collision.certify`), which is what every motion the planner returns has passed.
 """
 from __future__ import annotations
 
@@ -15,12 +17,14 @@ import copy
 
 import numpy as np
 
-from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.certify import Certificate, CertifiedMotion, certify, initial_times
+from core.collision.checker import NO_EXEMPT, CollisionChecker, Exempt, WorldBatch
 from core.collision.edges import edges_free
 from core.model.limits import JointLimits
 from core.model.plan import Plan
 from core.model.scene import Scene
 from core.model.timing import Profiles, profiles
+from core.model.trajectory import Trajectory
 
 COARSE_FACTOR = 4.0
 """Coarse motion samples are this many resolutions apart under the lever-arm bound."""
@@ -28,26 +32,32 @@ DEFAULT_RESOLUTION_M = 0.01
 """Largest distance any point of the planned arm, or of a moving obstacle arm, travels
 between two checked instants of a motion (bounded through `RobotModel.lever_arms`)."""
 FINAL_RESOLUTION_M = 0.0025
-"""The step of the final check of every returned motion [m], finer than the verifier's. It
-makes a missed contact rare, not impossible: a graze shallower than the step can fall
-between the checked instants (bin-2, 3 of 20 random sequences at 96bfd76, each one contact
-of about a millisecond), which is why `core.solve` verifies every plan it returns."""
+"""A finer step of the instant checks [m], for guide paths and checks that are not
+certified (a graze shallower than the step can still fall between two checked instants)."""
+CERTIFY_STEP_M = 0.01
+"""The first step of the certified check of every returned motion [m]: how far a geometry
+may travel between the instants it starts from (it splits wherever a pair comes near, so
+this decides only how much splitting that takes, not what passes)."""
 
 
 class PlanWorld:
     """`SpaceTimeChecker` for arm `arm` against everything else in `plan`."""
 
     def __init__(self, checker: CollisionChecker, plan: Plan, arm: int, *,
-                 carry: tuple[int, np.ndarray] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M):
+                 carry: tuple[int, np.ndarray] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M,
+                 exempt: Exempt = NO_EXEMPT):
         """
         Args:
             carry: (object index, (4, 4) object pose in the TCP frame) while the arm holds it.
+            exempt: the pairs of the designed contacts in force for this motion
+                (`CollisionChecker.exempt_pairs`), left unchecked.
         """
         self.checker = checker
         self.plan = plan
         self.arm = arm
         self.carry = carry
         self.resolution_m = resolution_m
+        self.exempt = exempt
         a = checker.scene.arms[arm]
         self.limits = a.limits
         self.lever, self._radii = carried_reach(a, checker.scene.objects[carry[0]] if carry else None,
@@ -72,6 +82,10 @@ class PlanWorld:
         if len(q) == 0:
             return np.zeros(0, bool)
         self.checks += len(q)
+        return ~self.checker.check(self._batch(q, t), focus=self.arm, exempt=self.exempt)
+
+    def _batch(self, q: np.ndarray, t: np.ndarray) -> WorldBatch:
+        """The world with this arm at q (B, n) at times t (B,), everything else as planned."""
         qs = list(self.plan.configurations_at(t))
         qs[self.arm] = q
         poses, holder = self.plan.objects_at(t, tuple(qs))
@@ -79,13 +93,30 @@ class PlanWorld:
             m, grasp = self.carry
             poses[:, m] = self.checker.scene.arms[self.arm].tcp_pose(q) @ grasp
             holder[:, m] = self.arm
-        return ~self.checker.check(WorldBatch(tuple(qs), poses, holder), focus=self.arm)
+        return WorldBatch(tuple(qs), poses, holder)
 
     def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
         prof, feasible = motion_profiles(qa, ta, qb, tb, self.limits)
         return self._free(qa, ta, qb, tb, prof, feasible)
+
+    def certified(self, traj: Trajectory, hold_s: float = 0.0, forever: bool = False,
+                  step_m: float | None = None) -> Certificate:
+        """Prove this arm following `traj` from its start, then standing at its end for
+        `hold_s` (or, `forever`, until the others have stopped), keeps the clearance from
+        everything else over continuous time (`core.collision.certify`).
+
+        Args:
+            step_m: the first step (default: the world's resolution).
+        """
+        t0 = traj.start_time
+        end = max(self.horizon, traj.end_time) if forever else traj.end_time + hold_s
+        motion = _PlanMotion(self, traj)
+        breaks = np.concatenate([tr.times for tr in motion.trajectories]
+                                + [np.array([c.t_pick, c.t_place]) for tr in self.plan.objects for c in tr.carries])
+        times = initial_times(motion, t0, max(end, t0), breaks, step_m or self.resolution_m)
+        return certify(self.checker, motion, times, focus=self.arm, exempt=self.exempt)
 
     def samples_free(self, t: np.ndarray, q: np.ndarray) -> np.ndarray:
         """(T,) whether a motion given as samples q (T, n) at times t (T,) is free at each
@@ -153,6 +184,54 @@ class PlanWorld:
         return np.concatenate([[t0], a[rep] + (b - a)[rep] * k / n[rep]])
 
 
+class _PlanMotion(CertifiedMotion):
+    """Arm `world.arm` following `traj` among the plan's other trajectories and objects."""
+
+    def __init__(self, world: PlanWorld, traj: Trajectory):
+        self.world = world
+        self.traj = traj
+        plan = world.plan
+        self.trajectories = tuple(traj if r == world.arm else tr for r, tr in enumerate(plan.trajectories))
+        model = world.checker.model
+        self.groups = [(r, np.flatnonzero(model.geom_arm == r)) for r in range(len(plan.trajectories))]
+        self.levers = [a.model.link_levers[:, model.geom_link[idx]] for (r, idx), a in
+                       zip(self.groups, world.checker.scene.arms)]
+        objects = world.checker.scene.objects
+        # per object: (arm, t_pick, t_place, lever (n,)) of every carry, the world's own one for all time
+        self.carries = []
+        for m, track in enumerate(plan.objects):
+            for c in track.carries:
+                self.carries.append((m, c.arm, c.t_pick, c.t_place, _object_lever(world.checker.scene.arms[c.arm],
+                                                                                  objects[m], c.grasp_in_tcp)))
+        if world.carry is not None:
+            m, grasp = world.carry
+            self.carries.append((m, world.arm, -np.inf, np.inf,
+                                 _object_lever(world.checker.scene.arms[world.arm], objects[m], grasp)))
+
+    def states(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        return self.world._batch(self.traj.at(t), t)
+
+    def path_bounds(self, t0, t1):
+        t0, t1 = np.atleast_1d(t0), np.atleast_1d(t1)
+        model = self.world.checker.model
+        out = np.zeros((len(t0), len(model.geoms)))
+        tv = [tr.variation(t0, t1) for tr in self.trajectories]
+        for (r, idx), lev in zip(self.groups, self.levers):
+            out[:, idx] = tv[r] @ lev
+        for m, arm, a, b, lev in self.carries:
+            g = model.object_ids[m]
+            moving = (t1 > a) & (t0 < b)
+            out[:, g] = np.maximum(out[:, g], np.where(moving, tv[arm] @ lev, 0.0))
+        return out
+
+
+def _object_lever(arm, obj, grasp: np.ndarray) -> np.ndarray:
+    """(n,) lever arms of an object held in the TCP frame at `grasp` (it moves with the TCP link)."""
+    radius = float(np.linalg.norm(grasp[:3, 3]) + np.linalg.norm(obj.size) / 2)
+    return arm.model.lever_column(arm.tcp_link, radius)
+
+
 class SoloWorld:
     """`SpaceTimeChecker` of one arm alone with the static obstacles and the objects resting
     where `layout` says (time is ignored), optionally carrying one object."""
@@ -160,17 +239,20 @@ class SoloWorld:
     horizon = 0.0
 
     def __init__(self, scene: Scene, arm: int, carry: tuple[int, np.ndarray] | None = None,
-                 layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M):
+                 layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M,
+                 clearance_m: float = 0.0):
         """
         Args:
             carry: (object index, (4, 4) object pose in the TCP frame).
             layout: per scene object its resting (4, 4) world pose, or None when it is not
                 resting anywhere (carried by another arm); None: no objects at all.
+            clearance_m: as `CollisionChecker`.
         """
         keep = [m for m in range(len(scene.objects))
                 if (carry is not None and m == carry[0]) or (layout is not None and layout[m] is not None)]
         self.arm = scene.arms[arm]
-        self.checker = CollisionChecker(Scene((self.arm,), scene.obstacles, tuple(scene.objects[m] for m in keep)))
+        self.checker = CollisionChecker(Scene((self.arm,), scene.obstacles, tuple(scene.objects[m] for m in keep)),
+                                        clearance_m=clearance_m)
         self.carried = keep.index(carry[0]) if carry is not None else -1
         self.grasp = carry[1] if carry is not None else None
         self.poses = (

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from core.model.contacts import ContactSpan
 from core.model.errors import CoreError
 from core.model.plan import Carry, ObjectTrack, Plan, TaskRecord
 from core.model.scene import Scene
@@ -68,7 +69,8 @@ def plan_to_dict(plan: Plan) -> dict:
                                   "grasp_in_tcp": c.grasp_in_tcp.tolist(), "place_pose": c.place_pose.tolist()}
                                  for c in t.carries]} for t in plan.objects],
         "tasks": [{"task": r.task, "robot": r.robot, "start_s": r.start_s, "finish_s": r.finish_s,
-                   "events": [[k, t] for k, t in r.events], "fallback": r.fallback} for r in plan.tasks],
+                   "events": [[k, t] for k, t in r.events], "fallback": r.fallback,
+                   "contacts": [[c.event, c.t0, c.t1] for c in r.contacts]} for r in plan.tasks],
         "escape_from": list(plan.escape_from),
     }
 
@@ -87,7 +89,8 @@ def plan_from_dict(scene: Scene, d: dict) -> Plan:
             Carry(int(c["arm"]), float(c["t_pick"]), float(c["t_place"]), np.array(c["grasp_in_tcp"]),
                   np.array(c["place_pose"])) for c in o["carries"])) for o in d["objects"])
         tasks = tuple(TaskRecord(r["task"], r["robot"], float(r["start_s"]), float(r["finish_s"]),
-                                 tuple((k, float(t)) for k, t in r["events"]), bool(r.get("fallback", False)))
+                                 tuple((k, float(t)) for k, t in r["events"]), bool(r.get("fallback", False)),
+                                 tuple(ContactSpan(str(k), float(a), float(b)) for k, a, b in r.get("contacts", [])))
                       for r in d["tasks"])
     except CoreError:
         raise

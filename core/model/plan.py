@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from core.model.contacts import ContactSpan
 from core.model.scene import Scene
 from core.model.trajectory import Trajectory
 
@@ -51,11 +52,15 @@ class TaskRecord:
     start_s: float
     """When the arm set off for the task."""
     finish_s: float
-    """When the task was complete (pen lifted / object released)."""
+    """When the task was complete: the pen back up at its approach pose, or the hand back
+    up after releasing the object."""
     events: tuple[tuple[str, float], ...] = ()
     """('touch' | 'pick' | 'place', time the TCP is at the task pose)."""
     fallback: bool = False
     """True when the planner's safe fallback (park, wait, static path) produced this task."""
+    contacts: tuple[ContactSpan, ...] = ()
+    """Per task pose, the span of its designed contacts (`core.model.contacts`): from the
+    tool starting down from its approach pose to its being back up there."""
 
 
 @dataclass(frozen=True)

@@ -308,6 +308,37 @@ class RobotModel:
             reach[j] += mult * float(d.max())
         return reach * 1.05
 
+    def lever_column(self, link: int, radius: float) -> np.ndarray:
+        """(n,) per joint, a bound [m] valid in every configuration on how far any point
+        within `radius` of link `link`'s origin moves per unit of that joint.
+
+        A revolute joint moves a point at most its distance from the joint's axis per radian,
+        and that distance is at most the point's distance from the joint's origin, which the
+        triangle inequality bounds by the joint offsets between the two links (prismatic
+        joints in between counted at their farthest travel) plus `radius`; a prismatic joint
+        moves every point below it by at most its own travel. Summed over mimic joints. The
+        certified motion checks (`core.collision.certify`) rely on this holding everywhere,
+        so it is computed, not sampled."""
+        out = np.zeros(self.dof)
+        below = 0.0  # offsets from the current joint's origin down to `link`
+        i = link
+        while i > 0:
+            j = self.joint_source[i]
+            if j >= 0:
+                mult = abs(float(self.joint_multiplier[i]))
+                out[j] += mult * (1.0 if self.joint_type[i] == PRISMATIC else below + radius)
+            below += float(np.linalg.norm(self.joint_origin[i][:3, 3]))
+            if self.joint_type[i] == PRISMATIC:
+                below += float(max(abs(self.lower[j]), abs(self.upper[j]))) * abs(float(self.joint_multiplier[i]))
+            i = int(self.parent[i])
+        return out
+
+    @cached_property
+    def link_levers(self) -> np.ndarray:
+        """(n, L) `lever_column` of every link for its own collision geometry
+        (`link_radii`): a point of link l moves at most sum_j link_levers[j, l] |dq_j|."""
+        return np.stack([self.lever_column(l, float(r)) for l, r in enumerate(self.link_radii)], axis=1)
+
     @cached_property
     def _local_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per link: joint origin rotation A, A K and A K^2 (K: skew matrix of the axis)."""

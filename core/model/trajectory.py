@@ -144,6 +144,30 @@ class Trajectory:
         vx = v[:-1] + x * (a[:-1] + x * j / 2)
         return np.where(inside, np.maximum(out, np.abs(vx)), out)
 
+    def variation(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """(I, n) total variation of each joint over [t0[i], t1[i]] (t0 <= t1): the joint
+        path length, exact (a cubic piece is monotone between the roots of its velocity).
+        A point of the arm moves at most sum_j variation_j * lever_j in that time, which is
+        what the certified motion checks rest on."""
+        t0, t1 = np.atleast_1d(np.asarray(t0, float)), np.atleast_1d(np.asarray(t1, float))
+        if len(self.times) == 1:
+            return np.zeros((len(t0), self.dof))
+        return self._cumulative_variation(t1) - self._cumulative_variation(t0)
+
+    def _cumulative_variation(self, t: np.ndarray) -> np.ndarray:
+        """(T, n) joint path length from the first knot to t."""
+        times = self.times
+        if not hasattr(self, "_knot_variation"):
+            h = np.diff(times)
+            tv = _piece_variation(self.positions[:-1], self.velocities[:-1], self.accelerations[:-1], self.jerks,
+                                  np.broadcast_to(h[:, None], self.jerks.shape))
+            object.__setattr__(self, "_knot_variation", np.vstack([np.zeros((1, self.dof)), np.cumsum(tv, axis=0)]))
+        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        x = (np.clip(t, times[0], times[-1]) - times[k])[:, None]
+        x = np.broadcast_to(x, (len(t), self.dof))
+        part = _piece_variation(self.positions[k], self.velocities[k], self.accelerations[k], self.jerks[k], x)
+        return self._knot_variation[k] + part
+
     def peak_speed(self) -> np.ndarray:
         """(n,) largest |joint velocity| over the whole trajectory [rad/s]."""
         s = self.interval_speeds()
@@ -200,3 +224,28 @@ class Trajectory:
                           np.vstack([self.positions, other.positions[first:]]),
                           np.vstack([self.velocities, other.velocities[first:]]),
                           np.vstack([self.accelerations, other.accelerations[first:]]))
+
+
+def _piece_variation(q0, v0, a0, j, x) -> np.ndarray:
+    """Path length of q0 + v0 t + a0 t^2 / 2 + j t^3 / 6 over t in [0, x], elementwise: the
+    sum of |q| differences between the velocity's roots inside (0, x), where it is monotone."""
+    x = np.asarray(x, float)
+
+    def q(t):
+        return t * (v0 + t * (a0 / 2 + t * j / 6))
+
+    # roots of v0 + a0 t + j t^2 / 2 (numerically stable form); none where it has no real root
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = a0 * a0 - 2.0 * j * v0
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        big = -(a0 + np.copysign(sq, a0)) / 2.0  # the larger-magnitude factor
+        quad = np.abs(j) > 1e-12
+        r1 = np.where(quad, big / (j / 2.0), np.where(a0 != 0, -v0 / a0, np.inf))
+        r2 = np.where(quad, v0 / big, np.inf)
+        real = ~quad | (disc >= 0)
+    r1 = np.where(real & np.isfinite(r1), r1, x)
+    r2 = np.where(real & np.isfinite(r2), r2, x)
+    lo = np.clip(np.minimum(r1, r2), 0.0, x)
+    hi = np.clip(np.maximum(r1, r2), 0.0, x)
+    qa, qb, qx = q(lo), q(hi), q(x)
+    return np.abs(qa) + np.abs(qb - qa) + np.abs(qx - qb)

@@ -5,14 +5,15 @@ tree path, a detour through the rest pose, a step back along an escape. Wherever
 goes from one quickest move straight into the next (no wait, no slowed move in between),
 the stop is pure loss. This re-times each such run as one non-stop motion
 (`core.model.passage`) and keeps the leg only if the motion as executed (it leaves the
-straight segments) is free at the planner's resolution and then at the final one, the goal
-stays free for its hold, and the arrival respects the earliest allowed one. Two ways to fit
+straight segments) is free at the planner's resolution, passes the caller's final check
+(the certified one, with the goal's hold), and respects the earliest allowed arrival. Two ways to fit
 a quicker run into the leg are tried: everything after it moves earlier by what it saves,
 or what follows keeps its times (the arm waits before the next wait or slowed move: the
 other arms were timed around those), which only helps the last stretch into the goal.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import reduce
 
 import numpy as np
@@ -21,13 +22,12 @@ from core.model.limits import JointLimits
 from core.model.passage import pass_through, through_velocities
 from core.model.timing import min_duration, rest_to_rest
 from core.model.trajectory import Trajectory
-from core.motion.space_time import hold_free
 
 SCALES = (2.0, 1.0, 0.5)
 """Through-velocity scales tried (`through_velocities`), quickest first."""
-SAMPLE_S = 0.005
-"""Time step of the samples a non-stop leg is checked at [s]: between two of them the
-motion leaves its chord by under 0.1 mm on the Panda's limits."""
+SAMPLE_S = 0.01
+"""Time step of the samples a non-stop leg is screened at [s] (the final check is the
+caller's, over continuous time)."""
 MIN_GAIN_S = 1e-3
 """A run re-timed non-stop must save at least this much to be tried [s]."""
 _TINY = 1e-12
@@ -53,17 +53,17 @@ def runs(times: np.ndarray, positions: np.ndarray, limits: JointLimits) -> list[
     return out
 
 
-def nonstop_leg(world, fine, times: np.ndarray, positions: np.ndarray, limits: JointLimits, lower: np.ndarray,
-                upper: np.ndarray, *, t_min: float = 0.0, hold_s: float = 0.0, forever: bool = False
+def nonstop_leg(world, final_ok: Callable[[Trajectory], bool], times: np.ndarray, positions: np.ndarray,
+                limits: JointLimits, lower: np.ndarray, upper: np.ndarray, *, t_min: float = 0.0
                 ) -> Trajectory | None:
     """The leg (times (K,), positions (K, n), stopping at each) with its runs passed through,
     or None when no version arrives sooner and is free.
 
     Args:
-        world, fine: the leg's collision world at the planner's and at the final resolution
-            (`PlanWorld`: `samples_free` and the `SpaceTimeChecker` questions).
-        t_min: earliest allowed arrival [s]; hold_s / forever: how long the goal must stay
-            free after it.
+        world: the leg's collision world at the planner's resolution (`PlanWorld`:
+            `samples_free`), a quick screen.
+        final_ok: the final check of a candidate leg, its goal's hold included.
+        t_min: earliest allowed arrival [s].
     """
     t, q = np.asarray(times, float), np.atleast_2d(np.asarray(positions, float))
     found = runs(t, q, limits)
@@ -91,8 +91,7 @@ def nonstop_leg(world, fine, times: np.ndarray, positions: np.ndarray, limits: J
             if leg.end_time >= arrival0 - MIN_GAIN_S or any(_same(leg, o) for o in tried):
                 continue
             tried.append(leg)
-            if _free(world, leg, 2 * SAMPLE_S) and _free(fine, leg, SAMPLE_S) \
-                    and hold_free(fine, leg.end, leg.end_time, hold_s, forever):
+            if _free(world, leg, SAMPLE_S) and final_ok(leg):
                 return leg
     return None
 

@@ -7,6 +7,7 @@ goal are allowed (free on arrival, and free for the dwell or, for an escape, for
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,9 +77,18 @@ class GoalRegion:
 
     CHUNK_S = 2.0
 
-    def __init__(self, world: SpaceTimeChecker, query: SpaceTimeQuery):
+    def __init__(self, world: SpaceTimeChecker, query: SpaceTimeQuery,
+                 then: Callable[[float], bool] | None = None):
+        """
+        Args:
+            then: arrival time -> whether what the arm must do right after arriving is free
+                (a task pose's way down, dwell and way up after its approach pose); an
+                arrival it rejects is not allowed.
+        """
         self.world = world
         self.query = query
+        self.then = then
+        self._then: dict[float, bool] = {}
         qs, qg = np.asarray(query.q_start, float), np.asarray(query.q_goal, float)
         self.earliest = max(query.t_start + float(min_duration(qg - qs, query.limits)), query.t_min)
         """The earliest arrival the joint limits and `t_min` allow [s]."""
@@ -120,9 +130,14 @@ class GoalRegion:
         if not self.world.states_free(q.q_goal[None], np.array([t]))[0]:
             return False
         if q.hold_forever:
-            return not self.blocked_after(t, math.inf)
-        if q.hold_s > 0:
-            return not self.blocked_after(t, t + q.hold_s)
+            if self.blocked_after(t, math.inf):
+                return False
+        elif q.hold_s > 0 and self.blocked_after(t, t + q.hold_s):
+            return False
+        if self.then is not None:
+            if t not in self._then:
+                self._then[t] = bool(self.then(t))
+            return self._then[t]
         return True
 
     def _chunk(self, k: int) -> np.ndarray:

@@ -25,8 +25,12 @@ class StaticPaths:
     """Per arm (and carried object), static paths between configurations, planned once."""
 
     def __init__(self, scene: Scene, *, seed: int = 0, settings: StaticSettings | None = None,
-                 resolution_m: float = DEFAULT_RESOLUTION_M, final_resolution_m: float = FINAL_RESOLUTION_M):
+                 resolution_m: float = DEFAULT_RESOLUTION_M, final_resolution_m: float = FINAL_RESOLUTION_M,
+                 clearance_m: float = 0.0):
+        """Args:
+            clearance_m: how far the paths keep from the static scene and the objects."""
         self.final_resolution_m = final_resolution_m
+        self.clearance_m = clearance_m
         self.scene = scene
         self.seed = seed
         self.settings = settings or StaticSettings()
@@ -60,7 +64,7 @@ class StaticPaths:
         res = self.resolution_m if resolution_m is None else resolution_m
         key = (arm, _obj_key(carry), _layout_key(layout), res)
         if key not in self._worlds:
-            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res)
+            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res, self.clearance_m)
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,

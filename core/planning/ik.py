@@ -7,6 +7,12 @@ is kept, so the same seed always gives the same goal. With `options`, a few othe
 solutions are kept beside it (`TaskGoal.options`): each differs from those before it by
 `OPTION_SEPARATION_RAD` in some joint and costs at most `OPTION_EXTRA_S` more, so the
 planner has another elbow or grasp to turn to where another arm is in the way.
+
+Every task pose also gets an approach pose: the same tool pose backed off along the tool's
+axis (`core.model.contacts.approach_height`), solved next to the pose's configuration so
+that the straight joint move between them keeps the tool on its axis. The tool arrives
+there, goes straight down to the task pose, and comes back up: only on that axis may it
+touch what the task touches (`core.model.contacts`).
 """
 from __future__ import annotations
 
@@ -14,7 +20,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from core.collision.checker import CollisionChecker, WorldBatch
+from core.collision.checker import NO_EXEMPT, CollisionChecker, WorldBatch
+from core.model.contacts import ZONE_M, approach_height, supports_of, surfaces_under
 from core.model.errors import UnreachableError
 from core.model.scene import Arm, Scene
 from core.model.tasks import PickPlace, Task, ToolTarget
@@ -26,6 +33,9 @@ OPTION_SEPARATION_RAD = 0.4
 """An option differs from every goal kept before it by at least this in some joint of some pose."""
 OPTION_EXTRA_S = 0.5
 """An option's home -> task -> home chain is at most this slower than the best one's."""
+APPROACH_TRIES = 4
+"""Approach heights tried per pose: `approach_height`, then 2, 3 and 4 times it, until the
+approach pose keeps the clearance."""
 
 
 @dataclass(frozen=True)
@@ -41,10 +51,24 @@ class TaskGoal:
     options: tuple[TaskGoal, ...] = ()
     """Other ways to do the task on this arm (another IK branch, another grasp), best
     first; the planner tries them when this one is blocked by the other arms."""
+    approaches: tuple[np.ndarray, ...] = ()
+    """Per pose, the (n,) configuration of its approach pose (empty: the task is done
+    without approaching, as a bare move to each pose)."""
 
     def choices(self) -> tuple[TaskGoal, ...]:
         """This goal, then its options."""
         return (self,) + self.options
+
+    def chain(self) -> tuple[tuple[np.ndarray, ...], tuple[bool, ...]]:
+        """The configurations the arm goes through, in order, and for each whether it is a
+        task pose (where the dwell is spent): approach, pose, approach again, per pose."""
+        if not self.approaches:
+            return self.configurations, (True,) * len(self.configurations)
+        confs, poses = [], []
+        for q, a in zip(self.configurations, self.approaches):
+            confs += [a, q, a]
+            poses += [False, True, False]
+        return tuple(confs), tuple(poses)
 
 
 def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
@@ -133,14 +157,21 @@ class TaskSolver:
     """Solves tasks for the arms of one scene, each arm checked alone with the static scene
     (obstacles and resting objects); conflicts between arms are the planner's business."""
 
-    def __init__(self, scene: Scene, *, seed: int = 0, n_seeds: int = 48, options: int = 1):
+    def __init__(self, scene: Scene, *, seed: int = 0, n_seeds: int = 48, options: int = 1,
+                 clearance_m: float = 0.0, approach: bool = True):
         """Args:
-            options: how many goals to keep per task and arm, the best one included."""
+            options: how many goals to keep per task and arm, the best one included.
+            clearance_m: how far the goals keep from the static scene and the resting
+                objects (the task's own contacts aside).
+            approach: give every pose an approach pose (`TaskGoal.approaches`)."""
         self.scene = scene
         self.seed = seed
         self.n_seeds = n_seeds
         self.options = options
-        self._solo = [CollisionChecker(Scene((a,), scene.obstacles, scene.objects)) for a in scene.arms]
+        self.clearance_m = clearance_m
+        self.approach = approach
+        self._solo = [CollisionChecker(Scene((a,), scene.obstacles, scene.objects), clearance_m=clearance_m)
+                      for a in scene.arms]
 
     def solve(self, task: Task, arm_index: int, task_index: int = 0, *, posture: np.ndarray | None = None
               ) -> TaskGoal:
@@ -204,34 +235,104 @@ class TaskSolver:
         if not found:
             raise UnreachableError(task.name, arm.name, _summarize(reasons))
         found.sort(key=lambda f: f[0])  # stable: ties keep the alternative and IK order
-        kept = [found[0]]
-        for f in found[1:]:
-            if len(kept) >= self.options or f[0] > found[0][0] + OPTION_EXTRA_S:
+        kept: list = []
+        for f in found:
+            if kept and (len(kept) >= self.options or f[0] > kept[0][0] + OPTION_EXTRA_S):
                 break
-            if all(max(np.abs(a - b).max() for a, b in zip(f[2], g[2])) > OPTION_SEPARATION_RAD for g in kept):
-                kept.append(f)
-        goals = [TaskGoal(task.name, arm.name, chain, alt) for _, alt, chain in kept]
+            if any(max(np.abs(a - b).max() for a, b in zip(f[2], g[2])) <= OPTION_SEPARATION_RAD for g in kept):
+                continue
+            approaches = self._approaches(task, arm_index, f[1], f[2], reasons) if self.approach else ()
+            if approaches is None:
+                continue
+            kept.append((f[0], f[1], f[2], approaches))
+        if not kept:
+            raise UnreachableError(task.name, arm.name, _summarize(reasons))
+        goals = [TaskGoal(task.name, arm.name, chain, alt, approaches=app) for _, alt, chain, app in kept]
         return replace(goals[0], options=tuple(goals[1:]))
 
-    def _collision_free(self, task, arm_index, Q, pose_index, alt, reasons) -> np.ndarray:
+    def _approaches(self, task, arm_index, alt, chain, reasons) -> tuple[np.ndarray, ...] | None:
+        """The approach configuration of every pose of a goal, or None (with the reason)
+        when a pose has none that keeps the clearance and its straight way down on the axis."""
+        arm = self.scene.arms[arm_index]
+        out = []
+        base = approach_height(self.clearance_m)
+        for k, q in enumerate(chain):
+            T = arm.tcp_pose(q)
+            found = None
+            for h in base * np.arange(1, APPROACH_TRIES + 1):
+                tgt = ToolTarget(T[:3, 3] - h * T[:3, 2], T[:3, :3])
+                Q = solve_target(arm, tgt, q[None], enough=1)
+                if not len(Q) or not _on_axis(arm, q, Q[0], T):
+                    continue
+                if len(self._collision_free(task, arm_index, Q[:1], k, alt, [], grasped_at=q)):
+                    found = Q[0]
+                    break
+            if found is None:
+                reasons.append("no approach pose above the task pose keeps the clearance")
+                return None
+            out.append(found)
+        return tuple(out)
+
+    def _collision_free(self, task, arm_index, Q, pose_index, alt, reasons, *, grasped_at: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """The solutions Q (B, n) of pose `pose_index` that keep the clearance, the task's
+        designed contacts at the pose aside (`core.model.contacts`).
+
+        Args:
+            grasped_at: for an approach pose, the configuration of its task pose. No contact
+                is exempted there, and a pick-place approach is checked both ways the arm
+                passes it: the object resting, and held (lifted with the tool)."""
         checker = self._solo[arm_index]
-        B = len(Q)
-        scene = self.scene
-        poses = holder = None
-        if scene.objects:
-            poses = np.broadcast_to(np.stack([o.pose for o in scene.objects]), (B, len(scene.objects), 4, 4)).copy()
-            holder = np.full((B, len(scene.objects)), -1, np.int64)
-            if isinstance(task, PickPlace):
-                m = scene.object_index(task.object)
-                poses[:, m] = task.start if pose_index == 0 else task.goal
-                holder[:, m] = 0
-        batch = WorldBatch((Q,), poses, holder)
-        hit = checker.check(batch)
+        hit = np.zeros(len(Q), bool)
+        states = self._states(task, arm_index, pose_index, Q, grasped_at)
+        for batch, exempt in states:
+            hit |= checker.check(batch, exempt=exempt)
         if hit.all():
-            c = checker.contacts(WorldBatch((Q[:1],), None if poses is None else poses[:1],
-                                            None if holder is None else holder[:1]))
+            batch, exempt = states[0]
+            one = WorldBatch((batch.q[0][:1],), None if batch.object_poses is None else batch.object_poses[:1],
+                             None if batch.holder is None else batch.holder[:1])
+            c = checker.contacts(one, exempt=exempt)
             reasons.append(f"every IK solution collides ({c[0] if c else 'collision'})")
         return Q[~hit]
+
+    def _states(self, task, arm_index, pose_index, Q, grasped_at):
+        """[(world batch, exempted pairs)] the solutions Q of a pose are checked in."""
+        scene, checker = self.scene, self._solo[arm_index]
+        B, M = len(Q), len(scene.objects)
+        rest = np.broadcast_to(np.stack([o.pose for o in scene.objects]), (B, M, 4, 4)).copy() if M else None
+        free = np.full((B, M), -1, np.int64) if M else None
+        if not isinstance(task, PickPlace):
+            exempt = NO_EXEMPT
+            if grasped_at is None:
+                links = scene.arms[arm_index].touch_links
+                exempt = frozenset().union(*[checker.exempt_pairs(arm=0, links=links, target=("static", k))
+                                             for k in surfaces_under(scene, task.point)])
+            return [(WorldBatch((Q,), rest, free), exempt)]
+        m = scene.object_index(task.object)
+        where = task.start if pose_index == 0 else task.goal
+        resting = rest.copy()
+        resting[:, m] = where
+        held = free.copy()
+        held[:, m] = 0
+        if grasped_at is None:  # at the pose: held where it rests, on its support
+            others = [None if j == m else o.pose for j, o in enumerate(scene.objects)]
+            exempt = frozenset().union(*[checker.exempt_pairs(obj=m, target=t)
+                                         for t in supports_of(scene, m, where, others)])
+            return [(WorldBatch((Q,), resting, held), exempt)]
+        arm = scene.arms[arm_index]
+        lifted = rest.copy()
+        lifted[:, m] = arm.tcp_pose(Q) @ (np.linalg.inv(arm.tcp_pose(grasped_at)) @ where)
+        return [(WorldBatch((Q,), resting, free), NO_EXEMPT), (WorldBatch((Q,), lifted, held), NO_EXEMPT)]
+
+
+def _on_axis(arm: Arm, q_pose: np.ndarray, q_approach: np.ndarray, T: np.ndarray, samples: int = 11) -> bool:
+    """Whether the straight joint move from the approach configuration to the pose keeps the
+    tool centre point within half of `ZONE_M` of the tool axis through the pose (T)."""
+    s = np.linspace(0.0, 1.0, samples)[:, None]
+    p = arm.tcp_pose(q_approach + s * (q_pose - q_approach))[:, :3, 3] - T[:3, 3]
+    axis = T[:3, 2]
+    off = p - (p @ axis)[:, None] * axis
+    return bool(np.linalg.norm(off, axis=1).max() <= ZONE_M / 2)
 
 
 def _summarize(reasons: list[str]) -> str:

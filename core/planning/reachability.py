@@ -13,6 +13,7 @@ import numpy as np
 from core.collision.checker import CollisionChecker, WorldBatch
 from core.io.scenario import Scenario
 from core.model.errors import UnreachableError
+from core.model.scene import Scene
 from core.planning.ik import TaskGoal, TaskSolver
 
 
@@ -39,7 +40,7 @@ class Reachability:
 
 
 def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, posture: bool = False,
-            options: int = 1) -> Reachability:
+            options: int = 1, clearance_m: float = 0.0) -> Reachability:
     """Solve IK for every task on every arm and check the rest poses.
 
     Args:
@@ -51,15 +52,17 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, post
             as the search does: far shorter motions between neighbouring tasks.
         options: goals kept per task and arm (`TaskGoal.options`); those of them that run
             into another arm at rest are dropped.
+        clearance_m: how far goals and rest poses keep from everything (designed contacts
+            aside).
     """
     scene = scenario.scene
-    solver = TaskSolver(scene, seed=seed, options=options)
+    solver = TaskSolver(scene, seed=seed, options=options, clearance_m=clearance_m)
     statics = repr((seed, [(b.name, b.size.tolist(), b.pose.tolist()) for b in scene.obstacles + scene.objects]))
     goals, reasons = {}, {}
     for t, task in enumerate(scenario.tasks):
         for a, arm in enumerate(scene.arms):
             key = (statics, arm.model.urdf_path, arm.base.tobytes(), arm.rest.tobytes(), arm.tcp_link, repr(task),
-                   options)
+                   options, clearance_m)
             if memo is None or key not in memo:
                 try:
                     found: TaskGoal | str = solver.solve(task, a, t)
@@ -75,10 +78,16 @@ def analyse(scenario: Scenario, *, seed: int = 0, memo: dict | None = None, post
                 goals[(t, a)] = found
     if posture:
         goals = _consistent_goals(scenario, solver, goals)
-    checker = CollisionChecker(scene)
+    checker = CollisionChecker(scene, clearance_m=clearance_m)
     if options > 1:
-        goals = _options_clear_of_rests(scenario, goals, checker)
+        goals = _options_clear_of_rests(scenario, goals, _arms_only(checker))
     return Reachability(goals, reasons, rest_conflicts(scenario, goals, checker))
+
+
+def _arms_only(checker: CollisionChecker) -> CollisionChecker:
+    """A checker of the arms alone (a goal's own contacts with the table or its object are
+    the task's, not a conflict with the other arms' rests)."""
+    return CollisionChecker(Scene(checker.scene.arms), clearance_m=checker.clearance_m)
 
 
 def _options_clear_of_rests(scenario: Scenario, goals: dict, checker: CollisionChecker) -> dict:
@@ -93,8 +102,8 @@ def _options_clear_of_rests(scenario: Scenario, goals: dict, checker: CollisionC
 
 
 def _among_rests(rests, arm: int, goal: TaskGoal) -> WorldBatch:
-    """Arm `arm` at each configuration of `goal`, every other arm at its rest pose."""
-    Q = np.stack(goal.configurations)
+    """Arm `arm` at each configuration of `goal` (approach poses too), every other arm at its rest pose."""
+    Q = np.stack(goal.chain()[0])
     return WorldBatch(tuple(Q if r == arm else np.broadcast_to(rests[r], (len(Q), len(rests[r])))
                             for r in range(len(rests))))
 
@@ -127,10 +136,11 @@ def rest_conflicts(scenario: Scenario, goals: dict[tuple[int, int], TaskGoal],
     out = []
     for c in checker.check_configuration(rests):
         out.append(f"rest poses collide: {c}")
+    arms = _arms_only(checker)
     for (t, a), goal in sorted(goals.items()):
         batch = _among_rests(rests, a, goal)
-        if checker.check(batch, focus=a).any():
-            for c in checker.contacts(batch, focus=a):
+        if arms.check(batch, focus=a).any():
+            for c in arms.contacts(batch, focus=a):
                 if c.kind == "robot-robot":
                     out.append(
                         f"task '{scenario.tasks[t].name}' on {scene.arms[a].name}: {c} (a rest pose is in the way)"

@@ -6,7 +6,13 @@ space-time planner cannot solve a motion within its budget, the safe fallback th
 method's assumption guarantees takes over: keep the old escape path to the rest pose, wait
 there until every other arm has parked, then move along static collision-free paths.
 Every motion is a chain of jerk-limited rest-to-rest moves (`core.model.timing`), so whatever
-this returns is within the arm's joint limits as it stands.
+this returns is within the arm's joint limits as it stands, and every motion it returns has
+been proven to keep the clearance over continuous time (`PlanWorld.certified`).
+
+A task pose is reached through its approach pose (`TaskGoal.approaches`): the arm plans its
+way there like any motion, goes straight down to the pose, dwells, and straight back up;
+the two short moves are the designed-contact span of the pose (`core.model.contacts`), the
+only time the tool may touch what the task touches.
 """
 from __future__ import annotations
 
@@ -15,8 +21,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from core.collision.checker import CollisionChecker
-from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, PlanWorld
+from core.collision.checker import NO_EXEMPT, CollisionChecker, Exempt
+from core.collision.worlds import CERTIFY_STEP_M, DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, PlanWorld
+from core.model.contacts import ContactSpan, supports_of, surfaces_under
 from core.model.errors import PlanningError
 from core.model.plan import Carry, Plan, TaskRecord
 from core.model.tasks import PickPlace, Task
@@ -28,7 +35,6 @@ from core.motion.nonstop import nonstop_leg
 from core.motion.planner import plan_motion
 from core.motion.query import GoalRegion, SpaceTimeQuery
 from core.motion.shortcut import shortcut
-from core.motion.space_time import hold_free
 from core.motion.static_paths import StaticPaths
 from core.motion.static_planner import StaticSettings, plan_static
 from core.motion.strrt import STRRTSettings
@@ -46,8 +52,13 @@ class PlannerSettings:
     resolution_m: float = DEFAULT_RESOLUTION_M
     """Motion-check step of the search [m]."""
     final_resolution_m: float = FINAL_RESOLUTION_M
-    """Step of the final check of every returned motion [m] (finer than the verifier's; see
-    `core.collision.worlds.FINAL_RESOLUTION_M` for what it does not guarantee)."""
+    """Step of the instant checks a motion is planned again at when it failed its
+    certified check [m] (and of the guide paths' second look)."""
+    certify_step_m: float = CERTIFY_STEP_M
+    """First step of the certified check of every returned motion [m]."""
+    clearance_m: float = 0.0
+    """How far every arm keeps from the other arms, the obstacles and the objects, the
+    designed contacts aside (`core.model.contacts`) [m]."""
     nonstop: bool = True
     """Pass the interior waypoints of a task's motions without stopping where that is free
     and sooner (`core.motion.nonstop`); False stops at every waypoint."""
@@ -68,7 +79,7 @@ class TaskStats:
     timed_out: bool = False
     """Some motion hit the wall-clock cap (then the result depends on machine speed)."""
     refined: int = 0
-    """Motions planned again at the final resolution after a grazing contact."""
+    """Motions planned again at the final resolution after failing their certified check."""
     nonstop: int = 0
     """Motions that pass some of their waypoints without stopping."""
 
@@ -82,10 +93,21 @@ class TaskOutcome:
 
 @dataclass(frozen=True)
 class _Segment:
+    """One leg's goal: where the arm goes, how long it stays, what it holds on the way."""
+
     q: np.ndarray
     hold_s: float
-    kind: str  # 'touch' | 'pick' | 'place'
+    kind: str
+    """'touch' | 'pick' | 'place' (a task pose), 'approach' or 'retreat' (its approach pose)."""
     carried: bool
+    straight: bool = False
+    """Down to a task pose or back up: one straight move (after a wait), nothing else."""
+    exempt: Exempt = NO_EXEMPT
+    """The designed contacts in force on the way and while there."""
+
+    @property
+    def event(self) -> bool:
+        return self.kind in ("touch", "pick", "place")
 
 
 @dataclass
@@ -144,6 +166,11 @@ class _Motion:
     carry: tuple | None = None
     one_off: bool = False
     """q0 is a point unlikely to come back (along an escape): its guide paths get less effort."""
+    straight: bool = False
+    """Only the straight move, after the shortest wait that works (down to a task pose or
+    back up from it)."""
+    then: object = None
+    """Arrival time -> whether the fixed moves that follow it are free (`GoalRegion.then`)."""
 
 
 class _Failed(Exception):
@@ -165,7 +192,7 @@ def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
         paths: cache of static paths to try first (shared across the tasks of a search).
     """
     clock = time.perf_counter()
-    segs, obj, grasp = _segments(checker, task, goal, arm)
+    segs, obj, grasp = _segments(checker, task, goal, arm, plan)
     ctx = _Pair(plan, checker, task, arm, tuple(segs), obj, grasp, rng, t_min, settings, paths, _Counts())
     try:
         new_plan, record = _plan_normal(ctx)
@@ -181,18 +208,47 @@ def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
                                                    c.nonstop))
 
 
-def _segments(checker, task, goal, arm):
+def _segments(checker: CollisionChecker, task, goal: TaskGoal, arm: int, plan: Plan):
+    """The legs of a task: to each task pose (through its approach pose, when it has one),
+    with the designed contacts each leg has in force; the object moved and the grasp."""
     a = checker.scene.arms[arm]
     if isinstance(task, PickPlace):
         q_pick, q_place = goal.configurations
         grasp = invert(a.tcp_pose(q_pick)) @ task.start
         obj = checker.scene.object_index(task.object)
-        return (
-            [_Segment(q_pick, task.dwell_s, "pick", False), _Segment(q_place, task.dwell_s, "place", True)],
-            obj,
-            grasp,
-        )
-    return [_Segment(goal.configurations[0], task.dwell_s, "touch", False)], None, None
+        if not goal.approaches:
+            return ([_Segment(q_pick, task.dwell_s, "pick", False), _Segment(q_place, task.dwell_s, "place", True)],
+                    obj, grasp)
+        hand = checker.exempt_pairs(arm=arm, links=a.touch_links, target=("object", obj))
+        resting = [None if m == obj else p for m, p in enumerate(_resting_poses(plan))]
+        lift = hand | _support(checker, obj, task.start, resting)
+        lower = hand | _support(checker, obj, task.goal, resting)
+        pre_pick, pre_place = goal.approaches
+        return ([_Segment(pre_pick, 0.0, "approach", False),
+                 _Segment(q_pick, task.dwell_s, "pick", False, True, hand),
+                 _Segment(pre_pick, 0.0, "retreat", True, True, lift),
+                 _Segment(pre_place, 0.0, "approach", True),
+                 _Segment(q_place, task.dwell_s, "place", True, True, lower),
+                 _Segment(pre_place, 0.0, "retreat", False, True, hand)], obj, grasp)
+    q = goal.configurations[0]
+    if not goal.approaches:
+        return [_Segment(q, task.dwell_s, "touch", False)], None, None
+    pen = frozenset().union(*[checker.exempt_pairs(arm=arm, links=a.touch_links, target=("static", k))
+                              for k in surfaces_under(checker.scene, task.point)])
+    pre = goal.approaches[0]
+    return ([_Segment(pre, 0.0, "approach", False), _Segment(q, task.dwell_s, "touch", False, True, pen),
+             _Segment(pre, 0.0, "retreat", False, True, pen)], None, None)
+
+
+def _support(checker: CollisionChecker, obj: int, pose: np.ndarray, resting) -> Exempt:
+    """The pairs of object `obj` resting at `pose` and what it rests on there."""
+    return frozenset().union(*[checker.exempt_pairs(obj=obj, target=t)
+                               for t in supports_of(checker.scene, obj, pose, resting)])
+
+
+def _resting_poses(plan: Plan) -> list[np.ndarray]:
+    """Per object, where it rests once the plan so far is done."""
+    return [track.resting_pose_at(np.inf) for track in plan.objects]
 
 
 def _plan_normal(ctx: _Pair):
@@ -223,31 +279,40 @@ def _legs(ctx: _Pair, work: Plan, traj, t_cur: float, q_cur: np.ndarray, leg):
 
     `leg(k, seg, work, t_cur, q_cur)` returns the waypoint times and configurations of leg k
     (stopping at each), or its trajectory (`Trajectory`, passing some waypoints without
-    stopping); this loop adds the dwells, records the events, chains the moves and,
-    after the last segment, hands the object over. A `_Failed` from leg k is tagged with k.
-    Returns the whole trajectory, the finish time, the events and the carries.
+    stopping); this loop adds the dwells, records the events and the designed-contact
+    spans, chains the moves and, once the object is released, hands it over. A `_Failed`
+    from leg k is tagged with k. Returns the whole trajectory, the finish time, the events,
+    the spans and the carries.
     """
     a, segs = ctx.a, ctx.segs
-    events, t_pick, carries, finish = [], None, {}, t_cur
+    events, spans, t_pick, carries, finish, down = [], [], None, {}, t_cur, None
     for k, seg in enumerate(list(segs) + [None]):
         try:
             found = leg(k, seg, work, t_cur, q_cur)
         except _Failed as exc:
             raise _Failed(exc.reason, k) from None
         piece = found if isinstance(found, Trajectory) else rest_to_rest(*found, a.limits)
-        if seg is not None:
+        if seg is not None and seg.event:
             events.append((seg.kind, piece.end_time))
+            if seg.straight:  # the way down: the pose's designed contacts begin
+                down = (seg.kind, piece.start_time)
             if seg.hold_s > 0:
                 piece = piece.then(Trajectory.hold(piece.end, piece.end_time, piece.end_time + seg.hold_s))
         traj = traj.then(piece)
-        t_cur, q_cur = traj.end_time, (seg.q if seg is not None else a.rest)
-        if seg is not None and seg.kind == "pick":
+        if seg is None:
+            break
+        t_cur, q_cur = traj.end_time, seg.q
+        if seg.kind == "pick":
             t_pick = t_cur
-        if seg is not None and k == len(segs) - 1:
-            finish = t_cur
-            carries = _carries(a, ctx.arm, ctx.obj, ctx.grasp, t_pick, finish, segs)
+        if seg.kind == "place":  # released: it rests at its goal from now on
+            carries = _carries(a, ctx.arm, ctx.obj, ctx.grasp, t_pick, t_cur, segs)
             work = work.with_arm(ctx.arm, traj, carries=carries)
-    return traj, finish, events, carries
+        if seg.kind == "retreat" and down is not None:  # back up: they end
+            spans.append(ContactSpan(down[0], down[1], t_cur))
+            down = None
+        if k == len(segs) - 1:
+            finish = t_cur
+    return traj, finish, events, tuple(spans), carries
 
 
 def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
@@ -265,10 +330,18 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
                 raise _Failed("the escape to the rest pose: no direct motion")
             return found  # stopping where it does: the next task's step back reads those stops
         carry = ctx.carry(seg)
-        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
-        last = k == len(ctx.segs) - 1
-        m = _Motion(q_cur, t_cur, seg.q, ctx.t_min if last else 0.0, seg.hold_s + extra[k], False,
-                    f"the motion to the {seg.kind} pose", carry)
+        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m, exempt=seg.exempt)
+        tail, then = _dip(ctx, k, work, extra)
+        # the task must finish no earlier than t_min: the last leg the arm can wait before
+        # (not a straight one) arrives no earlier than that less the fixed moves after it
+        last = k == max(i for i, s in enumerate(ctx.segs) if not s.straight)
+        m = _Motion(q_cur, t_cur, seg.q, ctx.t_min - tail if last else 0.0, seg.hold_s + extra[k], False,
+                    _what(seg), carry, straight=seg.straight, then=then)
+        if seg.straight:
+            found = _solve(ctx, world, m, tree=False, midway=False)
+            if found is None:
+                raise _Failed(f"{m.what}: blocked")
+            return found
         has_escape = k == 0 and plan.escape_from[arm] is not None
         found = _solve(ctx, world, m, tree=False, midway=not has_escape)
         if found is None and k == 0:
@@ -277,9 +350,65 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
             raise _Failed(f"{m.what}: no direct motion")
         return _nonstop(ctx, world, found if found is not None else _solve(ctx, world, m), m)
 
-    full, finish, events, carries = _legs(ctx, work, traj, t_start, traj.at(t_start), leg)
-    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events))
+    full, finish, events, spans, carries = _legs(ctx, work, traj, t_start, traj.at(t_start), leg)
+    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), contacts=spans)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
+    """For leg k, the quickest duration of the straight legs right after it (the way down to
+    a task pose, its dwell, the way back up) and, when there are any, a check of them
+    started at a given arrival (at the search's resolution, each in its own world: with its
+    designed contacts, holding the object where the task does, the object put down after
+    the place)."""
+    segs, a = ctx.segs, ctx.a
+    j = k + 1
+    while j < len(segs) and segs[j].straight:
+        j += 1
+    if j == k + 1 or segs[k].straight:
+        return 0.0, None
+    legs = []
+    q_prev, tail = segs[k].q, 0.0
+    for i in range(k + 1, j):
+        d = float(min_duration(segs[i].q - q_prev, a.limits))
+        legs.append((i, q_prev, tail, d, segs[i].hold_s + extra[i]))
+        tail += d + segs[i].hold_s
+        q_prev = segs[i].q
+
+    def free(t: float) -> bool:
+        t_pick = None
+        for i, qa, start, d, hold in legs:
+            seg = segs[i]
+            plan = work
+            if ctx.obj is not None and not seg.carried and t_pick is not None:
+                plan = work.with_arm(ctx.arm, work.trajectories[ctx.arm],
+                                     carries=_carries(a, ctx.arm, ctx.obj, ctx.grasp, t_pick, t + start, segs))
+            world = PlanWorld(ctx.checker, plan, ctx.arm, carry=ctx.carry(seg), resolution_m=ctx.settings.resolution_m,
+                              exempt=seg.exempt)
+            t0 = t + start
+            piece = rest_to_rest(np.array([t0, t0 + d]), np.vstack([qa, seg.q]), a.limits)
+            ts = np.linspace(t0, t0 + d + hold, max(2, int(np.ceil((d + hold) / _DIP_STEP_S)) + 1))
+            if not world.samples_free(ts, piece.at(ts)).all():
+                return False
+            if seg.kind == "pick":
+                t_pick = t0 + d + seg.hold_s
+        return True
+
+    return tail, free
+
+
+_DIP_STEP_S = 0.01
+"""Sample step of the check of the fixed moves after an approach pose [s] (each move is a
+centimetre or so: the samples are millimetres apart, and the certified check follows)."""
+
+
+def _what(seg: _Segment) -> str:
+    """How a leg is named in failures."""
+    if seg.kind == "approach":
+        return "the motion to the approach pose"
+    if seg.kind == "retreat":
+        return "the way back up to the approach pose"
+    return f"the way down to the {seg.kind} pose" if seg.straight else f"the motion to the {seg.kind} pose"
 
 
 def _back_along_escape(ctx: _Pair, world: PlanWorld, t_start: float, m: _Motion, stops: int = 8):
@@ -315,8 +444,7 @@ def _back_along_escape(ctx: _Pair, world: PlanWorld, t_start: float, m: _Motion,
                        midway=False)
         if found is None:
             continue
-        fine = world.refined(ctx.settings.final_resolution_m)
-        if fine.motions_free(path[:-1], times[:-1], path[1:], times[1:]).all():
+        if _certified(ctx, world, rest_to_rest(times, path, limits)):
             return np.concatenate([times, found[0][1:]]), np.vstack([path, found[1][1:]])
     return None
 
@@ -327,8 +455,8 @@ def _nonstop(ctx: _Pair, world: PlanWorld, found: tuple[np.ndarray, np.ndarray],
     if not ctx.settings.nonstop:
         return found
     a = ctx.a
-    leg = nonstop_leg(world, world.refined(ctx.settings.final_resolution_m), *found, a.limits, a.model.lower,
-                      a.model.upper, t_min=m.t_min, hold_s=m.hold_s, forever=m.forever)
+    leg = nonstop_leg(world, lambda tr: _certified(ctx, world, tr, m.hold_s, m.forever), *found, a.limits,
+                      a.model.lower, a.model.upper, t_min=m.t_min)
     if leg is None:
         return found
     ctx.counts.nonstop += 1
@@ -339,31 +467,39 @@ def _solve(ctx: _Pair, world: PlanWorld, m: _Motion, *, tree: bool = True, midwa
     """Space-time motion (times, positions), shortcut; with tree=False only the direct
     motions are tried and None is returned when they fail.
 
-    The search checks motions at `settings.resolution_m`; the motion it returns is checked
-    again at the finer `settings.final_resolution_m` (below the verifier's step), and planned
-    again at that resolution in the rare case a grazing contact slipped through."""
+    The search checks motions at instants `settings.resolution_m` apart; the motion it
+    returns must then pass the certified check (`PlanWorld.certified`: free over
+    continuous time, with the clearance, the goal's hold included). One that does not is
+    planned again at the finer `settings.final_resolution_m`, and certified again."""
     found = _attempt(ctx, world, m, tree, midway)
-    if found is None:
-        return None
-    fine = world.refined(ctx.settings.final_resolution_m)
-    if _motion_ok(fine, *found, m.hold_s, m.forever):
+    if found is None or _certified(ctx, world, _timed(ctx, found), m.hold_s, m.forever):
         return found
     ctx.counts.refined += 1
-    again = _attempt(ctx, fine, m, False, midway)
-    return again if again is not None or not tree else _attempt(ctx, fine, m, tree, midway)
+    fine = world.refined(ctx.settings.final_resolution_m)
+    for deeper in (False, True) if tree else (False,):
+        again = _attempt(ctx, fine, m, deeper, midway)
+        if again is not None and _certified(ctx, fine, _timed(ctx, again), m.hold_s, m.forever):
+            return again
+    if tree:
+        raise _Failed(f"{m.what}: no motion found keeps the clearance over its whole way")
+    return None
 
 
-def _motion_ok(world, t, q, hold_s, forever) -> bool:
-    if not world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all():
-        return False
-    return hold_free(world, q[-1], float(t[-1]), hold_s, forever)
+def _timed(ctx: _Pair, found) -> Trajectory:
+    """A motion (times, positions, stopping at each) as the arm executes it."""
+    return rest_to_rest(found[0], found[1], ctx.a.limits)
+
+
+def _certified(ctx: _Pair, world: PlanWorld, traj: Trajectory, hold_s: float = 0.0, forever: bool = False) -> bool:
+    """Whether the arm following `traj`, then holding its end, provably keeps the clearance."""
+    return world.certified(traj, hold_s, forever, step_m=ctx.settings.certify_step_m).ok
 
 
 def _attempt(ctx: _Pair, world: PlanWorld, m: _Motion, tree: bool, midway: bool):
     a, arm, paths, settings = ctx.a, ctx.arm, ctx.paths, ctx.settings
     q0, t0, q1, carry = m.q0, m.t0, m.q1, m.carry
     guides, detours = [], []
-    if paths is not None:  # static paths, planned (once, cached) only when the planner gets to them
+    if paths is not None and not m.straight:  # static paths, planned (once, cached) only when the planner gets to them
         def guide(t):
             return lambda: paths.path(arm, q0, q1, carry, _layout(world.plan, t, carry), one_off=m.one_off)
 
@@ -380,8 +516,8 @@ def _attempt(ctx: _Pair, world: PlanWorld, m: _Motion, tree: bool, midway: bool)
             detours = [via_rest]
     query = SpaceTimeQuery(q0, t0, q1, a.limits, a.model.lower, a.model.upper, t_min=m.t_min, hold_s=m.hold_s,
                            hold_forever=m.forever)
-    candidates = Candidates(tuple(guides), tuple(detours), midway) if settings.direct_motions else None
-    goal = GoalRegion(world, query)
+    candidates = Candidates(tuple(guides), tuple(detours), midway) if settings.direct_motions or m.straight else None
+    goal = GoalRegion(world, query, then=m.then)
     res = plan_motion(world, query, ctx.rng, settings.strrt if tree else replace(settings.strrt, max_iterations=0),
                       candidates, goal)
     c = ctx.counts
@@ -409,14 +545,17 @@ def _layout(plan: Plan, t: float, carry) -> tuple[np.ndarray | None, ...] | None
 
 
 def _carries(a, arm, obj, grasp, t_pick, t_place, segs):
+    """The object carried from t_pick to t_place and put down where the place pose holds it."""
     if obj is None:
         return {}
-    place_pose = a.tcp_pose(segs[-1].q) @ grasp
+    place = next(s for s in segs if s.kind == "place")
+    place_pose = a.tcp_pose(place.q) @ grasp
     return {obj: Carry(arm, float(t_pick), float(t_place), grasp, place_pose)}
 
 
 def _plan_fallback(ctx: _Pair):
-    """Old escape path to rest, wait until everything is parked, then static paths."""
+    """Old escape path to rest, wait until everything is parked, then static paths (straight
+    down to each task pose and back up, as always), each leg certified like any other."""
     a, arm, plan, settings, segs = ctx.a, ctx.arm, ctx.plan, ctx.settings, ctx.segs
     traj = plan.trajectories[arm]
     others_end = max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0)
@@ -425,12 +564,16 @@ def _plan_fallback(ctx: _Pair):
         q_to = seg.q if seg is not None else a.rest
         what = f"the {seg.kind} pose" if seg is not None else "the rest pose"
         carry = ctx.carry(seg)
-        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m)
+        exempt = seg.exempt if seg is not None else NO_EXEMPT
+        world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m, exempt=exempt)
         if not world.states_free(q_to[None], np.array([t_cur]))[0]:
             raise PlanningError(ctx.task.name, a.name, f"{what} is in collision even with every other arm parked")
         world = world.refined(settings.final_resolution_m)
-        path = ctx.paths.path(arm, q_cur, q_to, carry, _layout(work, t_cur, carry)) if ctx.paths is not None else None
-        if path is not None:
+        straight = np.vstack([q_cur, q_to])
+        path = straight if seg is not None and seg.straight else None
+        if path is None and ctx.paths is not None:
+            path = ctx.paths.path(arm, q_cur, q_to, carry, _layout(work, t_cur, carry))
+        if path is not None and not (seg is not None and seg.straight):
             n = len(path) - 1
             if not world.motions_free(path[:-1], np.full(n, t_cur), path[1:], np.full(n, t_cur)).all():
                 path = None
@@ -443,11 +586,15 @@ def _plan_fallback(ctx: _Pair):
         times = path_times(path, a.limits, t_cur)
         if seg is not None and k == len(segs) - 1 and times[-1] < ctx.t_min:
             times = times + (ctx.t_min - times[-1])
+        hold = seg.hold_s if seg is not None else 0.0
+        if len(path) > 1 and not _certified(ctx, world, rest_to_rest(times, path, a.limits), hold, seg is None):
+            raise PlanningError(ctx.task.name, a.name, f"the way to {what} does not keep the clearance "
+                                f"({settings.clearance_m * 1000:g} mm) even with every other arm parked")
         return times, path
 
     t_cur = max(traj.end_time, others_end, plan.end_time)
     # from where the old path ends: the rest pose after an escape (as the method has it)
-    full, finish, events, carries = _legs(ctx, plan, traj, t_cur, traj.end, leg)
+    full, finish, events, spans, carries = _legs(ctx, plan, traj, t_cur, traj.end, leg)
     t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
-    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), fallback=True)
+    record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), fallback=True, contacts=spans)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.model.timing import path_times
-from core.search.estimate import _carry, _StaticTiming
+from core.search.estimate import _carry, _StaticTiming, carrying
 from core.search.sequence import Pair, Problem
 
 
@@ -72,8 +72,9 @@ class ConflictEstimate:
             if goal is None:
                 return out + [float("inf")] * (len(seq) - len(out))
             s = free[r]
-            chain = [(r, last[r], t, 0)] + [(r, t, t, k) for k in range(1, len(goal.configurations))]
-            for key in chain:
+            confs, poses = goal.chain()
+            chain = [(r, last[r], t, 0)] + [(r, t, t, k) for k in range(1, len(confs))]
+            for key, at_pose in zip(chain, poses):
                 m = self._motion(key)
                 waited = 0.0
                 while waited <= self.max_wait_s and self._meets_any(key, m, s, r, keys, starts, ends):
@@ -82,7 +83,7 @@ class ConflictEstimate:
                 keys[r].append(key)
                 starts[r].append(s)
                 ends[r].append(s + m.duration)
-                s += m.duration + self._dwell[t]
+                s += m.duration + (self._dwell[t] if at_pose else 0.0)
             if serial:
                 finish = max(finish, s)
             else:
@@ -130,17 +131,20 @@ class ConflictEstimate:
 
     def _motion(self, key) -> _Motion:
         """Motion `key` = (arm, from task (-1: rest), to task, k): k = 0 from the end of the
-        first task to the first pose of the second; k >= 1 within the task, pose k-1 to k."""
+        first task to the start of the second's chain (`TaskGoal.chain`); k >= 1 within the
+        task, chain configuration k-1 to k."""
         if key not in self._motions:
             r, p, t, k = key
             problem = self.problem
             arm = problem.scenario.scene.arms[r]
-            confs = problem.reach.goals[(t, r)].configurations
+            goal = problem.reach.goals[(t, r)]
+            confs = goal.chain()[0]
             if k == 0:
-                qa = arm.rest if p < 0 else problem.reach.goals[(p, r)].configurations[-1]
+                qa = arm.rest if p < 0 else problem.reach.goals[(p, r)].chain()[0][-1]
                 qb, carry = confs[0], None
             else:
-                qa, qb, carry = confs[k - 1], confs[k], _carry(problem, t, r, confs)
+                held = carrying(goal)[k - 1]
+                qa, qb, carry = confs[k - 1], confs[k], _carry(problem, t, r, goal) if held else None
             path = self._timing[r].path(qa, qb, carry)  # as the plain estimate times it
             duration = float(path_times(path, arm.limits)[-1])
             c, rad = problem.checker.model.arm_spheres(r, arm.fk(_spread(path, self.samples)))

@@ -60,20 +60,18 @@ class DurationTable:
             # the bound's timing takes the quickest of each task's goals (`TaskGoal.choices`),
             # the estimate the planner's first one
             if bound:
-                goals = [(j, g.configurations) for j in mine for g in problem.reach.goals[(j, r)].choices()]
+                goals = [(j, g) for j in mine for g in problem.reach.goals[(j, r)].choices()]
             else:
-                goals = [(j, problem.reach.goals[(j, r)].configurations) for j in mine]
+                goals = [(j, problem.reach.goals[(j, r)]) for j in mine]
             which = np.searchsorted(mine, [j for j, _ in goals])  # goal -> index into `mine`
-            confs = [c for _, c in goals]
+            confs = [g.chain()[0] for _, g in goals]
             move = (
                 (lambda qa, qb, carry=None, limits=arm.limits: timing(qb - qa, limits))
                 if bound
                 else _StaticTiming(problem, r)
             )
-            # within each task: its own motions (pick -> place, carrying the object) and dwells
-            inner = np.array([sum(float(move(c[k][None], c[k + 1][None], _carry(problem, j, r, c))[0])
-                                  for k in range(len(c) - 1)) + len(c) * problem.scenario.tasks[j].dwell_s
-                              for j, c in goals])
+            # within each task: its own motions (down, up, pick -> place carrying the object) and dwells
+            inner = np.array([_inner(problem, j, r, g, move) for j, g in goals])
             starts = np.stack([c[0] for c in confs])  # (G, n)
             ends = np.stack([c[-1] for c in confs])
             idx = np.array(mine)
@@ -135,13 +133,31 @@ def _static_layout(problem: Problem, carry):
     return tuple(None for _ in objects)
 
 
-def _carry(problem: Problem, task: int, robot: int, confs) -> tuple[int, np.ndarray] | None:
+def _carry(problem: Problem, task: int, robot: int, goal) -> tuple[int, np.ndarray] | None:
     """(object, grasp in the TCP frame) a pick-and-place task carries from its pick pose."""
     t = problem.scenario.tasks[task]
     if not isinstance(t, PickPlace):
         return None
     arm = problem.scenario.scene.arms[robot]
-    return problem.scenario.scene.object_index(t.object), invert(arm.tcp_pose(confs[0])) @ t.start
+    return problem.scenario.scene.object_index(t.object), invert(arm.tcp_pose(goal.configurations[0])) @ t.start
+
+
+def carrying(goal) -> tuple[bool, ...]:
+    """Per move of the goal's chain (`TaskGoal.chain`), whether the arm holds the object:
+    from the first task pose (the pick) to the last (the place)."""
+    _, poses = goal.chain()
+    at = [k for k, p in enumerate(poses) if p]
+    return tuple(at[0] <= k < at[-1] for k in range(len(poses) - 1))
+
+
+def _inner(problem: Problem, task: int, r: int, goal, move) -> float:
+    """A task's own duration: its chain's moves (carrying where it holds the object) and dwells."""
+    confs, poses = goal.chain()
+    carry = _carry(problem, task, r, goal)
+    held = carrying(goal)
+    t = sum(float(move(confs[k][None], confs[k + 1][None], carry if held[k] else None)[0])
+            for k in range(len(confs) - 1))
+    return t + sum(poses) * problem.scenario.tasks[task].dwell_s
 
 
 def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:

@@ -71,7 +71,8 @@ class Problem:
     def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
               precedence: tuple[tuple[int, int], ...] = (), serial: bool = True,
               pose_options: int = 1) -> Problem:
-        reach = analyse(scenario, seed=seed, posture=True, options=pose_options)
+        settings = settings or PlannerSettings()
+        reach = analyse(scenario, seed=seed, posture=True, options=pose_options, clearance_m=settings.clearance_m)
         missing = reach.unreachable_tasks(len(scenario.tasks))
         if missing:
             arms = [a.name for a in scenario.scene.arms]
@@ -82,9 +83,8 @@ class Problem:
         if cycle:
             raise CoreError("the precedence contradicts itself: "
                             + " before ".join(scenario.tasks[i].name for i in cycle))
-        settings = settings or PlannerSettings()
-        return Problem(scenario, reach, CollisionChecker(scenario.scene), _static_paths(scenario, seed, settings),
-                       seed, settings, pairs, serial, pose_options)
+        return Problem(scenario, reach, CollisionChecker(scenario.scene, clearance_m=settings.clearance_m),
+                       _static_paths(scenario, seed, settings), seed, settings, pairs, serial, pose_options)
 
     def with_fresh_paths(self) -> Problem:
         """The same problem with an empty static-path cache (to time planning from cold)."""
@@ -123,26 +123,28 @@ class Problem:
         """Optimistic duration of `task` from rest at configuration q_from (the quickest
         motions between rest states the joint limits allow, plus dwells) by its first goal,
         and the configuration it ends in."""
-        return self._timed(robot, task, np.atleast_2d(q_from), self.reach.goals[(task, robot)].configurations)
+        return self._timed(robot, task, np.atleast_2d(q_from), self.reach.goals[(task, robot)])
 
     def quickest_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
         """As `motion_time`, from the nearest of the configurations q_from (m, n) by the
         quickest of the task's goals (`TaskGoal.choices`): a lower bound whichever goal the
         planner takes, and every configuration the task may end in, (k, n)."""
         q_from = np.atleast_2d(q_from)
-        timed = [self._timed(robot, task, q_from, g.configurations) for g in self.reach.goals[(task, robot)].choices()]
+        timed = [self._timed(robot, task, q_from, g) for g in self.reach.goals[(task, robot)].choices()]
         return min(t for t, _ in timed), np.stack([q for _, q in timed])
 
-    def _timed(self, robot: int, task: int, q_from: np.ndarray, goals, timing=joint_min_duration
+    def _timed(self, robot: int, task: int, q_from: np.ndarray, goal: TaskGoal, timing=joint_min_duration
                ) -> tuple[float, np.ndarray]:
-        """Quickest time from any row of q_from (m, n) through `goals`, dwells included, each
-        move timed by `timing` (default: the quickest any motion can be), and the last goal."""
+        """Quickest time from any row of q_from (m, n) through the goal's chain
+        (`TaskGoal.chain`), dwells included, each move timed by `timing` (default: the
+        quickest any motion can be), and the configuration it ends in."""
         limits = self.scenario.scene.arms[robot].limits
         dwell = self.scenario.tasks[task].dwell_s
-        t = float(np.min(timing(goals[0][None] - q_from, limits))) + dwell
-        for a, b in zip(goals, goals[1:]):
-            t += float(timing(b - a, limits)) + dwell
-        return t, goals[-1]
+        confs, poses = goal.chain()
+        t = float(np.min(timing(confs[0][None] - q_from, limits))) + dwell * sum(poses)
+        for a, b in zip(confs, confs[1:]):
+            t += float(timing(b - a, limits))
+        return t, confs[-1]
 
 
 @dataclass(frozen=True)
@@ -332,8 +334,8 @@ def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, pr
         for option in goal.options:
             # the arm's other tasks were solved near the first goal's branch: an option is
             # worth it only if it is sooner by more than the way back to that branch
-            back = float(joint_min_duration(goal.configurations[-1] - option.configurations[-1], limits))
-            if max(t_min, start + problem._timed(r, task, q[None], option.configurations)[0]) + back >= best:
+            back = float(joint_min_duration(goal.chain()[0][-1] - option.chain()[0][-1], limits))
+            if max(t_min, start + problem._timed(r, task, q[None], option)[0]) + back >= best:
                 continue  # not even its quickest motions would be
             other = _plan_goal(problem, plan, task, r, option, t_min, prefix)
             if other.record.finish_s + back < best - 1e-9:
@@ -366,7 +368,7 @@ def _held_up(problem: Problem, task: int, r: int, goal: TaskGoal, start: float, 
     """Whether the pair finished later than arm r alone, setting off at `start` from q and
     moving as its direct motions do (`timing.min_duration`), would (and than `t_min`), by
     more than `HELD_UP_S` and a quarter of that time: the other arms were in the way."""
-    alone = problem._timed(r, task, q[None], goal.configurations, timing=min_duration)[0]
+    alone = problem._timed(r, task, q[None], goal, timing=min_duration)[0]
     return finish > max(t_min, start + alone) + HELD_UP_S + 0.25 * alone
 
 
@@ -396,7 +398,7 @@ def _others_clear(problem: Problem, plan: Plan, arm: int, t_place: float, step_s
 
 def _static_paths(scenario: Scenario, seed: int, settings: PlannerSettings) -> StaticPaths:
     return StaticPaths(scenario.scene, seed=seed, settings=settings.static, resolution_m=settings.resolution_m,
-                       final_resolution_m=settings.final_resolution_m)
+                       final_resolution_m=settings.final_resolution_m, clearance_m=settings.clearance_m)
 
 
 def describe(problem: Problem, seq: tuple[Pair, ...]) -> list[str]:

@@ -1,18 +1,39 @@
-"""The verifier's own collision check: every shape of the scene as an FCL object with a
-bounding sphere about its origin as the only pre-filter, every candidate pair under the
-project's world rules, at every sampled instant. Nothing is shared with the planner's
-checker (`core.collision`)."""
+"""The verifier's own collision and clearance check, certified over continuous time.
+
+Nothing is shared with the planner's checker (`core.collision`): every shape of the scene is
+its own FCL object with a bounding sphere about its origin (boxes are measured exactly as
+boxes), candidate pairs follow the project's world rules, and the proof is this module's.
+
+The proof is conservative advancement. At the sampled instants the distance of every pair
+is bounded from below (bounding spheres, box distances) and, where that does not settle an
+interval, measured (FCL). Between two instants no point of a shape travels farther than
+L = sum_j v_j dt lever_j, where v_j bounds joint j's speed on the interval (the maximum of
+the trajectory's own velocity polynomial, or the slope of the CSV rows) and lever_j bounds
+how far a point of that link moves per unit of the joint (joint offsets down the chain plus
+the shape's radius: true in every configuration). So a pair d_k and d_{k+1} apart at the
+ends of an interval is at least (d_k + d_{k+1} - L_a - L_b) / 2 apart inside it; an interval
+where that is below the clearance is split at its middle until it is proven or a pair is
+found nearer than the clearance. Designed contacts (`core.model.contacts`) are exempt for
+their spans, and only while the tool stays on its approach axis, which is checked here.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
 
-from core.verify.report import Violation
+from core.model.contacts import ZONE_M, designed_contacts
+from core.verify.report import ClearanceRecord, Violation
 
-RESTING_SHRINK_M = 1e-3
-"""A resting object counts this much smaller per side (it may sit on its support)."""
+FCL_SLACK_M = 1e-6
+"""Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
+CERTIFY_TOL_M = 1e-5
+"""A pair proven at least the clearance less this apart counts as keeping it: a pair exactly
+at the clearance would otherwise need endless splitting."""
+MAX_SPLITS = 40
+CLASSES = ("self", "arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
 
 
 @dataclass
@@ -24,6 +45,17 @@ class _Shape:
     obj: fcl.CollisionObject
     local: np.ndarray  # (4, 4) in link frame / object frame / world
     radius: float  # bounding sphere about the local origin's position
+    half: np.ndarray | None = None  # boxes (static, objects): half extents
+    lever: np.ndarray | None = None  # robot shapes: (n,) per joint [m per rad or m]
+
+
+@dataclass
+class CollisionResult:
+    violations: list[Violation] = field(default_factory=list)
+    clearance: dict[str, ClearanceRecord] = field(default_factory=dict)
+    certified: bool = True
+    intervals: int = 0
+    distance_queries: int = 0
 
 
 def _fcl_geometry(kind, size, vertices, faces):
@@ -49,25 +81,49 @@ def _radius(kind, size, vertices) -> float:
     return float(np.linalg.norm(vertices, axis=1).max())
 
 
+def _levers(model, link: int, reach: float) -> np.ndarray:
+    """(n,) how far a point within `reach` of link `link`'s origin moves per unit of each
+    joint, in every configuration: a revolute joint moves it by at most its distance from
+    the joint's origin per radian (the offsets down the chain, plus `reach`), a prismatic
+    one by its travel."""
+    out = np.zeros(len(model.joint_names))
+    down, i = 0.0, link
+    while i > 0:
+        j = int(model.joint_source[i])
+        prismatic = model.joint_type[i] == 2
+        if j >= 0:
+            out[j] += abs(float(model.joint_multiplier[i])) * (1.0 if prismatic else down + reach)
+        down += float(np.linalg.norm(model.joint_origin[i][:3, 3]))
+        if prismatic and j >= 0:
+            down += max(abs(float(model.lower[j])), abs(float(model.upper[j]))) * abs(float(model.joint_multiplier[i]))
+        i = int(model.parent[i])
+    return out
+
+
 def _shapes(scene) -> list[_Shape]:
     shapes = []
     for r, arm in enumerate(scene.arms):
         for s in arm.model.shapes:
+            rad = _radius(s.kind, s.size, s.vertices) + 1e-4
+            reach = float(np.linalg.norm(s.origin[:3, 3])) + rad
             shapes.append(_Shape("robot", r, s.link, f"{arm.name}:{arm.model.link_names[s.link]}",
                                  fcl.CollisionObject(_fcl_geometry(s.kind, s.size, s.vertices, s.faces)),
-                                 s.origin, _radius(s.kind, s.size, s.vertices) + 1e-4))
+                                 s.origin, rad, lever=_levers(arm.model, s.link, reach)))
     for k, b in enumerate(scene.obstacles):
-        shapes.append(_Shape("static", k, -1, b.name, fcl.CollisionObject(fcl.Box(*b.size)), b.pose,
-                             float(np.linalg.norm(b.size) / 2)))
+        size = np.asarray(b.size, float)
+        shapes.append(_Shape("static", k, -1, b.name, fcl.CollisionObject(fcl.Box(*size)), b.pose,
+                             float(np.linalg.norm(size) / 2), half=size / 2))
     for m, o in enumerate(scene.objects):
-        size = np.maximum(np.asarray(o.size, float) - 2 * RESTING_SHRINK_M, 1e-4)
+        size = np.asarray(o.size, float)
         shapes.append(_Shape("object", m, -1, o.name, fcl.CollisionObject(fcl.Box(*size)), np.eye(4),
-                             float(np.linalg.norm(size) / 2)))
+                             float(np.linalg.norm(size) / 2), half=size / 2))
     return shapes
 
 
 def _pairs(scene, shapes):
-    """Candidate shape pairs under the project's world rules."""
+    """Candidate shape pairs under the project's world rules: links of one arm unless the
+    model disables the pair, links welded to the table not against the static boxes, and
+    never two boxes that do not move (obstacles; objects only meet while one is held)."""
     moving = [a.model.moving_links() for a in scene.arms]
     pairs = []
     for i, a in enumerate(shapes):
@@ -89,51 +145,17 @@ def _pairs(scene, shapes):
     return pairs
 
 
-def collisions(plan, q, times, max_per_pair: int) -> list[Violation]:
-    """Every colliding pair at the sampled times (the first `max_per_pair` instants per pair
-    of names), each a typed violation naming its robots and geometries."""
-    out: list[Violation] = []
-    scene = plan.scene
-    shapes = _shapes(scene)
-    pairs = _pairs(scene, shapes)
-    T = len(times)
-    S = len(shapes)
-    poses = np.empty((T, S, 4, 4))
-    link_poses = [a.fk(q[r]) for r, a in enumerate(scene.arms)]
-    obj_pose, holder = object_states(plan, times, link_poses)
-    for s, sh in enumerate(shapes):
-        if sh.owner == "robot":
-            poses[:, s] = link_poses[sh.index][:, sh.link] @ sh.local
-        elif sh.owner == "static":
-            poses[:, s] = sh.local
-        else:
-            poses[:, s] = obj_pose[:, sh.index]
-    centre = poses[:, :, :3, 3]
-    rad = np.array([sh.radius for sh in shapes])
-    touch = [set(a.touch_links) for a in scene.arms]
-    reported: dict[tuple[str, str], int] = {}
-    req = fcl.CollisionRequest()
-    for i, j in pairs:
-        a, b = shapes[i], shapes[j]
-        near = np.linalg.norm(centre[:, i] - centre[:, j], axis=1) <= rad[i] + rad[j]
-        if not near.any():
-            continue
-        idx = np.flatnonzero(near)
-        if a.owner == "robot" and b.owner == "object":  # the holder's hand may touch what it holds
-            h = holder[idx, b.index]
-            idx = idx[~((h == a.index) & (a.link in touch[a.index]))]
-        for t in idx.tolist():
-            key = (a.name, b.name)
-            if reported.get(key, 0) >= max_per_pair:
-                break
-            a.obj.setTransform(fcl.Transform(poses[t, i, :3, :3], poses[t, i, :3, 3]))
-            b.obj.setTransform(fcl.Transform(poses[t, j, :3, :3], poses[t, j, :3, 3]))
-            if fcl.collide(a.obj, b.obj, req, fcl.CollisionResult()) > 0:
-                reported[key] = reported.get(key, 0) + 1
-                robots = tuple(dict.fromkeys(scene.arms[x.index].name for x in (a, b) if x.owner == "robot"))
-                out.append(Violation("collision", float(times[t]), f"{_kind(a, b)}: {a.name} and {b.name}", robots,
-                                     (a.name, b.name)))
-    return out
+def _class(a: _Shape, b: _Shape) -> str:
+    kinds = {a.owner, b.owner}
+    if kinds == {"robot"}:
+        return "self" if a.index == b.index else "arm-arm"
+    if kinds == {"robot", "static"}:
+        return "arm-obstacle"
+    if kinds == {"robot", "object"}:
+        return "arm-object"
+    if kinds == {"object", "static"}:
+        return "object-obstacle"
+    return "object-object"
 
 
 def object_states(plan, times, link_poses):
@@ -150,6 +172,291 @@ def object_states(plan, times, link_poses):
             holder[held, m] = c.arm
             poses[times >= c.t_place, m] = c.place_pose
     return poses, holder
+
+
+class _World:
+    """Poses of every shape at any instants, and how far each can travel between two."""
+
+    def __init__(self, plan, shapes, positions: Callable, speeds: Callable):
+        self.plan, self.shapes = plan, shapes
+        self.positions, self.speeds = positions, speeds
+        scene = plan.scene
+        self.obj_lever = {}  # (object, arm) -> (n,) while that arm holds it
+        for m, track in enumerate(plan.objects):
+            for c in track.carries:
+                reach = float(np.linalg.norm(c.grasp_in_tcp[:3, 3]) + np.linalg.norm(scene.objects[m].size) / 2)
+                arm = scene.arms[c.arm]
+                self.obj_lever[(m, c.arm)] = _levers(arm.model, arm.tcp_link, reach)
+
+    def poses(self, times: np.ndarray):
+        """(T, S, 4, 4) shape poses and (T, M) holders."""
+        q = self.positions(times)
+        scene = self.plan.scene
+        link_poses = [a.fk(q[r]) for r, a in enumerate(scene.arms)]
+        obj_pose, holder = object_states(self.plan, times, link_poses)
+        P = np.empty((len(times), len(self.shapes), 4, 4))
+        for s, sh in enumerate(self.shapes):
+            if sh.owner == "robot":
+                P[:, s] = link_poses[sh.index][:, sh.link] @ sh.local
+            elif sh.owner == "static":
+                P[:, s] = sh.local
+            else:
+                P[:, s] = obj_pose[:, sh.index]
+        return P, holder, link_poses
+
+    def travel(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """(I, S) how far any point of each shape can move within [t0, t1] [m]."""
+        dt = (t1 - t0)[:, None]
+        v = [sp * dt for sp in self.speeds(t0, t1)]  # per arm (I, n): joint travel bounds
+        out = np.zeros((len(t0), len(self.shapes)))
+        for s, sh in enumerate(self.shapes):
+            if sh.owner == "robot":
+                out[:, s] = v[sh.index] @ sh.lever
+            elif sh.owner == "object":
+                for (m, arm), lev in self.obj_lever.items():
+                    if m == sh.index:
+                        held = self._held_during(m, arm, t0, t1)
+                        out[:, s] = np.maximum(out[:, s], np.where(held, v[arm] @ lev, 0.0))
+        return out
+
+    def _held_during(self, m, arm, t0, t1):
+        held = np.zeros(len(t0), bool)
+        for c in self.plan.objects[m].carries:
+            if c.arm == arm:
+                held |= (t1 > c.t_pick) & (t0 < c.t_place)
+        return held
+
+
+def _box_gap(centres: np.ndarray, box: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(T,) distance from points (T, 3) to a box posed by box (T, 4, 4) with half extents."""
+    local = np.einsum("tij,ti->tj", box[:, :3, :3], centres - box[:, :3, 3])
+    return np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
+
+
+def _lower_bounds(a: _Shape, b: _Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
+    """(T,) lower bounds on the distance of two shapes at T instants (posed Pa, Pb)."""
+    if a.half is not None and b.half is None:
+        a, b, Pa, Pb = b, a, Pb, Pa
+    if b.half is not None and a.half is None:
+        return _box_gap(Pa[:, :3, 3], Pb, b.half) - a.radius
+    return np.linalg.norm(Pa[:, :3, 3] - Pb[:, :3, 3], axis=1) - a.radius - b.radius
+
+
+def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, speeds: Callable, clearance_m: float,
+                         max_per_pair: int = 1) -> CollisionResult:
+    """Prove every pair keeps its clearance (`clearance_m`; links of one arm: apart) over
+    [times[0], times[-1]], or report where it does not; and measure, per pair class, the
+    smallest distance at the instants looked at.
+
+    Args:
+        times: (T,) sorted instants to start from (every knot or row among them).
+        positions: times (T,) -> per arm (T, n_r) joint positions.
+        speeds: (t0 (I,), t1 (I,)) -> per arm (I, n_r) bounds on each joint's speed inside
+            each interval.
+    """
+    scene = plan.scene
+    shapes = _shapes(scene)
+    pairs = _pairs(scene, shapes)
+    out = CollisionResult(clearance={c: ClearanceRecord(c, clearance_m if c != "self" else 0.0) for c in CLASSES})
+    spans = _exemptions(plan, tasks, shapes, positions, out)
+    cuts = [t for sp in spans.values() for a, b in sp for t in (a, b)]
+    cuts += [t for tr in plan.objects for c in tr.carries for t in (c.t_pick, c.t_place)]
+    cuts = np.array([t for t in cuts if times[0] < t < times[-1]])
+    T = np.unique(np.concatenate([times, cuts]))
+    world = _World(plan, shapes, positions, speeds)
+    P, holder, _ = world.poses(T)
+    L = world.travel(T[:-1], T[1:])
+    mid = (T[:-1] + T[1:]) / 2
+    req = fcl.DistanceRequest()
+    lows = []  # (class, lower bound, pair, instant) of checked instants nearer than the clearance plus the margin
+    for i, j in pairs:
+        a, b = shapes[i], shapes[j]
+        cls = _class(a, b)
+        need = 0.0 if cls == "self" else clearance_m
+        record = out.clearance[cls]
+        lb = _lower_bounds(a, b, P[:, i], P[:, j])
+        at, iv = _checked(a, b, holder, T, mid, spans.get((i, j), ()))
+        out.intervals += int(iv.sum())
+        exact: dict[int, float] = {}
+
+        def dist(k: int, a=a, b=b, i=i, j=j, exact=exact, record=record) -> float:
+            if k not in exact:
+                exact[k] = _fcl_distance(a, b, P[k, i], P[k, j], req)
+                out.distance_queries += 1
+                if at[k]:
+                    record.note(exact[k], a.name, b.name, float(T[k]))
+            return exact[k]
+
+        undecided = iv & ((lb[:-1] + lb[1:] - L[:, i] - L[:, j]) / 2 < need - CERTIFY_TOL_M)
+        bad = [(float(T[k]), dist(int(k))) for k in np.flatnonzero(at & (lb < need))
+               if dist(int(k)) < need - CERTIFY_TOL_M]
+        work = []
+        for k in np.flatnonzero(undecided):
+            d0, d1 = dist(int(k)), dist(int(k) + 1)
+            bound = (d0 + d1 - L[k, i] - L[k, j]) / 2
+            if bound >= need - CERTIFY_TOL_M:
+                record.bound(bound)
+            else:
+                work.append((float(T[k]), float(T[k + 1]), d0, d1))
+        certain = iv & ~undecided
+        if certain.any():
+            record.bound(float(((lb[:-1] + lb[1:] - L[:, i] - L[:, j]) / 2)[certain].min()))
+        bad += _split(world, a, b, i, j, work, need, req, out, record)
+        near = np.flatnonzero(at & (lb < need + REPORT_MARGIN_M))
+        lows += [(cls, float(lb[k]), i, j, int(k)) for k in near if int(k) not in exact]
+        if bad:
+            out.certified = False
+            bad.sort()
+            out.violations += [_violation(scene, a, b, cls, t, d, need) for t, d in bad[:max_per_pair]]
+    _measure_nearest(out, lows, shapes, P, T, req)
+    return out
+
+
+REPORT_MARGIN_M = 0.02
+"""Per class, the smallest distance is measured exactly among the instants whose lower bound
+is within the clearance plus this; a class with no pair that near reports its bound."""
+
+
+def _measure_nearest(out: CollisionResult, lows, shapes, P, T, req) -> None:
+    """Per class, measure the instants whose lower bound is below the smallest distance
+    measured so far, nearest first, until none is: the class's smallest sampled distance."""
+    lows.sort(key=lambda x: x[1])
+    for cls, lb, i, j, k in lows:
+        record = out.clearance[cls]
+        if lb >= record.min_m:
+            continue
+        d = _fcl_distance(shapes[i], shapes[j], P[k, i], P[k, j], req)
+        out.distance_queries += 1
+        record.note(d, shapes[i].name, shapes[j].name, float(T[k]))
+
+
+def _split(world, a, b, i, j, work, need, req, out, record) -> list[tuple[float, float]]:
+    """Halve the undecided intervals [(t0, t1, d0, d1)] of one pair until each is proven;
+    returns the instants found nearer than `need` (with their distances)."""
+    bad = []
+    for _ in range(MAX_SPLITS):
+        if not work:
+            return bad
+        t0 = np.array([w[0] for w in work])
+        t1 = np.array([w[1] for w in work])
+        mid = (t0 + t1) / 2
+        P, _, _ = world.poses(mid)
+        dm = np.array([_fcl_distance(a, b, P[k, i], P[k, j], req) for k in range(len(mid))])
+        out.distance_queries += len(mid)
+        Lh = world.travel(np.concatenate([t0, mid]), np.concatenate([mid, t1]))
+        n = len(work)
+        nxt = []
+        for k, (s0, s1, d0, d1) in enumerate(work):
+            record.note(float(dm[k]), a.name, b.name, float(mid[k]))
+            if dm[k] < need - CERTIFY_TOL_M:
+                bad.append((float(mid[k]), float(dm[k])))
+                continue
+            for (u0, u1, e0, e1), lab in (((s0, mid[k], d0, dm[k]), Lh[k, i] + Lh[k, j]),
+                                          ((mid[k], s1, dm[k], d1), Lh[n + k, i] + Lh[n + k, j])):
+                bound = (e0 + e1 - lab) / 2
+                if bound >= need - CERTIFY_TOL_M:
+                    record.bound(bound)
+                else:
+                    nxt.append((u0, u1, e0, e1))
+        work = nxt
+    for w in work:  # undecided after every split: the pair is within a hair of the clearance
+        bad.append((w[0], min(w[2], w[3])))
+    return bad
+
+
+def _fcl_distance(a: _Shape, b: _Shape, Pa: np.ndarray, Pb: np.ndarray, req) -> float:
+    a.obj.setTransform(fcl.Transform(Pa[:3, :3], Pa[:3, 3]))
+    b.obj.setTransform(fcl.Transform(Pb[:3, :3], Pb[:3, 3]))
+    d = fcl.distance(a.obj, b.obj, req, fcl.DistanceResult())
+    return -1.0 if d < 0 else max(float(d) - FCL_SLACK_M, 0.0)  # FCL says -1 when they overlap
+
+
+def _checked(a, b, holder, T, mid, exempt_spans) -> tuple[np.ndarray, np.ndarray]:
+    """Whether the pair is checked at each instant (T,) and on each interval (by its middle,
+    T-1,): objects meet static boxes and each other only while one is held; a designed
+    contact's pair is exempt inside its spans (at their ends the tool is at its approach
+    pose, where every pair keeps its clearance)."""
+    at = np.ones(len(T), bool)
+    iv = np.ones(len(mid), bool)
+    if a.owner != "robot" and b.owner != "robot":
+        held = np.zeros(len(T), bool)
+        for s in (a, b):
+            if s.owner == "object":
+                held |= holder[:, s.index] >= 0
+        at &= held
+        iv &= held[:-1] | held[1:]
+    for t0, t1 in exempt_spans:
+        at &= ~((T > t0 + 1e-12) & (T < t1 - 1e-12))
+        iv &= ~((mid > t0) & (mid < t1))
+    return at, iv
+
+
+def _exemptions(plan, tasks, shapes, positions, out) -> dict[tuple[int, int], list[tuple[float, float]]]:
+    """Per shape pair, the spans its designed contacts exempt it for: those whose tool kept
+    to its approach axis (the others are reported and not exempt)."""
+    scene = plan.scene
+    valid = {}
+    for rec in plan.tasks:
+        for span in rec.contacts:
+            valid[(rec.task, span.event)] = _on_axis(plan, rec, span, positions, out)
+    robot_of = {(sh.index, sh.link): [] for sh in shapes if sh.owner == "robot"}
+    for s, sh in enumerate(shapes):
+        if sh.owner == "robot":
+            robot_of[(sh.index, sh.link)].append(s)
+    index = {(sh.owner, sh.index): s for s, sh in enumerate(shapes) if sh.owner != "robot"}
+    spans: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    for c in designed_contacts(plan, tasks):
+        rec_ok = all(v for (task, _e), v in valid.items() if task == c.task)
+        if not rec_ok:
+            continue
+        target = index[c.target]
+        mine = ([index[("object", c.obj)]] if c.kind == "object-on-support"
+                else [s for l in c.links for s in robot_of.get((c.arm, l), [])])
+        for s in mine:
+            spans.setdefault((min(s, target), max(s, target)), []).append((c.t0, c.t1))
+    # the grip: an arm's touch links and the object it holds, while it holds it
+    for m, track in enumerate(plan.objects):
+        for car in track.carries:
+            for l in scene.arms[car.arm].touch_links:
+                for s in robot_of.get((car.arm, l), []):
+                    o = index[("object", m)]
+                    spans.setdefault((min(s, o), max(s, o)), []).append((car.t_pick, car.t_place))
+    return spans
+
+
+def _on_axis(plan, rec, span, positions, out, step_s: float = 0.002) -> bool:
+    """Whether the tool centre point stays within `ZONE_M` of its approach axis (the tool's
+    axis at the task pose) throughout a designed-contact span; reported when it does not."""
+    scene = plan.scene
+    r = scene.arm_index(rec.robot)
+    arm = scene.arms[r]
+    t_event = next((t for k, t in rec.events if k == span.event), None)
+    if t_event is None or not (span.t0 - 1e-9 <= t_event <= span.t1 + 1e-9):
+        out.violations.append(Violation("contact", span.t0, f"{rec.task}: the {span.event} span "
+                                        f"{span.t0:.3f}-{span.t1:.3f} s does not contain its {span.event}",
+                                        (rec.robot,)))
+        return False
+    T = arm.tcp_pose(positions(np.array([t_event]))[r])[0]
+    ts = np.linspace(span.t0, span.t1, max(2, int(np.ceil((span.t1 - span.t0) / step_s)) + 1))
+    p = arm.tcp_pose(positions(ts)[r])[:, :3, 3] - T[:3, 3]
+    axis = T[:3, 2]
+    off = np.linalg.norm(p - (p @ axis)[:, None] * axis, axis=1)
+    # between samples the tool moves at most its speed bound times the step
+    if off.max() > ZONE_M:
+        k = int(np.argmax(off))
+        out.violations.append(Violation("contact", float(ts[k]), f"{rec.task}: {rec.robot}'s tool leaves its "
+                                        f"approach axis by {off[k] * 1000:.1f} mm during the {span.event}'s designed "
+                                        f"contact (at most {ZONE_M * 1000:.1f} mm)", (rec.robot,)))
+        return False
+    return True
+
+
+def _violation(scene, a, b, cls, t, d, need) -> Violation:
+    robots = tuple(dict.fromkeys(scene.arms[x.index].name for x in (a, b) if x.owner == "robot"))
+    if d <= 0:
+        return Violation("collision", t, f"{_kind(a, b)}: {a.name} and {b.name}", robots, (a.name, b.name))
+    return Violation("clearance", t, f"{cls}: {a.name} and {b.name} {d * 1000:.2f} mm apart, less than the "
+                     f"{need * 1000:g} mm clearance", robots, (a.name, b.name))
 
 
 def _kind(a, b) -> str:

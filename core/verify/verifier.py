@@ -1,11 +1,13 @@
 """Independent verification of a multi-arm plan.
 
 Shares nothing with the planner's code beyond the URDF model, its FK and the plan's data:
-the plan is sampled on a fine time grid (plus every knot and event), each shape gets its
-own bounding sphere as a pre-filter, and every remaining pair goes to python-fcl. It reports
-every collision (which robots, links or objects, and when), every joint-position,
-velocity, acceleration or jerk limit violation (robot, joint, time, value and limit), and
-every task that was not done, whose pose was not reached, or that was not done at rest.
+the plan is sampled on a fine time grid (plus every knot and event), and the motion between
+the samples is proven to keep the clearance (`core.verify.collisions`: its own shapes, FCL
+scene and conservative advancement); the report says "certified" only then. It reports
+every collision and every pair nearer than the clearance (which robots, links or objects,
+and when), the smallest distance per pair class, every joint-position, velocity,
+acceleration or jerk limit violation (robot, joint, time, value and limit), and every task
+that was not done, whose pose was not reached, or that was not done at rest.
 
 Dynamics are checked twice: exactly on the trajectories' own pieces, and by finite
 differences of positions sampled every millisecond, which is what a 1 kHz controller sees
@@ -16,9 +18,10 @@ the motion between them as straight interpolation, against the same scene and ta
 
 The world rules it checks are the project's: links of one arm never checked against each
 other when the model disables the pair (adjacent, welded, SRDF); links welded to the table
-are not checked against the static scene; a resting object counts 1 mm smaller per side
-(so it may sit on its support); a held object moves with its holder's TCP and may touch
-that holder's hand and fingers.
+are not checked against the static scene; a held object moves with its holder's TCP and may
+touch that holder's hand and fingers; and the designed contacts of the tasks
+(`core.model.contacts`) are exempt for their spans, provided the tool keeps to its approach
+axis then.
 """
 from __future__ import annotations
 
@@ -31,7 +34,7 @@ import numpy as np
 from core.model.errors import CoreError
 from core.model.plan import Plan
 from core.model.tasks import PickPlace, Stipple, Task
-from core.verify.collisions import collisions
+from core.verify.collisions import certified_collisions
 from core.verify.report import VerificationReport, Violation
 
 __all__ = ["DEFAULT_RESOLUTION_S", "VerificationReport", "Violation", "verify", "verify_csv"]
@@ -48,12 +51,14 @@ Positions = Callable[[np.ndarray], tuple[np.ndarray, ...]]
 """times (T,) -> per arm (T, n_r) joint positions."""
 
 
-def verify(plan: Plan, tasks: Sequence[Task], *, resolution_s: float = DEFAULT_RESOLUTION_S,
+def verify(plan: Plan, tasks: Sequence[Task], *, clearance_m: float = 0.0, resolution_s: float = DEFAULT_RESOLUTION_S,
            max_step_m: float = DEFAULT_MAX_STEP_M, position_tol_m: float = 1e-3, angle_tol_rad: float = 1e-2,
            max_per_pair: int = 1, dynamics_step_s: float = DYNAMICS_STEP_S) -> VerificationReport:
     """Check `plan` against the scene and the task list.
 
     Args:
+        clearance_m: the distance every pair must keep [m] (links of one arm: apart), the
+            designed contacts aside.
         resolution_s: time step of the sampling grid [s].
         max_step_m: where arms move fast, extra samples keep every point of every arm within
             this distance of its position at the previous sample [m].
@@ -71,15 +76,17 @@ def verify(plan: Plan, tasks: Sequence[Task], *, resolution_s: float = DEFAULT_R
     grid = np.arange(-3 * dynamics_step_s, plan.end_time + 4 * dynamics_step_s, dynamics_step_s)
     for arm, q_arm in zip(plan.scene.arms, plan.configurations_at(grid)):
         _difference_dynamics(arm, grid, q_arm, dynamics_step_s, out, tolerance=_float_tolerance(dynamics_step_s))
-    out += collisions(plan, q, times, max_per_pair)
+    col = certified_collisions(plan, tasks, times, plan.configurations_at, _plan_speeds(plan), clearance_m,
+                               max_per_pair)
+    out += col.violations
     _tasks(plan, tasks, out, position_tol_m, angle_tol_rad, plan.configurations_at, at_rest=True)
     out.sort(key=_order)
-    return VerificationReport(tuple(out), len(times), resolution_s, time.perf_counter() - clock)
+    return _report(out, times, resolution_s, clock, clearance_m, col)
 
 
-def verify_csv(path: str, plan: Plan, tasks: Sequence[Task], *, resolution_s: float = DEFAULT_RESOLUTION_S,
-               max_step_m: float = DEFAULT_MAX_STEP_M, position_tol_m: float = 1e-3, angle_tol_rad: float = 1e-2,
-               max_per_pair: int = 1) -> VerificationReport:
+def verify_csv(path: str, plan: Plan, tasks: Sequence[Task], *, clearance_m: float = 0.0,
+               resolution_s: float = DEFAULT_RESOLUTION_S, max_step_m: float = DEFAULT_MAX_STEP_M,
+               position_tol_m: float = 1e-3, angle_tol_rad: float = 1e-2, max_per_pair: int = 1) -> VerificationReport:
     """Check an exported `trajectories.csv` as a controller would run it: one row per
     sample, straight interpolation between rows. The rows, differenced at the file's own
     rate, must stay within every joint's velocity, acceleration and jerk limit (up to the
@@ -102,10 +109,77 @@ def verify_csv(path: str, plan: Plan, tasks: Sequence[Task], *, resolution_s: fl
     times = _sample_times(plan, positions, resolution_s, max_step_m, [t_rows])
     q = positions(times)
     _position_limits(plan, q, times, out)
-    out += collisions(plan, q, times, max_per_pair)
+    col = certified_collisions(plan, tasks, times, positions, _row_speeds(t_rows, q_rows), clearance_m, max_per_pair)
+    out += col.violations
     _tasks(plan, tasks, out, position_tol_m, angle_tol_rad, positions, at_rest=False)
     out.sort(key=_order)
-    return VerificationReport(tuple(out), len(times), resolution_s, time.perf_counter() - clock)
+    return _report(out, times, resolution_s, clock, clearance_m, col)
+
+
+def _report(out, times, resolution_s, clock, clearance_m, col) -> VerificationReport:
+    return VerificationReport(tuple(out), len(times), resolution_s, time.perf_counter() - clock, clearance_m,
+                              tuple(col.clearance.values()), col.certified and not out, col.intervals,
+                              col.distance_queries)
+
+
+def _plan_speeds(plan: Plan):
+    """(t0 (I,), t1 (I,)) -> per arm (I, n) the largest |joint velocity| inside each
+    interval, from the trajectories' own pieces (the velocity is a quadratic per piece: its
+    ends and its vertex); an interval across knots gets the trajectory's largest speed."""
+    def speeds(t0, t1):
+        return tuple(_piece_speeds(tr, np.asarray(t0, float), np.asarray(t1, float)) for tr in plan.trajectories)
+    return speeds
+
+
+def _piece_speeds(tr, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    n = tr.positions.shape[1]
+    if len(tr.times) < 2:
+        return np.zeros((len(t0), n))
+    times, v, a = tr.times, tr.velocities, tr.accelerations
+    jerk = (a[1:] - a[:-1]) / np.diff(times)[:, None]
+    k0 = np.clip(np.searchsorted(times, t0, side="right") - 1, 0, len(times) - 2)
+    k1 = np.clip(np.searchsorted(times, t1, side="left") - 1, 0, len(times) - 2)
+
+    def vel(k, x):
+        return v[k] + x * (a[k] + x * jerk[k] / 2)
+
+    x0 = np.clip(t0 - times[k0], 0.0, np.diff(times)[k0])[:, None]
+    x1 = np.clip(t1 - times[k0], 0.0, np.diff(times)[k0])[:, None]
+    out = np.maximum(np.abs(vel(k0, x0)), np.abs(vel(k0, x1)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xv = np.where(jerk[k0] != 0, -a[k0] / jerk[k0], -1.0)
+    inside = (xv > x0) & (xv < x1)
+    out = np.where(inside, np.maximum(out, np.abs(vel(k0, np.where(inside, xv, 0.0)))), out)
+    whole = np.maximum(np.abs(v[:-1]), np.abs(v[1:]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xm = np.where(jerk != 0, -a[:-1] / jerk, -1.0)
+    h = np.diff(times)[:, None]
+    mid = (xm > 0) & (xm < h)
+    whole = np.where(mid, np.maximum(whole, np.abs(v[:-1] + xm * (a[:-1] + xm * jerk / 2))), whole)
+    peak = whole.max(axis=0)
+    out = np.where((k1 != k0)[:, None], peak[None, :], out)
+    outside = (t1 <= times[0]) | (t0 >= times[-1])
+    out[outside] = 0.0
+    return out
+
+
+def _row_speeds(t_rows: np.ndarray, q_rows):
+    """(t0, t1) -> per arm (I, n) |joint velocity| of the straight interpolation between the
+    CSV rows, the largest over the rows an interval spans (0 after the last row)."""
+    slopes = [np.vstack([np.abs(np.diff(q, axis=0)) / np.diff(t_rows)[:, None], np.zeros((1, q.shape[1]))])
+              for q in q_rows]
+
+    def speeds(t0, t1):
+        k0 = np.clip(np.searchsorted(t_rows, t0, side="right") - 1, 0, len(t_rows) - 1)
+        k1 = np.clip(np.searchsorted(t_rows, t1, side="left") - 1, 0, len(t_rows) - 1)
+        out = []
+        for s in slopes:
+            v = s[k0].copy()
+            for k in np.flatnonzero(k1 > k0):
+                v[k] = s[k0[k]:k1[k] + 1].max(axis=0)
+            out.append(v)
+        return tuple(out)
+    return speeds
 
 
 def _order(v: Violation):
@@ -316,7 +390,8 @@ def _pose_ok(T, target, pos_tol, ang_tol) -> bool:
 def _object_ok(plan, task, rec, r, out, pos_tol, positions: Positions):
     m = plan.scene.object_index(task.object)
     track = plan.objects[m]
-    carries = [c for c in track.carries if c.arm == r and abs(c.t_place - rec.finish_s) < 1e-6]
+    t_place = next((t for k, t in rec.events if k == "place"), rec.finish_s)
+    carries = [c for c in track.carries if c.arm == r and t_place - 1e-6 <= c.t_place <= rec.finish_s + 1e-6]
     if len(carries) != 1:
         out.append(
             Violation("object", rec.finish_s, f"{task.name}: {task.object} is not carried by {rec.robot}", (rec.robot,))
