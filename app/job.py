@@ -26,6 +26,8 @@ class Job:
     """The paper's rule: each pair finishes no earlier than the one before (`Problem.serial`)."""
     pose_options: int = 1
     """Goals kept per task and arm (`Problem.pose_options`)."""
+    clearance_m: float | None = None
+    """How far the arms keep from everything (None: the scenario's, else the default)."""
     log: list[Progress] = field(default_factory=list)
     result: SolveResult | None = None
     error: str = ""
@@ -48,7 +50,7 @@ class Job:
         try:
             self.result = solve(self.scenario, method=self.method, time_limit_s=self.time_limit_s, seed=self.seed,
                                 workers=self.workers, callback=self.log.append, search_hook=hook,
-                                serial=self.serial, pose_options=self.pose_options)
+                                serial=self.serial, pose_options=self.pose_options, clearance_m=self.clearance_m)
         except CoreError as exc:
             self.error = str(exc)
         except Exception as exc:  # the page shows a message, never a traceback

@@ -21,6 +21,8 @@ from app import editor  # noqa: E402
 from app.job import Job  # noqa: E402
 from app.views import gantt, joints  # noqa: E402
 from core.io.export import makespan_figure  # noqa: E402
+from core.io.scenario import MAX_CLEARANCE_MM  # noqa: E402
+from core.model.contacts import DEFAULT_CLEARANCE_M  # noqa: E402
 from core.model.errors import CoreError  # noqa: E402
 from core.model.tasks import Stipple  # noqa: E402
 from core.solve import METHODS, SolveResult, write  # noqa: E402
@@ -47,12 +49,18 @@ def search_settings(scenario) -> None:
     poses = st.sidebar.number_input("Poses per task", 1, 6, 1, key="pose_options",
                                     help="other IK solutions or grasps per task and arm, tried when the other arms "
                                          "hold the first one up (more planning per sequence)")
+    default_mm = (scenario.clearance() if scenario is not None else DEFAULT_CLEARANCE_M) * 1000
+    clearance = st.sidebar.number_input("Clearance [mm]", 0.0, MAX_CLEARANCE_MM, float(default_mm), step=1.0,
+                                        key="clearance_mm",
+                                        help="how far every arm keeps from the other arms, the obstacles and the "
+                                             "objects, over the whole motion (the pen on its dot and the hand on "
+                                             "its object excepted)")
     job: Job | None = state.get("job")
     running = job is not None and job.running
     c1, c2 = st.sidebar.columns(2)
     if c1.button("Run", type="primary", disabled=running or scenario is None, key="run", width="stretch"):
         state["job"] = Job(scenario, method, float(budget), int(seed), workers=int(workers), serial=not free,
-                           pose_options=int(poses)).start()
+                           pose_options=int(poses), clearance_m=float(clearance) / 1000).start()
         state.pop("result_view", None)
         st.rerun()
     if c2.button("Stop", disabled=not running, key="stop", width="stretch"):
@@ -131,12 +139,17 @@ def show_result(job: Job) -> None:
                         "move between task poses as quick as the velocity, acceleration and jerk limits allow")
     cols[4].metric("sequences planned", f"{max(res.evaluations, 1)}", help=f"{res.seconds:.1f} s in all")
     if ok:
-        st.success("verified: no collision, every task done at rest, every joint's position, velocity, acceleration "
+        st.success(f"verified: collision-free and {res.clearance_m * 1000:g} mm clear over the whole motion "
+                   "(proven, not sampled), every task done at rest, every joint's position, velocity, acceleration "
                    "and jerk limit kept, in the plan and in trajectories.csv as exported")
     else:
         why = res.report.summary() if res.report is not None and not res.report.ok else \
             "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3])
         st.error("NOT verified: " + why)
+    with st.expander("How close the arms come"):
+        st.caption("Per pair class, the smallest distance measured and the pair and instant where it happens; "
+                   "the proof holds it above the clearance in between.")
+        st.dataframe(clearance_rows(summary["clearance"]["plan"]), hide_index=True)
     with st.expander("Joint limits the plan was made for"):
         st.caption("From the scenario's `joint_limits` (MoveIt's joint_limits.yaml format), the URDF, or the "
                    "conservative default (full speed in 0.5 s, full acceleration in 0.1 s); velocity scale applied.")
@@ -157,6 +170,19 @@ def show_result(job: Job) -> None:
         col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
     st.caption("trajectories.csv: one row every 10 ms from t = 0, `time` then `<robot>/<joint>` [rad]; the command "
                "line writes other rates and velocity / acceleration columns (`--rate`, `--csv-columns`).")
+
+
+def clearance_rows(table: dict) -> list[dict]:
+    """One row per pair class of a clearance table (`summary.json`'s `clearance.plan`)."""
+    rows = []
+    for cls, r in table.items():
+        if cls == "self":
+            continue
+        near = r.get("min_m") is not None
+        rows.append({"pairs": cls, "closest [mm]": round(r["min_m"] * 1000, 1) if near else None,
+                     "between": " / ".join(r["pair"]) if near else "never near",
+                     "at [s]": r["time_s"] if near else None, "required [mm]": round(r["required_m"] * 1000, 1)})
+    return rows
 
 
 def result_view(res: SolveResult) -> dict[str, bytes | str]:

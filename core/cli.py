@@ -31,7 +31,9 @@ def _cmd_check(args) -> int:
 
     sc = S.load(args.scenario)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks ({sc.source})")
-    result = analyse(sc, seed=args.seed)
+    clearance = sc.clearance(None if args.clearance is None else args.clearance / 1000.0)
+    print(f"clearance {clearance * 1000:g} mm")
+    result = analyse(sc, seed=args.seed, clearance_m=clearance)
     print(format_table(sc, result))
     status = 0
     unreachable = result.unreachable_tasks(len(sc.tasks))
@@ -134,7 +136,8 @@ def _cmd_solve(args) -> int:
         result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                        baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
                        max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray,
-                       serial=not args.free_order, pose_options=args.pose_options)
+                       serial=not args.free_order, pose_options=args.pose_options,
+                       clearance_m=None if args.clearance is None else args.clearance / 1000.0)
         result.interrupted = guard.name
         if bar is not None:
             bar.close()
@@ -154,7 +157,11 @@ def _cmd_solve(args) -> int:
         summary = json.load(f)
     ok = bool(summary["verified"])
     if ok:
-        print(f"verified: plan.json and trajectories.csv ({args.rate:g} Hz)")
+        how = (f", certified collision-free and {result.clearance_m * 1000:g} mm clear over continuous time"
+               if summary["clearance"]["certified"] else "")
+        print(f"verified: plan.json and trajectories.csv ({args.rate:g} Hz){how}")
+        for line in _clearance_lines(summary["clearance"]["plan"]):
+            print(f"  {line}")
     else:
         why = result.report.summary() if result.report is not None and not result.report.ok else (
             "no plan" if result.plan is None else "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3]))
@@ -166,21 +173,36 @@ def _cmd_solve(args) -> int:
     return 0 if ok else 1
 
 
+def _clearance_lines(table: dict) -> list[str]:
+    """'arm-arm: 7.1 mm (left:link7 / right:tool at 1.704 s)' per pair class that came near."""
+    out = []
+    for cls, r in table.items():
+        if cls == "self" or r.get("min_m") is None:
+            continue
+        out.append(f"{cls}: {r['min_m'] * 1000:.1f} mm ({r['pair'][0]} / {r['pair'][1]} at {r['time_s']:.3f} s)")
+    return out
+
+
 def _cmd_verify(args) -> int:
     from core.io.export import read_result
     from core.verify.verifier import verify, verify_csv
 
     sc, plan, summary = read_result(args.dir)
     print(f"{args.dir}: scenario {sc.name}, makespan {plan.makespan:.3f} s (summary says {summary.get('makespan')})")
+    if args.clearance is not None:
+        clearance = args.clearance / 1000.0
+    else:
+        clearance = float((summary.get("clearance") or {}).get("setting_m", 0.0))
+    print(f"clearance {clearance * 1000:g} mm" + (" (as planned)" if args.clearance is None else ""))
     failed = []
-    rep = verify(plan, sc.tasks, resolution_s=args.resolution)
+    rep = verify(plan, sc.tasks, resolution_s=args.resolution, clearance_m=clearance)
     print("plan.json: " + rep.summary(limit=50))
     if not rep.ok:
         failed.append("plan.json")
     csv_path = os.path.join(args.dir, "trajectories.csv")
     if os.path.isfile(csv_path):
         try:
-            crep = verify_csv(csv_path, plan, sc.tasks, resolution_s=args.resolution)
+            crep = verify_csv(csv_path, plan, sc.tasks, resolution_s=args.resolution, clearance_m=clearance)
             print("trajectories.csv: " + crep.summary(limit=50))
             if not crep.ok:
                 failed.append("trajectories.csv")
@@ -190,7 +212,8 @@ def _cmd_verify(args) -> int:
     else:
         print("trajectories.csv: missing")
         failed.append("trajectories.csv")
-    print("verified" if not failed else f"NOT verified: {', '.join(failed)}")
+    print(("verified and certified" if rep.certified else "verified") if not failed
+          else f"NOT verified: {', '.join(failed)}")
     return 0 if not failed else 1
 
 
@@ -204,6 +227,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario", help="a built-in scenario name or the path of a scenario file")
     p.add_argument("--seed", type=int, default=0, help="seed of the IK restarts")
     p.add_argument("-v", "--verbose", action="store_true", help="also print why each unreachable pair is unreachable")
+    p.add_argument("--clearance", type=float, default=None, metavar="MM",
+                   help="the clearance goals and rest poses must keep [mm] (default: the scenario's, else 5)")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("solve", help="find a low-makespan plan and write it to a directory")
     p.add_argument("scenario", help="a built-in scenario name or the path of a scenario file")
@@ -226,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pose-options", type=int, default=1, metavar="N",
                    help="goals kept per task and arm (other IK branches, other grasps; default 1): a pair the other "
                         "arms hold up is also planned to the others and the soonest kept")
+    p.add_argument("--clearance", type=float, default=None, metavar="MM",
+                   help="how far every arm keeps from the other arms, the obstacles and the objects, the tasks' own "
+                        "contacts aside [mm] (default: the scenario's clearance_mm, else 5)")
     p.add_argument("--rate", type=float, default=100.0, help="rows per second of trajectories.csv (default 100; "
                    "a Panda's joint position interface takes 1000)")
     p.add_argument("--csv-columns", nargs="+", default=["position"], choices=["position", "velocity", "acceleration"],
@@ -236,6 +264,8 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("verify", help="re-run the independent verifier on a directory written by solve")
     p.add_argument("dir")
     p.add_argument("--resolution", type=float, default=0.005, help="time step of the check [s]")
+    p.add_argument("--clearance", type=float, default=None, metavar="MM",
+                   help="check for this clearance [mm] (default: the one the plan was made for)")
     p.set_defaults(func=_cmd_verify)
     args = parser.parse_args(argv)
     try:

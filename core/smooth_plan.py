@@ -40,7 +40,7 @@ class SmoothingReport:
 
 def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings = SmoothingSettings(), *,
                 checker: CollisionChecker | None = None, resolution_s: float = DEFAULT_RESOLUTION_S,
-                deadline: float | None = None) -> tuple[Plan, SmoothingReport]:
+                deadline: float | None = None, clearance_m: float = 0.0) -> tuple[Plan, SmoothingReport]:
     """Smooth every arm's trajectory, one arm at a time against the others as they are by
     then; keep a smoothed one only if the whole plan still passes the independent verifier
     (robots named in a violation go back to their shortcut trajectories, one at a time).
@@ -49,6 +49,7 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
         checker: the planner's collision checker for the same scene; with it, the tube is
             narrowed where a smoothed arm would touch something (far fewer rejections).
         deadline: `time.perf_counter()` after which no more stretches are smoothed.
+        clearance_m: the clearance the verifier checks the smoothed plan for.
     """
     scene = plan.scene
     trajs = list(plan.trajectories)
@@ -60,6 +61,8 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
                    + [e for _, e in rec.events]]
         anchors += [t for rec in plan.tasks if rec.robot == name for _, e in rec.events
                     for t in [e + _dwell(tasks, rec.task)]]
+        # a designed contact's span is the tool going straight down its axis and back: kept as planned
+        anchors += [t for rec in plan.tasks if rec.robot == name for c in rec.contacts for t in (c.t0, c.t1)]
         for track in plan.objects:
             anchors += [t for c in track.carries if c.arm == r for t in (c.t_pick, c.t_place)]
         limits = arm.limits if settings.limits is None else settings.limits
@@ -67,8 +70,9 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
         if checker is not None:
             world = PlanWorld(checker, replace(plan, trajectories=tuple(trajs)), r, resolution_m=0.004)
             collides = _collides(world, plan, r)
+        frozen = [(c.t0, c.t1) for rec in plan.tasks if rec.robot == name for c in rec.contacts]
         sm, why = smooth_trajectory(plan.trajectories[r], anchors, limits, arm.model.lower, arm.model.upper, settings,
-                                    collides, deadline)
+                                    collides, deadline, frozen)
         if sm is None:
             kept.append((name, why))
         else:
@@ -78,7 +82,7 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
     candidate = replace(plan, trajectories=tuple(trajs))
     rep = None
     while any(trajs[r] is not plan.trajectories[r] for r in range(len(trajs))):
-        rep = verify(candidate, tasks, resolution_s=resolution_s)
+        rep = verify(candidate, tasks, resolution_s=resolution_s, clearance_m=clearance_m)
         if rep.ok:
             break
         blamed = [r for r, a in enumerate(scene.arms) if candidate.trajectories[r] is not plan.trajectories[r]

@@ -29,8 +29,10 @@ from core.io.export import (
     write_trajectories_csv,
 )
 from core.io.scenario import Scenario
+from core.model.contacts import DEFAULT_CLEARANCE_M
 from core.model.errors import CoreError
 from core.model.plan import Plan
+from core.planning.task_planner import PlannerSettings
 from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
 from core.search.descent import Progress, Search, SearchSettings
 from core.search.sequence import Evaluation, Problem, evaluate
@@ -66,6 +68,8 @@ class SolveResult:
     """Sequences were evaluated under the serial rule (`Problem.serial`)."""
     pose_options: int = 1
     """Goals kept per task and arm (`Problem.pose_options`)."""
+    clearance_m: float = DEFAULT_CLEARANCE_M
+    """The clearance planned for and verified [m]."""
 
     @property
     def makespan(self) -> float:
@@ -91,7 +95,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
           baselines: bool = True, smooth: bool = True, max_evaluations: int | None = None,
           callback: Callable[[Progress], None] | None = None, search_hook: Callable[[Search], None] | None = None,
           stop: threading.Event | None = None, ray_address: str | None = None, serial: bool = True,
-          pose_options: int = 1) -> SolveResult:
+          pose_options: int = 1, clearance_m: float | None = None) -> SolveResult:
     """Args:
         time_limit_s: for the descent, the whole wall-clock budget: the baselines, the search,
             verification, smoothing and the files `write` then writes all fit in it (to a few
@@ -103,6 +107,9 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
             precedence (`Problem.serial`).
         pose_options: goals kept per task and arm; a pair held up by the other arms is also
             planned to the others (`Problem.pose_options`).
+        clearance_m: how far every arm keeps from the other arms, the obstacles and the
+            objects, the tasks' designed contacts aside (`core.model.contacts`) [m]; None:
+            the scenario's `clearance_mm`, else `DEFAULT_CLEARANCE_M`.
         stop: set from another thread or a signal handler to end the run early: the
             evaluation under way finishes, nothing new starts, and the best plan found so
             far is verified and returned (smoothing is skipped then).
@@ -115,7 +122,13 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     after_smoothing = 0.0  # seconds smoothing leaves for the verifications and files after it
     notes: list[str] = []
     verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
-    problem = Problem.build(scenario, seed=seed, serial=serial, pose_options=pose_options)
+    clearance = scenario.clearance(clearance_m)
+    problem = Problem.build(scenario, seed=seed, serial=serial, pose_options=pose_options,
+                            settings=PlannerSettings(clearance_m=clearance))
+
+    def check(plan: Plan) -> VerificationReport:
+        return verify(plan, scenario.tasks, clearance_m=clearance)
+
     lb = lower_bound(problem)
     greedy = single = None
     greedy_seq = greedy_sequence(problem)
@@ -151,7 +164,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
                             seed=seed, callback=callback, stop=stop, rival=greedy_seq)
             # what the search may take is decided after its estimate table is built (seconds
             # on bin-2, for the static paths), so the table counts against the budget
-            search_s, after_smoothing = _search_budget(deadline, greedy, scenario, verified, smooth)
+            search_s, after_smoothing = _search_budget(deadline, greedy, check, verified, smooth)
             search.settings = replace(search.settings, time_limit_s=search_s)
         if search_s <= 0:
             notes.append("the baselines used up the time budget: no search")
@@ -171,7 +184,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
     chosen, report = None, None
     for ev in candidates:
-        rep = verified.get(id(ev)) or verify(ev.plan, scenario.tasks)
+        rep = verified.get(id(ev)) or check(ev.plan)
         if rep.ok:
             chosen, report = ev, rep
             break
@@ -186,7 +199,7 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
     elif plan is not None and smooth:
         from core.smooth_plan import smooth_plan
 
-        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker,
+        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, clearance_m=clearance,
                                  deadline=deadline - after_smoothing if deadline is not None else None)
         smoothing = srep.message()
         if srep.verification is not None:
@@ -195,10 +208,10 @@ def solve(scenario: Scenario, *, method: str = "descent", time_limit_s: float = 
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     return SolveResult(scenario, method, seed, plan, chosen, report, lb, greedy, single, log, evaluations, hit_rate,
                        time.perf_counter() - clock, smoothing, notes, stop.is_set(), deadline=deadline,
-                       serial=serial, pose_options=pose_options)
+                       serial=serial, pose_options=pose_options, clearance_m=clearance)
 
 
-def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenario, verified: dict,
+def _search_budget(deadline: float, greedy: Evaluation | None, check, verified: dict,
                    smooth: bool) -> tuple[float, float]:
     """(seconds the search may take, seconds to keep after smoothing) so that everything after
     the search fits before `deadline`: the verification of the chosen plan, smoothing (a
@@ -210,7 +223,7 @@ def _search_budget(deadline: float, greedy: Evaluation | None, scenario: Scenari
     per_verify = 0.5
     if greedy is not None and greedy.ok:
         t = time.perf_counter()
-        verified[id(greedy)] = verify(greedy.plan, scenario.tasks)
+        verified[id(greedy)] = check(greedy.plan)
         per_verify = time.perf_counter() - t
         left -= per_verify
     after_smoothing = 2 * per_verify + 1.0
@@ -242,7 +255,7 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
             json.dump(plan_to_dict(result.plan), f)
         csv_path = os.path.join(out_dir, "trajectories.csv")
         write_trajectories_csv(csv_path, result.plan, rate_hz, csv_columns)
-        csv_report = verify_csv(csv_path, result.plan, sc.tasks)
+        csv_report = verify_csv(csv_path, result.plan, sc.tasks, clearance_m=result.clearance_m)
         if not csv_report.ok:
             notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
         write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
@@ -273,7 +286,13 @@ def write(result: SolveResult, out_dir: str, *, rate_hz: float = DEFAULT_RATE_HZ
         "violations": [str(v) for v in result.report.violations] if result.report is not None else [],
         "csv": {"file": "trajectories.csv", "rate_hz": rate_hz, "columns": list(csv_columns),
                 "verified": bool(csv_report is not None and csv_report.ok),
-                "violations": [str(v) for v in csv_report.violations] if csv_report is not None else []},
+                "certified": bool(csv_report is not None and csv_report.certified),
+                "violations": [str(v) for v in csv_report.violations] if csv_report is not None else [],
+                "clearance": csv_report.clearance_table() if csv_report is not None else {}},
+        "clearance": {"setting_m": result.clearance_m,
+                      "certified": bool(plan_ok and result.report.certified and csv_report is not None
+                                        and csv_report.certified),
+                      "plan": result.report.clearance_table() if result.report is not None else {}},
         "sequence": [{"task": problem_names[t], "robot": sc.scene.arms[r].name} for t, r in ev.sequence] if ev else [],
         "scene": scene_description(sc.scene),
         "seconds": result.seconds,

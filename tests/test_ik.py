@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from core.collision.checker import CollisionChecker
+from core.model.contacts import ZONE_M, approach_height
 from core.model.errors import UnreachableError
 from core.model.scene import Scene
 from core.model.tasks import PickPlace, Stipple
@@ -9,18 +10,27 @@ from core.planning.ik import POSITION_TOL_M, TaskSolver, reach_bound
 
 
 def test_stipple_goal_touches_the_dot_with_the_pen_vertical(grid2):
-    solver = TaskSolver(grid2.scene, seed=1)
+    """The pen's tip is on the dot (its only contact: the paper), and its approach pose is
+    the same pen pose straight above, clear of everything, the way down on the axis."""
+    solver = TaskSolver(grid2.scene, seed=1, clearance_m=0.005)
     arm = grid2.scene.arms[0]
+    solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles), clearance_m=0.001)
+    roomy = CollisionChecker(Scene((arm,), grid2.scene.obstacles), clearance_m=0.005)
     for i in (0, 5, 15):
         task = grid2.tasks[i]
         goal = solver.solve(task, 0, i)
         (q,) = goal.configurations
+        (pre,) = goal.approaches
         assert np.all(q >= arm.model.lower - 1e-12) and np.all(q <= arm.model.upper + 1e-12)
         T = arm.tcp_pose(q)
         assert np.linalg.norm(T[:3, 3] - task.point) < POSITION_TOL_M
         assert T[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(1e-3)
-        solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles))
-        assert solo.check_configuration([q]) == []
+        assert [(c.a, c.b) for c in solo.check_configuration([q])] == [("left:tool", "table")]
+        assert roomy.check_configuration([pre]) == []
+        P = arm.tcp_pose(pre)
+        np.testing.assert_allclose(P[:3, 3], T[:3, 3] + np.array([0.0, 0.0, approach_height(0.005)]), atol=2e-4)
+        way = arm.tcp_pose(q + np.linspace(0, 1, 11)[:, None] * (pre - q))[:, :3, 3]
+        assert np.abs(way[:, :2] - T[:2, 3]).max() < ZONE_M / 2
 
 
 def test_same_seed_same_goal_other_seeds_other_goals(grid2):
@@ -79,7 +89,7 @@ def test_options_are_other_solutions_of_the_same_task(grid2):
     from core.planning.ik import OPTION_SEPARATION_RAD
 
     arm = grid2.scene.arms[1]
-    solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles))
+    solo = CollisionChecker(Scene((arm,), grid2.scene.obstacles), clearance_m=0.001)
     counted = 0
     for i in (0, 7, 15):
         task = grid2.tasks[i]
@@ -94,7 +104,8 @@ def test_options_are_other_solutions_of_the_same_task(grid2):
             assert np.linalg.norm(T[:3, 3] - task.point) < POSITION_TOL_M
             assert T[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(1e-3)
             assert np.all(q >= arm.model.lower - 1e-12) and np.all(q <= arm.model.upper + 1e-12)
-            assert solo.check_configuration([q]) == []
+            assert [(c.a, c.b) for c in solo.check_configuration([q])] == [("right:tool", "table")]  # the tip
+            assert solo.check_configuration([option.approaches[0]]) == []
             assert all(np.abs(q - k).max() > OPTION_SEPARATION_RAD for k in kept)
             kept.append(q)
         counted += len(many.options)

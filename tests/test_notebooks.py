@@ -21,7 +21,8 @@ PHOTOGRAPHED = ("02_one_task_among_moving_arms.py", "05_the_search.py")
 CLAIMS = {
     "01_the_arm_model.py": [r"both arms at rest: no contact",
                             r"leaning forward: robot-environment collision between left:\S+ and table",
-                            r"pen tip at \[-0\.05\s+0\.25\s+0\.\s*\]", r"rest -> goal motion is free: True",
+                            r"pen tip at \[-0\.05\s+0\.25\s+0\.\s*\]", r"approach pose: pen tip 10 mm above the dot",
+                            r"rest -> approach pose motion is free: True",
                             r"\d+ covering spheres"],
     "02_one_task_among_moving_arms.py": [r"left arm touches dot-05 at", r"verified: no violation",
                                          r"smallest clearance [\d.]+ cm"],

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from core.model.passage import pass_through, through_velocities
 from core.model.timing import follow, path_times
 from core.motion.nonstop import nonstop_leg, runs
+from core.motion.space_time import hold_free
 from tests.test_timing import PANDA
 from tests.toy_world import LIMITS, ToyWorld
 
@@ -73,6 +74,11 @@ def _free_as_sampled(world, traj):
     return bool(world.states_free(traj.at(t), t).all())
 
 
+def _final(world, hold_s=0.0):
+    """The caller's final check of a candidate leg: densely sampled, the goal's hold included."""
+    return lambda leg: _free_as_sampled(world, leg) and hold_free(world, leg.end, leg.end_time, hold_s)
+
+
 def test_runs_are_back_to_back_quickest_moves():
     t, q = _timed()
     assert runs(t, q, LIMITS) == [(0, 3)]
@@ -90,7 +96,7 @@ def test_nonstop_leg_is_sooner_and_free_among_moving_walls():
     world = ToyWorld([(1.4, 1.6, -5.0, 0.3, 0.0, 20.0)])  # a wall below the second move
     t, q = _timed()
     assert world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all()
-    leg = nonstop_leg(world, world, t, q, LIMITS, LO, HI)
+    leg = nonstop_leg(world, _final(world), t, q, LIMITS, LO, HI)
     assert leg is not None and leg.end_time < t[-1] - 0.1
     assert leg.start_time == t[0] and np.allclose(leg.start, q[0]) and np.allclose(leg.end, q[-1])
     _passes(leg, q)
@@ -101,17 +107,17 @@ def test_nonstop_leg_is_sooner_and_free_among_moving_walls():
 def test_nonstop_leg_respects_the_earliest_arrival_and_the_hold():
     world = ToyWorld([])
     t, q = _timed()
-    early = nonstop_leg(world, world, t, q, LIMITS, LO, HI)
+    early = nonstop_leg(world, _final(world), t, q, LIMITS, LO, HI)
     t_min = (early.end_time + t[-1]) / 2
-    leg = nonstop_leg(world, world, t, q, LIMITS, LO, HI, t_min=t_min)
+    leg = nonstop_leg(world, _final(world), t, q, LIMITS, LO, HI, t_min=t_min)
     assert leg is not None and t_min - 1e-9 <= leg.end_time < t[-1]
     # the goal is taken until just before the planned arrival: arriving any sooner is not allowed
     g = q[-1]
     blocked = ToyWorld([(g[0] - 0.01, g[0] + 0.01, g[1] - 0.01, g[1] + 0.01, 0.0, t[-1] - 1e-3)])
-    assert nonstop_leg(blocked, blocked, t, q, LIMITS, LO, HI) is None
+    assert nonstop_leg(blocked, _final(blocked), t, q, LIMITS, LO, HI) is None
     # taken again right after the sooner arrival: the dwell there would collide
     later = ToyWorld([(g[0] - 0.01, g[0] + 0.01, g[1] - 0.01, g[1] + 0.01, early.end_time + 0.05, 20.0)])
-    assert nonstop_leg(later, later, t, q, LIMITS, LO, HI, hold_s=0.2) is None
+    assert nonstop_leg(later, _final(later, 0.2), t, q, LIMITS, LO, HI) is None
 
 
 class _Corridor(ToyWorld):
@@ -130,7 +136,7 @@ def test_nonstop_leg_is_checked_as_executed_not_along_the_segments():
     world = _Corridor([])
     t, q = _timed()
     assert world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all()
-    assert nonstop_leg(world, world, t, q, LIMITS, LO, HI) is None
+    assert nonstop_leg(world, _final(world), t, q, LIMITS, LO, HI) is None
 
 
 @pytest.mark.parametrize("keep", [True, False])
@@ -144,7 +150,7 @@ def test_nonstop_leg_around_a_wait_keeps_the_departure_or_moves_it(keep):
     walls = [] if not keep else [(3.2, 3.6, 1.5, 1.9, t[3] - 0.6, t[4] - 0.05)]
     world = ToyWorld(walls)
     assert world.motions_free(q[:-1], t[:-1], q[1:], t[1:]).all()
-    leg = nonstop_leg(world, world, t, q, LIMITS, LO, HI)
+    leg = nonstop_leg(world, _final(world), t, q, LIMITS, LO, HI)
     assert leg is not None and leg.end_time < t[-1] - 0.05
     assert _free_as_sampled(world, leg)
     # where the arm is at the planned departure from the wait

@@ -229,8 +229,9 @@ def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths(
     straight = DurationTable.build(pb, bound=True)
     seq = single_arm_sequences(pb)[0]
     planned = evaluate(pb, seq).makespan
-    assert estimate(straight, seq) < 0.7 * planned  # straight lines: far too optimistic
-    assert 0.7 * planned < estimate(table, seq) <= planned
+    # straight lines: far too optimistic (the ways down and up along the tool axis count in both)
+    assert estimate(straight, seq) < 0.75 * planned
+    assert 0.85 * planned < estimate(table, seq) <= planned
     assert pb.paths.planned > 0  # the static paths, shared with the planner
 
 

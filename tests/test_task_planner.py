@@ -17,7 +17,8 @@ def g2(grid2):
 
 
 def _occupy(scene, arm, q_goal, t_arrive_hold):
-    """arm goes from rest to q_goal as quickly as it can, holds until t_arrive_hold, goes back."""
+    """arm goes from rest to q_goal as quickly as it can, holds until t_arrive_hold, goes back
+    (q_goal: an approach pose, just above a dot, where it blocks the dot without touching it)."""
     a = scene.arms[arm]
     d = float(min_duration(q_goal - a.rest, a.limits))
     t = [0.0, d, t_arrive_hold, t_arrive_hold + d]
@@ -27,7 +28,7 @@ def _occupy(scene, arm, q_goal, t_arrive_hold):
 def test_arm_waits_while_the_other_occupies_its_dot(g2):
     sc, chk, solver = g2
     task = sc.tasks[5]
-    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).approaches[0], 3.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0),
                     paths=StaticPaths(sc.scene, seed=0))
@@ -41,12 +42,13 @@ def test_arm_waits_while_the_other_occupies_its_dot(g2):
 def test_tree_search_alone_plans_the_wait(g2):
     sc, chk, solver = g2
     task = sc.tasks[5]
-    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 2.0)
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).approaches[0], 2.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
     settings = PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=3000, improve_iterations=30,
                                                    time_limit_s=60.0), fallback=False)
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(3), settings=settings)
-    assert out.stats.direct == 0 and out.stats.iterations > 0
+    # the tree plans the way to the approach pose and the escape; the ways down and up are straight
+    assert out.stats.direct == 2 and out.stats.iterations > 0
     assert out.record.events[0][1] > 2.0
     rep = verify(out.plan, [task])
     assert rep.ok, rep.summary()
@@ -75,7 +77,7 @@ def test_four_tasks_alternating_drop_escape_paths_and_verify(g2):
 def test_same_seed_same_plan(g2):
     sc, chk, solver = g2
     task = sc.tasks[5]
-    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).approaches[0], 3.0)
     plans = []
     for _ in range(2):
         plan = Plan.initial(sc.scene).with_arm(1, other)
@@ -89,7 +91,7 @@ def test_same_seed_same_plan(g2):
 def test_fallback_parks_waits_and_verifies(g2):
     sc, chk, solver = g2
     task = sc.tasks[5]
-    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).configurations[0], 3.0)
+    other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).approaches[0], 3.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
     hopeless = PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=0))
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(0), settings=hopeless)
@@ -135,7 +137,7 @@ def test_pick_and_place_carries_the_object_to_its_goal(bin2):
 def test_a_blocked_arm_steps_back_along_its_escape_instead_of_going_to_rest(grid2):
     """right stands at dot-14 where left's wrist passes on its way to dot-01: right must leave
     before its next dot is free. It follows its old escape path part way, waits, and goes
-    on, arriving before it could even have reached its rest pose."""
+    on, arriving above the dot before it could even have reached its rest pose."""
     from core.search.sequence import Problem, pair_seed
 
     pb = Problem.build(grid2, seed=0)
@@ -149,7 +151,7 @@ def test_a_blocked_arm_steps_back_along_its_escape_instead_of_going_to_rest(grid
         out = plan_task(plan, pb.checker, grid2.tasks[t], pb.reach.goals[(t, r)], r, rng=pair_seed(0, seq[: k + 1]),
                         t_min=t_lb, paths=pb.paths, settings=PlannerSettings(fallback=False))
         plan, t_lb = out.plan, out.record.finish_s
-    assert out.record.finish_s < t_rest
+    assert out.record.contacts[0].t0 < t_rest  # above its dot sooner than it could be back at rest
     t = out.record.start_s + 0.05  # right retraces its old escape path at first
     np.testing.assert_allclose(plan.trajectories[1].at(t), escape.at(t), atol=1e-9)
     assert not np.allclose(plan.trajectories[1].at(t), plan.trajectories[1].at(out.record.start_s))
@@ -164,7 +166,7 @@ def test_motions_are_checked_as_executed_forward_and_backward_in_time(g2):
     from core.collision.worlds import PlanWorld
 
     sc, chk, solver = g2
-    other = _occupy(sc.scene, 1, solver.solve(sc.tasks[5], 1, 5).configurations[0], 1.5)
+    other = _occupy(sc.scene, 1, solver.solve(sc.tasks[5], 1, 5).approaches[0], 1.5)
     world = PlanWorld(chk, Plan.initial(sc.scene).with_arm(1, other), 0)
     a = sc.scene.arms[0]
     rng = np.random.default_rng(0)

@@ -122,10 +122,15 @@ class CollisionChecker:
         return (_rebuild, (self.scene, self.compiled, self.clearance_m))
 
     def with_clearance(self, clearance_m: float) -> CollisionChecker:
-        """The same scene checked with another clearance (this one if it is the same)."""
-        if float(clearance_m) == self.clearance_m:
+        """The same scene checked with another clearance (this one if it is the same; built
+        once per clearance)."""
+        c = float(clearance_m)
+        if c == self.clearance_m:
             return self
-        return CollisionChecker(self.scene, compiled=self.compiled, clearance_m=clearance_m)
+        key = ("sibling", c)
+        if key not in self._cache:
+            self._cache[key] = CollisionChecker(self.scene, compiled=self.compiled, clearance_m=c)
+        return self._cache[key]
 
     # ------------------------------------------------------------------ designed contacts
     def exempt_pairs(self, *, arm: int | None = None, links: tuple[int, ...] = (), obj: int | None = None,

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from core.model.contacts import DEFAULT_CLEARANCE_M
 from core.model.errors import CoreError, ScenarioError, URDFError
 from core.model.limits import build_limits, read_limits_file, resolve_limits_entry
 from core.model.robot_model import RobotModel
@@ -42,12 +43,28 @@ class Scenario:
     """Path of the file it came from."""
     precedence: tuple[tuple[int, int], ...] = ()
     """(before, after) task indices: `before` must be finished first (stacking)."""
+    clearance_m: float | None = None
+    """The scenario's own clearance (`clearance_mm` in the file) [m]; None: the tool's default."""
+
+    def clearance(self, override_m: float | None = None) -> float:
+        """The clearance to plan and verify for [m]: `override_m` when given (the command
+        line, the app), else the file's `clearance_mm`, else `DEFAULT_CLEARANCE_M`."""
+        if override_m is not None:
+            if not 0 <= override_m <= MAX_CLEARANCE_MM / 1000:
+                raise CoreError(f"the clearance must be from 0 to {MAX_CLEARANCE_MM:g} mm, "
+                                f"got {override_m * 1000:g} mm")
+            return float(override_m)
+        return self.clearance_m if self.clearance_m is not None else DEFAULT_CLEARANCE_M
 
     def task_index(self, name: str) -> int:
         for i, t in enumerate(self.tasks):
             if t.name == name:
                 return i
         raise CoreError(f"no task named '{name}' in scenario '{self.name}'")
+
+
+MAX_CLEARANCE_MM = 50.0
+"""Largest clearance a scenario or the command line may ask for [mm]."""
 
 
 def builtin_names() -> list[str]:
@@ -85,7 +102,8 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     v = _Validator(source)
     if not isinstance(data, dict):
         v.fail("(top level)", f"expected a mapping, got {type(data).__name__}")
-    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "precedence"})
+    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "precedence",
+                                  "clearance_mm"})
     name = v.string(data, "name", "name")
     description = v.string(data, "description", "description", default="")
     base_dir = os.path.dirname(os.path.abspath(source)) if os.path.exists(source) else os.getcwd()
@@ -123,6 +141,12 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     if cycle:
         v.fail("precedence", "contradicts itself: " + " before ".join(names[i] for i in cycle)
                + "; no order of the tasks can keep all of it")
+    clearance_m = None
+    if "clearance_mm" in data:
+        mm = v.number(data, "clearance_mm", "clearance_mm")
+        if not 0 <= mm <= MAX_CLEARANCE_MM:
+            v.fail("clearance_mm", f"expected a clearance from 0 to {MAX_CLEARANCE_MM:g} mm, got {mm:g}")
+        clearance_m = mm / 1000.0
     return Scenario(
         name,
         description,
@@ -130,6 +154,7 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
         tuple(tasks),
         os.path.abspath(source) if os.path.exists(source) else source,
         tuple(precedence),
+        clearance_m,
     )
 
 

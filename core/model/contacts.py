@@ -28,6 +28,11 @@ import numpy as np
 
 from core.model.scene import Scene
 
+DEFAULT_CLEARANCE_M = 0.005
+"""How far every arm keeps from the other arms, the obstacles and the objects unless the
+scenario or the user says otherwise [m]: the millimetres a real cell loses to base
+calibration, tracking error and the meshes' approximation, each of which is a millimetre
+or two. The makespan it costs is measured in `benchmarks/bench_clearance.py`."""
 SUPPORT_TOL_M = 1e-3
 """An object rests on a box when its bottom face is within this of the box's top face
 above it; a dot lies on a surface within this of it [m]."""

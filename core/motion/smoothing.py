@@ -57,11 +57,15 @@ class SmoothingSettings:
 def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointLimits, lower: np.ndarray,
                       upper: np.ndarray, settings: SmoothingSettings = SmoothingSettings(),
                       collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                      deadline: float | None = None) -> tuple[Trajectory | None, str]:
+                      deadline: float | None = None, frozen: Sequence[tuple[float, float]] = ()
+                      ) -> tuple[Trajectory | None, str]:
     """Smoothed copy of a planned trajectory, or (None, reason) when no stretch changed.
 
     Args:
         anchors: times at which the arm is at rest and must stay where and when it is.
+        frozen: time spans kept exactly as planned (the tool's straight way down to a task
+            pose and back: designed contacts, `core.model.contacts`); their ends should be
+            anchors.
         collides: (T,) times and (T, n) positions -> (T,) bool; where the smoothed motion
             collides, the tube is narrowed around those instants and the QP solved again.
         deadline: `time.perf_counter()` after which no further stretch is smoothed (the rest
@@ -75,7 +79,9 @@ def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointL
     for ta, tb in zip(cuts[:-1], cuts[1:]):
         if tb - ta < 1e-9:
             continue
-        if deadline is not None and time.perf_counter() > deadline:
+        if any(a - 1e-9 <= (ta + tb) / 2 <= b + 1e-9 for a, b in frozen):
+            part = False
+        elif deadline is not None and time.perf_counter() > deadline:
             part, late = False, late + 1  # out of time: as planned
         else:
             part = _segment(traj, ta, tb, limits, lower, upper, settings, collides)

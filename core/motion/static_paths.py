@@ -21,6 +21,12 @@ from core.model.scene import Scene
 from core.motion.static_planner import StaticSettings, quickest_static
 
 
+GUIDE_MARGIN_M = 0.001
+"""Guide paths keep this much more than the clearance from the static scene, so that the
+timed motions along them pass their certified check (which instants alone cannot promise)
+without being planned again; a millimetre costs them next to nothing."""
+
+
 class StaticPaths:
     """Per arm (and carried object), static paths between configurations, planned once."""
 
@@ -64,7 +70,7 @@ class StaticPaths:
         res = self.resolution_m if resolution_m is None else resolution_m
         key = (arm, _obj_key(carry), _layout_key(layout), res)
         if key not in self._worlds:
-            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res, self.clearance_m)
+            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res, self.clearance_m + GUIDE_MARGIN_M)
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,

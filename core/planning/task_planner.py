@@ -35,7 +35,7 @@ from core.motion.nonstop import nonstop_leg
 from core.motion.planner import plan_motion
 from core.motion.query import GoalRegion, SpaceTimeQuery
 from core.motion.shortcut import shortcut
-from core.motion.static_paths import StaticPaths
+from core.motion.static_paths import GUIDE_MARGIN_M, StaticPaths
 from core.motion.static_planner import StaticSettings, plan_static
 from core.motion.strrt import STRRTSettings
 from core.planning.ik import TaskGoal
@@ -578,7 +578,10 @@ def _plan_fallback(ctx: _Pair):
             if not world.motions_free(path[:-1], np.full(n, t_cur), path[1:], np.full(n, t_cur)).all():
                 path = None
         if path is None:
-            path = plan_static(world, t_cur, q_cur, q_to, a.model.lower, a.model.upper, ctx.rng, settings.static)
+            # a millimetre more than the clearance, so that the certified check below passes
+            roomy = PlanWorld(ctx.checker.with_clearance(settings.clearance_m + GUIDE_MARGIN_M), work, arm,
+                              carry=carry, resolution_m=settings.final_resolution_m, exempt=exempt)
+            path = plan_static(roomy, t_cur, q_cur, q_to, a.model.lower, a.model.upper, ctx.rng, settings.static)
         if path is None:
             raise PlanningError(ctx.task.name, a.name,
                                 f"no collision-free path to {what} even with every other arm parked")

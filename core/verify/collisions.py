@@ -306,7 +306,8 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
         lows += [(cls, float(lb[k]), i, j, int(k)) for k in near if int(k) not in exact]
         if bad:
             out.certified = False
-            bad.sort()
+            # collisions by time, the first ones first; a pair only too near, at its nearest
+            bad.sort(key=lambda x: (x[1] > 0, x[0] if x[1] <= 0 else x[1]))
             out.violations += [_violation(scene, a, b, cls, t, d, need) for t, d in bad[:max_per_pair]]
     _measure_nearest(out, lows, shapes, P, T, req)
     return out

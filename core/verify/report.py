@@ -53,11 +53,13 @@ class ClearanceRecord:
                 "time_s": None if self.time_s is None else round(self.time_s, 4),
                 "certified_min_m": fin(self.certified_m)}
 
-    def __str__(self) -> str:
+    def describe(self, proven: bool) -> str:
         if not math.isfinite(self.min_m):
             return f"{self.pair_class}: never within {self.required_m * 1000 + 20:g} mm"
-        return (f"{self.pair_class}: {self.min_m * 1000:.1f} mm ({self.pair[0]} / {self.pair[1]} at "
-                f"{self.time_s:.3f} s; proven >= {max(self.certified_m, 0) * 1000:.1f} mm)")
+        where = f"{self.pair[0]} / {self.pair[1]} at {self.time_s:.3f} s"
+        if proven and math.isfinite(self.certified_m):
+            where += f"; proven >= {max(self.certified_m, 0) * 1000:.1f} mm throughout"
+        return f"{self.pair_class}: {self.min_m * 1000:.1f} mm ({where})"
 
 
 @dataclass(frozen=True)
@@ -84,12 +86,13 @@ class VerificationReport:
 
     def summary(self, limit: int = 10) -> str:
         if self.ok:
-            what = "certified" if self.certified else "verified"
-            lines = [f"{what}: no violation in {self.samples} samples at {self.resolution_s * 1000:.1f} ms, "
-                     f"collision-free and {self.clearance_m * 1000:g} mm clear over continuous time"]
+            lines = [f"verified: no violation in {self.samples} samples at {self.resolution_s * 1000:.1f} ms"
+                     + (f"; certified collision-free and {self.clearance_m * 1000:g} mm clear over continuous time"
+                        if self.certified else "")]
         else:
             lines = [f"{len(self.violations)} violation(s):"] + [f"  {v}" for v in self.violations[:limit]]
             if len(self.violations) > limit:
                 lines.append(f"  ... and {len(self.violations) - limit} more")
-        lines += [f"  clearance {r}" for r in self.clearances if r.pair_class != "self" and math.isfinite(r.min_m)]
+        lines += [f"  nearest {r.describe(self.certified)}" for r in self.clearances
+                  if r.pair_class != "self" and math.isfinite(r.min_m)]
         return "\n".join(lines)

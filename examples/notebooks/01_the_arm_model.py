@@ -99,7 +99,10 @@ fig.show()
 # ## From a task to a joint goal: inverse kinematics
 #
 # A dot is a point on the table; each arm needs a configuration that puts its pen tip there,
-# pointing down. IK (damped least squares from several seeds) finds one per arm that reaches.
+# pointing down. IK (damped least squares from several seeds) finds one per arm that reaches,
+# and an *approach pose* right above it: the arm arrives there, goes straight down to the
+# dot and back up. Touching the paper is allowed only on that short way down and up (a
+# designed contact); everywhere else the pen keeps its clearance like any other part.
 
 # %%
 solver = TaskSolver(sc.scene, seed=0)
@@ -108,5 +111,8 @@ for a, arm in enumerate(sc.scene.arms):
     goal = solver.solve(dot, a, 5)
     tip = arm.tcp_pose(goal.configurations[0])[:3, 3]
     print(f"{arm.name} reaches {dot.name} at {np.round(dot.point, 3)}: pen tip at {np.round(tip, 4)}")
-q_goal = solver.solve(dot, 0, 5).configurations[0]
-print("rest -> goal motion is free:", motion_free(checker, 0, rest[0], q_goal, resolution_rad=0.02))
+goal = solver.solve(dot, 0, 5)
+above = left.tcp_pose(goal.approaches[0])[:3, 3] - dot.point
+print(f"approach pose: pen tip {above[2] * 1000:.0f} mm above the dot")
+print("rest -> approach pose motion is free:",
+      motion_free(checker, 0, rest[0], goal.approaches[0], resolution_rad=0.02))

@@ -19,8 +19,9 @@
 # **What this shows.** The sequential planner adds one (task, arm) pair at a time; every arm
 # planned before is a *moving* obstacle with a known trajectory. So the question is not only
 # *where* the arm may go but *when*: the space-time planner may wait. Here the right arm
-# holds the middle dot until `HOLD_UNTIL_S`; the left arm gets the same dot, waits until it
-# is free, touches it, and escapes to its rest pose. The plot shows the clearance between
+# hovers over the middle dot until `HOLD_UNTIL_S`; the left arm gets the same dot, waits
+# until it is free, goes down to it from its approach pose and back up, and escapes to its
+# rest pose. The plot shows the clearance between
 # the two arms over time and how far the left arm has got: the flat stretch is the wait.
 # Every motion is a jerk-limited move within the arm's limits, and an independent verifier
 # checks the result.
@@ -53,7 +54,8 @@ HOLD_UNTIL_S, DOT, SEED = 2.5, 5, 0
 
 # %% [markdown]
 # ## The obstacle: the right arm's trajectory, fixed
-# Rest, to the dot as quickly as its limits allow, hold, back to rest.
+# Rest, to the dot's approach pose (1 cm above it) as quickly as its limits allow, hold,
+# back to rest.
 
 # %%
 sc = scenario.load("grid-2")
@@ -62,12 +64,13 @@ checker = CollisionChecker(scene)
 solver = TaskSolver(scene, seed=SEED)
 dot = sc.tasks[DOT]
 right = scene.arms[1]
-q_dot = solver.solve(dot, 1, DOT).configurations[0]
+q_dot = solver.solve(dot, 1, DOT).approaches[0]
 d = float(min_duration(q_dot - right.rest, right.limits))
 busy = rest_to_rest(np.array([0.0, d, HOLD_UNTIL_S, HOLD_UNTIL_S + d]),
                     np.vstack([right.rest, q_dot, q_dot, right.rest]), right.limits)
 plan = Plan.initial(scene).with_arm(1, busy)
-print(f"right arm holds the dot from {d:.2f} s to {HOLD_UNTIL_S:.2f} s, back at rest at {HOLD_UNTIL_S + d:.2f} s")
+print(f"right arm hovers over the dot from {d:.2f} s to {HOLD_UNTIL_S:.2f} s, back at rest at "
+      f"{HOLD_UNTIL_S + d:.2f} s")
 
 # %% [markdown]
 # ## The left arm: one (task, robot) pair planned against that moving obstacle
@@ -85,7 +88,7 @@ print(verify(out.plan, [dot]).summary())
 # ## The wait, visible
 # Clearance: the smallest gap between the two arms' covering spheres (a lower bound on the
 # true distance). Progress: how far the left arm's pen tip is from where it started, against
-# the dot's distance. While the right arm holds the dot the left arm stands still.
+# the dot's distance. While the right arm hovers over the dot the left arm stands still.
 
 # %%
 model = CollisionModel.from_scene(scene)
@@ -101,7 +104,7 @@ fig.add_trace(go.Scatter(x=t, y=gap * 100, name="clearance between the arms [cm]
 fig.add_trace(go.Scatter(x=t, y=progress, name="left pen tip: way to the dot", line=dict(dash="dot")),
               secondary_y=True)
 fig.add_vrect(x0=d, x1=HOLD_UNTIL_S, fillcolor="#dd8452", opacity=0.12, line_width=0,
-              annotation_text="right arm on the dot", annotation_position="top left")
+              annotation_text="right arm over the dot", annotation_position="top left")
 fig.add_vline(x=touch, line=dict(color="#4c72b0", dash="dash"), annotation_text="left touches")
 fig.update_yaxes(title_text="clearance [cm]", secondary_y=False)
 fig.update_yaxes(title_text="way to the dot", secondary_y=True, range=[0, 1.5], tickvals=[0, 0.5, 1.0],
