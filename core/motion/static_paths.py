@@ -20,7 +20,6 @@ from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, Solo
 from core.model.scene import Scene
 from core.motion.static_planner import StaticSettings, quickest_static
 
-
 GUIDE_MARGIN_M = 0.001
 """Guide paths keep this much more than the clearance from the static scene, so that the
 timed motions along them pass their certified check (which instants alone cannot promise)
