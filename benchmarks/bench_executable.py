@@ -1,12 +1,15 @@
-"""Are the exported plans executable? `solve` on every built-in scenario over many seeds,
-then the written `trajectories.csv` differenced at its own rate against every joint's
-velocity, acceleration and jerk limit (from `summary.json`, independent of the planner's
-code), next to what the verifier said about the plan and the file.
+"""Are the exported plans executable and clear? `solve` on every built-in scenario over
+many seeds, then the written `trajectories.csv` differenced at its own rate against every
+joint's velocity, acceleration and jerk limit (from `summary.json`, independent of the
+planner's code), next to what the verifier said about the plan and the file: verified,
+certified (free and clear over continuous time), and the smallest distance per pair class.
 
     .venv/bin/python -m benchmarks.bench_executable [--seeds 10] [--time-limit 5] [--rate 100]
 
 Prints one line per run and a table per scenario: the worst ratio of finite-difference
-value to limit over all runs and joints (1.00 = at the limit), runs verified, collisions.
+value to limit over all runs and joints (1.00 = at the limit), runs verified and certified
+(plan and CSV), collisions, and per pair class the smallest distance over all runs (plan
+and CSV) against the clearance. Writes the table to RESULTS.md.
 """
 from __future__ import annotations
 
@@ -14,13 +17,17 @@ import argparse
 import csv
 import json
 import os
+import sys
 import tempfile
 import time
 
 import numpy as np
 
+from benchmarks.results import write_section
 from core.io.scenario import builtin_names, load
 from core.solve import solve, write
+
+CLASSES = ("arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
 
 
 def csv_ratios(out_dir: str) -> tuple[float, float, float, float]:
@@ -62,18 +69,30 @@ def main():
                 s = json.load(f)
             v, a, j, rate = csv_ratios(out)
             collisions = sum(1 for x in s["violations"] + s["csv"]["violations"] if x.startswith("collision"))
-            rows.append((v, a, j, s["verified"], collisions, s["makespan"]))
+            near = {c: min((t[c]["min_m"] for t in (s["clearance"]["plan"], s["csv"]["clearance"])
+                            if t.get(c, {}).get("min_m") is not None), default=None) for c in CLASSES}
+            rows.append((v, a, j, s["verified"], collisions, s["makespan"], s["clearance"]["certified"], near,
+                         s["clearance"]["setting_m"]))
             print(f"{name} seed {seed}: makespan {s['makespan']:.2f} s, CSV at {rate:.0f} Hz: velocity {v:.3f}, "
                   f"acceleration {a:.3f}, jerk {j:.3f} of the limits; verified {s['verified']} (plan "
-                  f"{not s['violations']}, csv {s['csv']['verified']}); {collisions} collisions; "
-                  f"{time.perf_counter() - clock:.0f} s", flush=True)
+                  f"{not s['violations']}, csv {s['csv']['verified']}), certified {s['clearance']['certified']}; "
+                  f"{collisions} collisions; nearest "
+                  + ", ".join(f"{c} {d * 1000:.1f} mm" for c, d in near.items() if d is not None)
+                  + f"; {time.perf_counter() - clock:.0f} s", flush=True)
         r = np.array([x[:3] for x in rows])
-        table.append((name, len(rows), r.max(axis=0), sum(x[3] for x in rows), sum(x[4] for x in rows)))
-    print("\n| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
-          "verified | collisions |")
-    print("|---|---|---|---|---|---|---|")
-    for name, n, worst, ok, col in table:
-        print(f"| {name} | {n} | {worst[0]:.3f} | {worst[1]:.3f} | {worst[2]:.3f} | {ok}/{n} | {col} |")
+        nearest = {c: min((x[7][c] for x in rows if x[7][c] is not None), default=None) for c in CLASSES}
+        table.append((name, len(rows), r.max(axis=0), sum(x[3] for x in rows), sum(x[4] for x in rows),
+                      sum(x[6] for x in rows), nearest, rows[0][8]))
+    lines = ["| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
+             "verified | certified | collisions | clearance | nearest arm-arm | arm-obstacle | arm-object | "
+             "object-obstacle | object-object |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, n, worst, ok, col, cert, nearest, setting in table:
+        cells = " | ".join("-" if nearest[c] is None else f"{nearest[c] * 1000:.1f} mm" for c in CLASSES)
+        lines.append(f"| {name} | {n} | {worst[0]:.3f} | {worst[1]:.3f} | {worst[2]:.3f} | {ok}/{n} | {cert}/{n} | "
+                     f"{col} | {setting * 1000:g} mm | {cells} |")
+    how = "python -m benchmarks.bench_executable " + " ".join(sys.argv[1:])
+    print("\n" + write_section("bench_executable", how.strip(), lines))
 
 
 if __name__ == "__main__":

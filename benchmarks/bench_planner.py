@@ -4,24 +4,28 @@ For each scenario and seed, a random round-robin sequence is planned task by tas
 task is planned with every earlier arm trajectory fixed, as in a sequence evaluation),
 first with a cold static-path cache, then again with the cache the previous seeds filled
 (as in a search, where the same configurations recur). Every resulting plan goes through
-the independent verifier. Then the first motion of some tasks is solved again by the tree
-search alone and by OMPL's RRT in a SpaceTimeStateSpace, on the same frozen queries.
+the independent verifier at the clearance it was planned for. Then the first motion of
+some tasks (to the approach pose) is solved again by the tree search alone and by OMPL's RRT
+in a SpaceTimeStateSpace, on the same frozen queries. Writes the tables to RESULTS.md.
 
-    .venv/bin/python -m benchmarks.bench_planner [--seeds 20] [--scenarios grid-2 grid-4 bin-2]
+    .venv/bin/python -m benchmarks.bench_planner [--seeds 20] [--scenarios grid-2 grid-4 bin-2 logo-small logo-large]
 """
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
 
+from benchmarks.results import write_section
 from core.collision.worlds import PlanWorld
-from core.io.scenario import load
+from core.io.scenario import builtin_names, load
 from core.model.plan import Plan
 from core.motion.ompl_bridge import plan_space_time_ompl
 from core.motion.query import SpaceTimeQuery
 from core.motion.strrt import STRRTSettings, STRRTStar
+from core.planning.task_planner import PlannerSettings
 from core.search.descent import random_round_robin
 from core.search.sequence import PrefixCache, Problem, evaluate
 from core.verify.verifier import verify
@@ -41,8 +45,10 @@ def run_sequence(problem: Problem, seq):
     for k, (i, a) in enumerate(seq[: len(ev.task_stats)]):
         plan = cache.longest(seq[:k])[1].plan if k else Plan.initial(problem.scenario.scene)
         t0 = plan.escape_from[a] if plan.escape_from[a] is not None else 0.0
-        queries.append((plan, a, plan.trajectories[a].at(t0), t0, problem.reach.goals[(i, a)].configurations[0]))
-    rep = verify(ev.plan, [problem.scenario.tasks[i] for i, _ in seq]) if ev.ok else None
+        goal = problem.reach.goals[(i, a)]
+        queries.append((plan, a, plan.trajectories[a].at(t0), t0, (goal.approaches or goal.configurations)[0]))
+    tasks = [problem.scenario.tasks[i] for i, _ in seq]
+    rep = verify(ev.plan, tasks, clearance_m=problem.settings.clearance_m) if ev.ok else None
     return rows, rep, ev, queries
 
 
@@ -53,18 +59,22 @@ def pct(x, p):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--scenarios", nargs="+", default=["grid-2", "grid-4", "bin-2"])
+    ap.add_argument("--scenarios", nargs="+", default=builtin_names())
     ap.add_argument("--compare", type=int, default=12, help="queries per scenario for the OMPL comparison")
     args = ap.parse_args()
+    lines = ["| scenario | cache | tasks | per task median [s] | p90 | p99 | max | success | fallback | direct | "
+             "plans verified | failing seeds | refined motions | mean makespan [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in args.scenarios:
         sc = load(name)
-        problem = Problem.build(sc, seed=0)  # what `solve` plans with: posture IK goals, its settings
+        # what `solve` plans with: posture IK goals, its settings, the scenario's clearance
+        problem = Problem.build(sc, seed=0, settings=PlannerSettings(clearance_m=sc.clearance()))
         if name == args.scenarios[0]:
             print(f"per-task budget: ST-RRT* wall-clock cap {problem.settings.strrt.time_limit_s:.1f} s per motion, "
                   "then the fallback")
         shared = problem.with_fresh_paths()
         for label in ("cold cache", "warm cache"):
-            rows, verified, makespans, sample_queries = [], 0, [], []
+            rows, verified, makespans, sample_queries, failing = [], 0, [], [], []
             t0 = time.perf_counter()
             for seed in range(args.seeds):
                 seq = random_round_robin(problem, np.random.default_rng(seed))
@@ -75,6 +85,7 @@ def main():
                 rows += r
                 verified += bool(rep is not None and rep.ok)
                 if rep is not None and not rep.ok:
+                    failing.append(seed)
                     print(f"  seed {seed} ({label}): {rep.summary(limit=3)}", flush=True)
                 if ev.ok:
                     makespans.append(ev.makespan)
@@ -83,11 +94,23 @@ def main():
             ok = np.mean([x["ok"] for x in rows])
             fb = np.mean([x["fallback"] for x in rows if x["ok"]])
             direct = np.sum([x.get("direct", 0) for x in rows]) / max(np.sum([x.get("motions", 0) for x in rows]), 1)
+            refined = int(np.sum([x.get("refined", 0) for x in rows]))
             print(f"{name:7s} {label}: {len(rows)} tasks in {time.perf_counter() - t0:5.1f} s | per task median "
                   f"{np.median(sec):.3f} s, p90 {pct(sec, 90):.3f}, p99 {pct(sec, 99):.3f}, max {sec.max():.3f} | "
                   f"success {ok:.1%}, fallback {fb:.1%}, direct motions {direct:.1%}, "
-                  f"plans verified {verified}/{args.seeds}, mean makespan {np.mean(makespans):.2f} s")
-        compare(name, sc, problem.checker, sample_queries[: args.compare])
+                  f"plans verified {verified}/{args.seeds}, motions planned again {refined}, "
+                  f"mean makespan {np.mean(makespans):.2f} s", flush=True)
+            lines.append(f"| {name} | {label} | {len(rows)} | {np.median(sec):.3f} | {pct(sec, 90):.3f} | "
+                         f"{pct(sec, 99):.3f} | {sec.max():.3f} | {ok:.1%} | {fb:.1%} | {direct:.1%} | "
+                         f"{verified}/{args.seeds} | {', '.join(map(str, failing)) or '-'} | {refined} | "
+                         f"{np.mean(makespans):.2f} |")
+        line = compare(name, sc, problem.checker, sample_queries[: args.compare])
+        if line:
+            lines.append("")
+            lines.append(line)
+            lines.append("")
+    how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
+    write_section("bench_planner", how.strip(), lines)
 
 
 def compare(name, sc, chk, queries):
@@ -95,7 +118,7 @@ def compare(name, sc, chk, queries):
     OMPL's RRT in a SpaceTimeStateSpace."""
     ours, theirs = [], []
     if not queries:
-        return
+        return ""
     for plan, a, q0, t0, qg in queries:
         arm = sc.scene.arms[a]
         world = PlanWorld(chk, plan.with_arm(a, plan.trajectories[a].until(t0)), a)
@@ -108,10 +131,12 @@ def compare(name, sc, chk, queries):
         theirs.append((r2.ok, r2.seconds, r2.arrival_s - t0))
     o, t = np.array(ours, float), np.array(theirs, float)
     both = (o[:, 0] > 0) & (t[:, 0] > 0)
-    print(f"{name:7s} tree search vs OMPL RRT on {len(o)} space-time queries: solved {int(o[:, 0].sum())} vs "
-          f"{int(t[:, 0].sum())}; median time {np.median(o[:, 1]):.2f} s vs {np.median(t[:, 1]):.2f} s; "
-          f"median duration where both solved {np.median(o[both, 2]):.2f} s vs {np.median(t[both, 2]):.2f} s "
-          f"(ratio {np.median(o[both, 2] / t[both, 2]):.2f})")
+    line = (f"{name}: tree search vs OMPL RRT on {len(o)} space-time queries: solved {int(o[:, 0].sum())} vs "
+            f"{int(t[:, 0].sum())}; median time {np.median(o[:, 1]):.2f} s vs {np.median(t[:, 1]):.2f} s; "
+            f"median duration where both solved {np.median(o[both, 2]):.2f} s vs {np.median(t[both, 2]):.2f} s "
+            f"(ratio {np.median(o[both, 2] / t[both, 2]):.2f})")
+    print(line, flush=True)
+    return line
 
 
 if __name__ == "__main__":

@@ -84,7 +84,7 @@ def test_draw_ten_dots_run_watch_and_download(page, tmp_path):
     page.screenshot(path=os.path.join(OUTPUT, "02-searching.png"), full_page=True)
 
     # the result: verified, and the meshcat animation has drawn its WebGL canvas
-    page.get_by_text("verified: no collision").wait_for(timeout=240_000)
+    page.get_by_text("verified: collision-free").wait_for(timeout=240_000)
     frame = page.frame_locator("iframe").first
     frame.locator("canvas").first.wait_for()
     page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => "

@@ -149,12 +149,22 @@ def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
 
 
 def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
-    from core.search.estimate import DurationTable, estimate
+    """One arm alone moves straight wherever the static scene lets it, as the estimate
+    times it: exact there. (A hop whose straight line would dip the pen into the paper goes
+    along a guide path, which the planner polishes harder than the estimate.)"""
+    from core.search.estimate import DurationTable, _StaticTiming, estimate
 
     pb = five_dots
     table = DurationTable.build(pb)
-    for seq in single_arm_sequences(pb):  # nothing in the way: the planner moves straight
-        assert estimate(table, seq) == pytest.approx(evaluate(pb, seq).makespan, abs=1e-9)
+    exact = 0
+    for seq in single_arm_sequences(pb):
+        r = seq[0][1]
+        timing = _StaticTiming(pb, r)
+        confs = [pb.scenario.scene.arms[r].rest] + [q for t, _ in seq for q in pb.reach.goals[(t, r)].chain()[0]]
+        if all(len(timing.path(a, b)) == 2 for a, b in zip(confs, confs[1:])):  # nothing in the way
+            assert estimate(table, seq) == pytest.approx(evaluate(pb, seq).makespan, abs=1e-9)
+            exact += 1
+    assert exact >= 1
     rng = np.random.default_rng(5)
     for _ in range(4):
         seq = random_round_robin(pb, rng)

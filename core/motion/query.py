@@ -78,21 +78,25 @@ class GoalRegion:
     CHUNK_S = 2.0
 
     def __init__(self, world: SpaceTimeChecker, query: SpaceTimeQuery,
-                 then: Callable[[float], bool] | None = None):
+                 then: Callable[[float], bool] | None = None, memo: dict | None = None):
         """
         Args:
             then: arrival time -> whether what the arm must do right after arriving is free
                 (a task pose's way down, dwell and way up after its approach pose); an
                 arrival it rejects is not allowed.
+            memo: a dict kept by the caller across queries to the same goal in the same
+                world (from other starts): what is known about the goal is computed once.
         """
         self.world = world
         self.query = query
         self.then = then
-        self._then: dict[float, bool] = {}
+        shared = memo.setdefault((id(world), query.q_goal.tobytes(), query.hold_s, query.hold_forever),
+                                 ({}, {})) if memo is not None else ({}, {})
+        self._blocked: dict[int, np.ndarray] = shared[0]
+        self._then: dict[float, bool] = shared[1]
         qs, qg = np.asarray(query.q_start, float), np.asarray(query.q_goal, float)
         self.earliest = max(query.t_start + float(min_duration(qg - qs, query.limits)), query.t_min)
         """The earliest arrival the joint limits and `t_min` allow [s]."""
-        self._blocked: dict[int, np.ndarray] = {}
 
     def invalid(self) -> SpaceTimeResult | None:
         """An 'invalid-start' / 'invalid-goal' result when the query cannot be solved at all."""

@@ -171,6 +171,8 @@ class _Motion:
     back up from it)."""
     then: object = None
     """Arrival time -> whether the fixed moves that follow it are free (`GoalRegion.then`)."""
+    memo: dict | None = None
+    """Shared by the queries for this motion from other starts (`GoalRegion` memo)."""
 
 
 class _Failed(Exception):
@@ -336,8 +338,15 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
         # (not a straight one) arrives no earlier than that less the fixed moves after it
         last = k == max(i for i, s in enumerate(ctx.segs) if not s.straight)
         m = _Motion(q_cur, t_cur, seg.q, ctx.t_min - tail if last else 0.0, seg.hold_s + extra[k], False,
-                    _what(seg), carry, straight=seg.straight, then=then)
+                    _what(seg), carry, straight=seg.straight, then=then, memo={})
         if seg.straight:
+            # at once, as the approach's arrival was chosen for (`_dip`); else after a wait
+            d = float(min_duration(seg.q - q_cur, a.limits))
+            now = (np.array([t_cur, t_cur + d]), np.vstack([q_cur, seg.q]))
+            if d > 0 and t_cur + d >= m.t_min and _certified(ctx, world, _timed(ctx, now), m.hold_s):
+                ctx.counts.motions += 1
+                ctx.counts.direct += 1
+                return now
             found = _solve(ctx, world, m, tree=False, midway=False)
             if found is None:
                 raise _Failed(f"{m.what}: blocked")
@@ -360,39 +369,35 @@ def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
     a task pose, its dwell, the way back up) and, when there are any, a check of them
     started at a given arrival (at the search's resolution, each in its own world: with its
     designed contacts, holding the object where the task does, the object put down after
-    the place)."""
+    the place). The moves' shape does not depend on when they start: their samples are
+    computed once."""
     segs, a = ctx.segs, ctx.a
     j = k + 1
     while j < len(segs) and segs[j].straight:
         j += 1
     if j == k + 1 or segs[k].straight:
         return 0.0, None
-    legs = []
+    parts = []
     q_prev, tail = segs[k].q, 0.0
     for i in range(k + 1, j):
-        d = float(min_duration(segs[i].q - q_prev, a.limits))
-        legs.append((i, q_prev, tail, d, segs[i].hold_s + extra[i]))
-        tail += d + segs[i].hold_s
-        q_prev = segs[i].q
+        seg = segs[i]
+        d = float(min_duration(seg.q - q_prev, a.limits))
+        hold = seg.hold_s + extra[i]
+        piece = rest_to_rest(np.array([0.0, d]), np.vstack([q_prev, seg.q]), a.limits)
+        ts = np.linspace(0.0, d + hold, max(2, int(np.ceil((d + hold) / _DIP_STEP_S)) + 1))
+        plan = work
+        if ctx.obj is not None and not seg.carried and any(s.kind == "place" for s in segs[k + 1:i]):
+            # back up after the place: the object rests at its goal from then on
+            plan = work.with_arm(ctx.arm, work.trajectories[ctx.arm],
+                                 carries=_carries(a, ctx.arm, ctx.obj, ctx.grasp, -2.0, -1.0, segs))
+        world = PlanWorld(ctx.checker, plan, ctx.arm, carry=ctx.carry(seg), resolution_m=ctx.settings.resolution_m,
+                          exempt=seg.exempt)
+        parts.append((world, tail + ts, piece.at(ts)))
+        tail += d + seg.hold_s
+        q_prev = seg.q
 
     def free(t: float) -> bool:
-        t_pick = None
-        for i, qa, start, d, hold in legs:
-            seg = segs[i]
-            plan = work
-            if ctx.obj is not None and not seg.carried and t_pick is not None:
-                plan = work.with_arm(ctx.arm, work.trajectories[ctx.arm],
-                                     carries=_carries(a, ctx.arm, ctx.obj, ctx.grasp, t_pick, t + start, segs))
-            world = PlanWorld(ctx.checker, plan, ctx.arm, carry=ctx.carry(seg), resolution_m=ctx.settings.resolution_m,
-                              exempt=seg.exempt)
-            t0 = t + start
-            piece = rest_to_rest(np.array([t0, t0 + d]), np.vstack([qa, seg.q]), a.limits)
-            ts = np.linspace(t0, t0 + d + hold, max(2, int(np.ceil((d + hold) / _DIP_STEP_S)) + 1))
-            if not world.samples_free(ts, piece.at(ts)).all():
-                return False
-            if seg.kind == "pick":
-                t_pick = t0 + d + seg.hold_s
-        return True
+        return all(world.samples_free(t + ts, q).all() for world, ts, q in parts)
 
     return tail, free
 
@@ -517,7 +522,7 @@ def _attempt(ctx: _Pair, world: PlanWorld, m: _Motion, tree: bool, midway: bool)
     query = SpaceTimeQuery(q0, t0, q1, a.limits, a.model.lower, a.model.upper, t_min=m.t_min, hold_s=m.hold_s,
                            hold_forever=m.forever)
     candidates = Candidates(tuple(guides), tuple(detours), midway) if settings.direct_motions or m.straight else None
-    goal = GoalRegion(world, query, then=m.then)
+    goal = GoalRegion(world, query, then=m.then, memo=m.memo)
     res = plan_motion(world, query, ctx.rng, settings.strrt if tree else replace(settings.strrt, max_iterations=0),
                       candidates, goal)
     c = ctx.counts
