@@ -397,14 +397,15 @@ def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
         q_prev = seg.q
 
     def free(t: float) -> bool:
-        return all(world.samples_free(t + ts, q).all() for world, ts, q in parts)
+        return all(world.states_free(q, t + ts).all() for world, ts, q in parts)
 
     return tail, free
 
 
 _DIP_STEP_S = 0.01
 """Sample step of the check of the fixed moves after an approach pose [s] (each move is a
-centimetre or so: the samples are millimetres apart, and the certified check follows)."""
+centimetre or so: the instants are a millimetre or two apart, and the certified check
+follows)."""
 
 
 def _what(seg: _Segment) -> str:
