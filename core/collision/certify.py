@@ -88,50 +88,53 @@ def certify(checker: CollisionChecker, motion: CertifiedMotion, times: np.ndarra
         k = int(np.flatnonzero(bad)[0])
         return Certificate(False, float(T[near.state[k]]), (int(near.a[k]), int(near.b[k])), -1.0, len(T), exact)
     G = len(checker.model.geoms)
+    n = len(T)
     key = near.a * G + near.b
-    # every (interval, pair) with the pair near at one of its ends
-    lo = np.concatenate([near.state, near.state - 1])
-    pk = np.concatenate([key, key])
-    sel = (lo >= 0) & (lo < len(T) - 1)
-    todo = np.unique(np.stack([lo[sel], pk[sel]], axis=1), axis=0) if sel.any() else np.zeros((0, 2), np.int64)
-    if not len(todo):
-        return Certificate(True, instants=len(T))
-    lookup = {(int(s), int(k)): i for i, (s, k) in enumerate(zip(near.state, key))}
-    required = {int(k): float(r) for k, r in zip(key, near.required)}
-    d_lb = near.distance
-    is_exact = np.zeros(len(d_lb), bool)
+    # every (interval, pair) with the pair near at one of its ends, as one code key * n + interval
+    code = key * n + near.state
+    iv = np.unique(np.concatenate([code[near.state < n - 1], code[near.state > 0] - 1]))
+    if not len(iv):
+        return Certificate(True, instants=n)
+    order = np.argsort(code)
+    sorted_code = code[order]
+    d = near.distance.copy()
+    is_exact = np.zeros(len(d), bool)
 
-    def bound(s: int, k: int) -> tuple[float, int]:
-        i = lookup.get((s, k))
-        return (within, -1) if i is None else (float(d_lb[i]), i)
+    def entry(c: np.ndarray) -> np.ndarray:
+        """Index into `near` of each code (-1: the pair was not near then)."""
+        pos = np.minimum(np.searchsorted(sorted_code, c), len(sorted_code) - 1)
+        return np.where(sorted_code[pos] == c, order[pos], -1)
 
-    pending = []  # (t_lo, t_hi, d_lo, d_hi, i_lo, i_hi, pair key, L_ab)
-    for s, k in todo.tolist():
-        a, b = divmod(k, G)
-        d0, i0 = bound(s, k)
-        d1, i1 = bound(s + 1, k)
-        pending.append((T[s], T[s + 1], d0, d1, i0, i1, k, float(L[s, a] + L[s, b])))
+    e0, e1 = entry(iv), entry(iv + 1)
+    k_iv, i_iv = iv // n, iv % n
+    a_iv, b_iv = k_iv // G, k_iv % G
+    lab = L[i_iv, a_iv] + L[i_iv, b_iv]
+    req = near.required[np.where(e0 >= 0, e0, e1)]
+
+    def ends():
+        return np.where(e0 >= 0, d[np.maximum(e0, 0)], within), np.where(e1 >= 0, d[np.maximum(e1, 0)], within)
+
     # first pass: the sphere-cover bounds; where they do not decide, the exact distances
-    undecided = [p for p in pending if (p[2] + p[3] - p[7]) / 2 < required[p[6]]]
-    if not undecided:
-        return Certificate(True, instants=len(T))
-    need = sorted({i for p in undecided for i in (p[4], p[5]) if i >= 0 and not is_exact[i]})
-    if need:
-        idx = np.array(need)
-        d_lb[idx] = checker.pair_distances(batch, near.state[idx], near.a[idx], near.b[idx])
-        is_exact[idx] = True
-        exact += len(idx)
-        worst = idx[np.argmin(d_lb[idx] - near.required[idx])]
-        if d_lb[worst] < near.required[worst]:
-            return Certificate(False, float(T[near.state[worst]]), (int(near.a[worst]), int(near.b[worst])),
-                               float(d_lb[worst]), len(T), exact)
-    work = []
-    for t0, t1, _d0, _d1, i0, i1, k, lab in undecided:
-        d0 = float(d_lb[i0]) if i0 >= 0 else within
-        d1 = float(d_lb[i1]) if i1 >= 0 else within
-        if (d0 + d1 - lab) / 2 < required[k]:
-            work.append((t0, t1, d0, d1, k, lab))
-    instants = len(T)
+    d0, d1 = ends()
+    undecided = (d0 + d1 - lab) / 2 < req
+    if not undecided.any():
+        return Certificate(True, instants=n)
+    idx = np.unique(np.concatenate([e0[undecided], e1[undecided]]))
+    idx = idx[idx >= 0]
+    exact = len(idx)
+    d[idx] = checker.pair_distances(batch, near.state[idx], near.a[idx], near.b[idx])
+    is_exact[idx] = True
+    worst = idx[np.argmin(d[idx] - near.required[idx])] if len(idx) else -1
+    if worst >= 0 and d[worst] < near.required[worst]:
+        return Certificate(False, float(T[near.state[worst]]), (int(near.a[worst]), int(near.b[worst])),
+                           float(d[worst]), n, exact)
+    d0, d1 = ends()
+    undecided &= (d0 + d1 - lab) / 2 < req
+    work = [(float(T[i]), float(T[i + 1]), float(x0), float(x1), int(k), float(lb))
+            for i, x0, x1, k, lb in zip(i_iv[undecided], d0[undecided], d1[undecided], k_iv[undecided],
+                                        lab[undecided])]
+    required = {int(k): float(r) for k, r in zip(k_iv[undecided], req[undecided])}
+    instants = n
     for _ in range(MAX_ROUNDS):
         if not work:
             return Certificate(True, instants=instants, exact=exact)

@@ -396,12 +396,13 @@ class CollisionChecker:
             sb = t.sphere_b[offs]
             d = np.linalg.norm(W[bs, sa] - W[bs, sb], axis=1)
             gap = d - self.model.sphere_radius[sa] - self.model.sphere_radius[sb]
-            sure = d < self.model.sphere_inner[sa] + self.model.sphere_inner[sb]
+            ia, ib = self.model.sphere_inner[sa], self.model.sphere_inner[sb]
+            sure = (ia > 0) & (ib > 0) & (d < ia + ib)
         else:
             R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
             d = np.sqrt(_sphere_box_d2(W[bs, sa], R, c, h))
             gap = d - self.model.sphere_radius[sa]
-            sure = d < self.model.sphere_inner[sa]
+            sure = (self.model.sphere_inner[sa] > 0) & (d < self.model.sphere_inner[sa])
         out = np.full(len(b_idx), np.inf)
         np.minimum.at(out, rep, gap)
         proven = np.zeros(len(b_idx), bool)
@@ -581,19 +582,22 @@ class CollisionChecker:
         W = cache[key]
         sa, bs = t.sphere_a[offs], b_local[rep]
         pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
+        # spheres inside the shapes nearer than the margin: the shapes are too (a sure contact)
         if name == "arm-arm":
             sb = t.sphere_b[offs]
             d = W[bs, sa] - W[bs, sb]
             d2 = np.einsum("ij,ij->i", d, d)
             rr = self.model.sphere_radius[sa] + self.model.sphere_radius[sb] + pad
             ov = d2 < rr * rr
-            ri = self.model.sphere_inner[sa] + self.model.sphere_inner[sb]
-            sure = d2 < ri * ri
+            ia, ib = self.model.sphere_inner[sa], self.model.sphere_inner[sb]
+            # a zero inner radius (convex hulls) says nothing: its centre need not be inside
+            sure = (ia > 0) & (ib > 0) & (d2 < (ia + ib + pad) ** 2)
         else:
             R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
             d2 = _sphere_box_d2(W[bs, sa], R, c, h)
             ov = d2 < (self.model.sphere_radius[sa] + pad) ** 2
-            sure = d2 < self.model.sphere_inner[sa] ** 2
+            ri = self.model.sphere_inner[sa]
+            sure = (ri > 0) & (d2 < (ri + pad) ** 2)
         keep = np.zeros(len(b_idx), dtype=bool)
         np.logical_or.at(keep, rep, ov)
         certain = np.zeros(len(b_idx), dtype=bool)

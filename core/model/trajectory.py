@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.model.errors import CoreError
+from core.model.variation_kernel import cumulative_variation, knot_variation
 
 TIME_EPS_S = 1e-9
 REST_TOL = 1e-7
@@ -155,18 +156,12 @@ class Trajectory:
         return self._cumulative_variation(t1) - self._cumulative_variation(t0)
 
     def _cumulative_variation(self, t: np.ndarray) -> np.ndarray:
-        """(T, n) joint path length from the first knot to t."""
-        times = self.times
+        """(T, n) joint path length from the first knot to t (`core.model.variation_kernel`)."""
         if not hasattr(self, "_knot_variation"):
-            h = np.diff(times)
-            tv = _piece_variation(self.positions[:-1], self.velocities[:-1], self.accelerations[:-1], self.jerks,
-                                  np.broadcast_to(h[:, None], self.jerks.shape))
-            object.__setattr__(self, "_knot_variation", np.vstack([np.zeros((1, self.dof)), np.cumsum(tv, axis=0)]))
-        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
-        x = (np.clip(t, times[0], times[-1]) - times[k])[:, None]
-        x = np.broadcast_to(x, (len(t), self.dof))
-        part = _piece_variation(self.positions[k], self.velocities[k], self.accelerations[k], self.jerks[k], x)
-        return self._knot_variation[k] + part
+            object.__setattr__(self, "_knot_variation",
+                               knot_variation(self.times, self.velocities, self.accelerations, self.jerks))
+        return cumulative_variation(self.times, self.velocities, self.accelerations, self.jerks,
+                                    self._knot_variation, np.ascontiguousarray(t, dtype=float))
 
     def peak_speed(self) -> np.ndarray:
         """(n,) largest |joint velocity| over the whole trajectory [rad/s]."""
@@ -225,27 +220,3 @@ class Trajectory:
                           np.vstack([self.velocities, other.velocities[first:]]),
                           np.vstack([self.accelerations, other.accelerations[first:]]))
 
-
-def _piece_variation(q0, v0, a0, j, x) -> np.ndarray:
-    """Path length of q0 + v0 t + a0 t^2 / 2 + j t^3 / 6 over t in [0, x], elementwise: the
-    sum of |q| differences between the velocity's roots inside (0, x), where it is monotone."""
-    x = np.asarray(x, float)
-
-    def q(t):
-        return t * (v0 + t * (a0 / 2 + t * j / 6))
-
-    # roots of v0 + a0 t + j t^2 / 2 (numerically stable form); none where it has no real root
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        disc = a0 * a0 - 2.0 * j * v0
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        big = -(a0 + np.copysign(sq, a0)) / 2.0  # the larger-magnitude factor
-        quad = np.abs(j) > 1e-12
-        r1 = np.where(quad, big / (j / 2.0), np.where(a0 != 0, -v0 / a0, np.inf))
-        r2 = np.where(quad, v0 / big, np.inf)
-        real = ~quad | (disc >= 0)
-    r1 = np.where(real & np.isfinite(r1), r1, x)
-    r2 = np.where(real & np.isfinite(r2), r2, x)
-    lo = np.clip(np.minimum(r1, r2), 0.0, x)
-    hi = np.clip(np.maximum(r1, r2), 0.0, x)
-    qa, qb, qx = q(lo), q(hi), q(x)
-    return np.abs(qa) + np.abs(qb - qa) + np.abs(qx - qb)

@@ -390,14 +390,21 @@ def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
             # back up after the place: the object rests at its goal from then on
             plan = work.with_arm(ctx.arm, work.trajectories[ctx.arm],
                                  carries=_carries(a, ctx.arm, ctx.obj, ctx.grasp, -2.0, -1.0, segs))
-        world = PlanWorld(ctx.checker, plan, ctx.arm, carry=ctx.carry(seg), resolution_m=ctx.settings.resolution_m,
-                          exempt=seg.exempt)
-        parts.append((world, tail + ts, piece.at(ts)))
+        carry = ctx.carry(seg)  # within a task always the same object and grasp, or None
+        same = parts and parts[-1][0] is plan and (parts[-1][1] is None) == (carry is None) \
+            and parts[-1][2] == seg.exempt
+        if same:  # one world for both moves (a stipple's way down and up): one check
+            parts[-1][3].append(tail + ts)
+            parts[-1][4].append(piece.at(ts))
+        else:
+            parts.append((plan, carry, seg.exempt, [tail + ts], [piece.at(ts)]))
         tail += d + seg.hold_s
         q_prev = seg.q
+    checks = [(PlanWorld(ctx.checker, plan, ctx.arm, carry=carry, resolution_m=ctx.settings.resolution_m,
+                         exempt=exempt), np.concatenate(ts), np.vstack(qs)) for plan, carry, exempt, ts, qs in parts]
 
     def free(t: float) -> bool:
-        return all(world.states_free(q, t + ts).all() for world, ts, q in parts)
+        return all(world.states_free(q, t + ts).all() for world, ts, q in checks)
 
     return tail, free
 
