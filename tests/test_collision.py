@@ -183,3 +183,61 @@ def test_compiled_first_level_agrees_with_the_numpy_reference(name):
         assert set(fast.contacts(batch, focus=focus)) == set(ref.contacts(batch, focus=focus))
     hit = fast.check(batch)
     assert 0 < hit.sum() < len(hit)
+
+
+@pytest.mark.parametrize("name", ["grid-2", "bin-2"])
+def test_distances_bound_fcl_from_below_and_prove_only_real_contacts(name):
+    """What the certified checks stand on: every pair `distances` lists has a lower bound at
+    most its FCL distance, a pair it calls in contact really collides, and a pair it does
+    not list (in a state it looked at) is at least the margin apart."""
+    import fcl
+
+    from core.io.scenario import load
+
+    sc = load(name).scene
+    chk = CollisionChecker(sc, clearance_m=0.005)
+    rng = np.random.default_rng(3)
+    qs = tuple(rest + rng.normal(scale=0.6, size=(60, 7)) for rest in sc.rest_configurations())
+    batch = WorldBatch(qs)
+    within = 0.03
+    near = chk.distances(batch, within_m=within)
+    exact = chk.pair_distances(batch, near.state, near.a, near.b)
+    assert len(near.state) > 50
+    assert np.all(near.distance <= np.maximum(exact, 0.0) + 1e-9)
+    assert np.all(exact[near.contact] < 0)  # proven contacts collide
+    listed = set(zip(near.state.tolist(), near.a.tolist(), near.b.tolist()))
+    m = chk.model
+    link_poses = [a.fk(q) for a, q in zip(sc.arms, qs)]
+    req = fcl.DistanceRequest()
+    for table in m.pairs.values():  # the pairs left out are at least `within` apart
+        for p in rng.choice(len(table), size=min(40, len(table)), replace=False) if len(table) else []:
+            ga, gb = sorted((int(table.a[p]), int(table.b[p])))
+            if m.geoms[ga].owner == "object" or m.geoms[gb].owner == "object":
+                continue
+            for s in range(0, 60, 7):
+                if (s, ga, gb) in listed:
+                    continue
+                oa, ob = chk._posed(ga, gb, s, link_poses, None)
+                d = fcl.distance(oa, ob, req, fcl.DistanceResult())
+                assert d >= within - 1e-6, (m.geoms[ga].name, m.geoms[gb].name, d)
+
+
+def test_a_clearance_makes_near_states_not_free_and_exemptions_lift_it(grid2):
+    """With a clearance, a state whose pen is 3 mm above the paper is not free; exempting
+    the pen-on-paper pair makes it free again, and a 0 mm check never flagged it."""
+    from core.model.tasks import ToolTarget
+    from core.planning.ik import solve_target
+
+    arm = grid2.scene.arms[0]
+    q = solve_target(arm, ToolTarget(np.array([-0.1, 0.3, 0.003]), np.diag([1.0, -1.0, -1.0]), free_yaw=True),
+                     arm.rest[None])[0]
+    others = [arm.rest, grid2.scene.arms[1].rest]
+    plain = CollisionChecker(grid2.scene)
+    roomy = CollisionChecker(grid2.scene, clearance_m=0.005)
+    assert not plain.check_arm(0, q[None], others)[0]
+    assert roomy.check_arm(0, q[None], others)[0]
+    (c,) = [c for c in roomy.contacts(WorldBatch((q[None], others[1][None])), focus=0)]
+    assert (c.a, c.b) == ("left:tool", "table") and 0.002 < c.distance_m < 0.004 and "within the clearance" in str(c)
+    table = next(k for k, b in enumerate(grid2.scene.obstacles) if b.name == "table")
+    pen = roomy.exempt_pairs(arm=0, links=arm.touch_links, target=("static", table))
+    assert not roomy.check_arm(0, q[None], others, exempt=pen)[0]

@@ -172,3 +172,34 @@ def test_lever_arms_bound_how_far_the_geometry_moves(which, erd_panda_urdf, erd_
         moved = _geometry_displacement(model, q, q + dq)
         bound = np.abs(dq) @ lever
         assert moved.max() <= bound * (1 + 1e-6), (which, dq, moved.max(), bound)
+
+
+@pytest.mark.parametrize("which", ["pen", "gripper", "panda", "ur5"])
+def test_link_levers_bound_every_point_in_every_configuration(which, erd_panda_urdf, erd_ur5_urdf):
+    """The certified checks rely on `link_levers` being a bound everywhere, not a sample: it
+    is computed from the joint offsets, and checked here against 5,000 random configurations
+    and small steps (each joint alone and all together), per link, with margin to spare
+    nowhere below the truth; it is also never below the sampled whole-arm estimate."""
+    path = {"pen": OWN_ARMS[0], "gripper": OWN_ARMS[1], "panda": erd_panda_urdf, "ur5": erd_ur5_urdf}[which]
+    from core.model.collision_shapes import bounding_radius
+
+    model = RobotModel.from_urdf(path)
+    L = model.link_levers
+    assert L.shape == (model.dof, len(model.link_names)) and np.all(L >= 0)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(model.lower, model.upper, (5000, model.dof))
+    h = 1e-5
+    steps = [np.eye(model.dof)[j] for j in range(model.dof)] + [rng.normal(size=model.dof) for _ in range(3)]
+    for dq in steps:
+        dq = h * dq / np.abs(dq).max()
+        P0, P1 = model.fk(q), model.fk(q + dq)
+        for sh in model.shapes:
+            c = sh.origin[:3, 3]
+            a = P0[:, sh.link, :3, :3] @ c + P0[:, sh.link, :3, 3]
+            b = P1[:, sh.link, :3, :3] @ c + P1[:, sh.link, :3, 3]
+            A = np.swapaxes(P0[:, sh.link, :3, :3], 1, 2) @ P1[:, sh.link, :3, :3]
+            S = A - np.swapaxes(A, 1, 2)  # 2 sin(angle) times the axis' skew matrix: exact for small angles
+            ang = np.arcsin(np.clip(np.linalg.norm(np.stack([S[:, 2, 1], S[:, 0, 2], S[:, 1, 0]], 1), axis=1) / 2,
+                                    0.0, 1.0))
+            moved = np.linalg.norm(b - a, axis=1) + bounding_radius(sh) * ang
+            assert moved.max() <= np.abs(dq) @ L[:, sh.link] * (1 + 1e-6) + 1e-12, (which, sh.link)

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from core.io import scenario
-from core.model.errors import ScenarioError
+from core.model.errors import CoreError, ScenarioError
 from core.model.tasks import PickPlace, Stipple
 
 from .conftest import ROOT
@@ -110,6 +110,8 @@ BAD = [
         "robots[0].velocity_scale",
         "(0, 1]",
     ),
+    ("clearance out of range", lambda d: d.__setitem__("clearance_mm", -1), "clearance_mm", "from 0 to 50"),
+    ("clearance not a number", lambda d: d.__setitem__("clearance_mm", "5mm"), "clearance_mm", "a number"),
 ]
 
 
@@ -265,3 +267,16 @@ def test_joint_limits_come_from_the_scenario_with_defaults_for_the_rest(tmp_path
     ur = from_dict(data).scene.arms[0]
     np.testing.assert_allclose(ur.acceleration_limits, ur.model.velocity / DEFAULT_SECONDS_TO_FULL_SPEED)
     assert ur.limits.sources[0] == ("urdf", "default", "default")
+
+
+def test_the_clearance_comes_from_the_caller_the_file_or_the_default(tmp_path):
+    from core.model.contacts import DEFAULT_CLEARANCE_M
+
+    sc = scenario.load(_write(tmp_path, _grid2_data()))
+    assert sc.clearance_m is None and sc.clearance() == DEFAULT_CLEARANCE_M and sc.clearance(0.0) == 0.0
+    d = _grid2_data()
+    d["clearance_mm"] = 8
+    sc = scenario.load(_write(tmp_path, d))
+    assert sc.clearance() == pytest.approx(0.008) and sc.clearance(0.002) == pytest.approx(0.002)
+    with pytest.raises(CoreError, match="from 0 to 50 mm"):
+        sc.clearance(0.2)

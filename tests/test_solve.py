@@ -68,6 +68,29 @@ def test_solve_writes_every_file_with_the_documented_keys(solved):
     assert len(prog) == 6 and "best_makespan" in prog[0]
     assert (out / "makespan.html").stat().st_size > 1000
     assert "MeshCat.Viewer" in (out / "animation.html").read_text()
+    # the clearance planned for, proven, and how near each pair class came, with the pair and the time
+    c = s["clearance"]
+    assert c["setting_m"] == 0.005 and c["certified"] is True and s["csv"]["certified"] is True
+    near = c["plan"]["arm-obstacle"]
+    assert near["min_m"] >= 0.005 - 1e-5 and near["certified_min_m"] >= 0.005 - 1e-5
+    assert near["pair"][1] == "table" and near["time_s"] >= 0 and set(c["plan"]) >= {"arm-arm", "arm-object"}
+    assert "certified collision-free and 5 mm clear" in r.stdout and "arm-obstacle:" in r.stdout
+
+
+def test_solve_keeps_the_clearance_asked_for(four_dots, tmp_path):
+    out = tmp_path / "wide"
+    r = run("solve", four_dots, "--method", "greedy", "--clearance", "12", "--out", str(out), "--no-png", "-q")
+    assert r.returncode == 0, r.stdout + r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["clearance"]["setting_m"] == pytest.approx(0.012) and s["clearance"]["certified"]
+    assert all(v["min_m"] is None or v["min_m"] >= 0.012 - 1e-5 for k, v in s["clearance"]["plan"].items()
+               if k != "self")
+    r = run("verify", str(out))
+    assert r.returncode == 0 and "clearance 12 mm (as planned)" in r.stdout, r.stdout
+    r = run("verify", str(out), "--clearance", "40")  # asked for more than it was planned with: named
+    assert r.returncode == 1 and "less than the 40 mm clearance" in r.stdout, r.stdout
+    r = run("solve", four_dots, "--clearance", "80", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "from 0 to 50 mm" in r.stderr
 
 
 def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path):

@@ -95,3 +95,21 @@ def test_a_hold_with_an_end_joins_two_motions():
     assert len(T.hold(q, 1.0).times) == 1 and len(T.hold(q, 1.0, 1.0).times) == 1
     joined = T.hold(q, 0.0, 1.0).then(w)
     assert list(joined.times) == [0.0, 1.0, 2.5]
+
+
+def test_variation_is_each_joints_path_length():
+    """`Trajectory.variation` is exact: against a dense sum of |steps| on random intervals of
+    a multi-move trajectory (joints turning back inside a piece included), never below it."""
+    lim = JointLimits(np.array([1.0, 2.0]), np.array([4.0, 3.0]), np.array([40.0, 60.0]))
+    W = np.array([[0.0, 0.0], [1.0, -0.5], [0.2, 0.4], [0.9, 0.4]])
+    tr = rest_to_rest(np.array([0.0, 2.0, 3.5, 5.0]), W, lim)
+    t = np.linspace(-0.5, 5.5, 600001)
+    q = tr.at(t)
+    cum = np.vstack([np.zeros((1, 2)), np.cumsum(np.abs(np.diff(q, axis=0)), axis=0)])
+    rng = np.random.default_rng(1)
+    i = rng.integers(0, len(t) - 1, 200)
+    j = np.minimum(i + rng.integers(1, 200000, 200), len(t) - 1)
+    exact = tr.variation(t[i], t[j])
+    np.testing.assert_allclose(exact, cum[j] - cum[i], atol=1e-7)
+    total = tr.variation(np.array([0.0]), np.array([5.0]))[0]
+    np.testing.assert_allclose(total, np.abs(np.diff(W, axis=0)).sum(axis=0), atol=1e-9)

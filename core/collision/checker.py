@@ -311,9 +311,10 @@ class CollisionChecker:
         for t, b_idx, p_idx, certain in candidates:
             # inner spheres overlap: a proven collision, no FCL call needed
             hit[b_idx[certain]] = True
-            if contacts is not None:
+            if contacts is not None:  # named with their distance when they only come too near
                 for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
-                    contacts.append(self._contact(b, t, p))
+                    d = self._distance(int(t.a[p]), int(t.b[p]), b, link_poses, obj_pose)
+                    contacts.append(self._contact(b, t, p, d if d > 0 else None))
             if (~certain).any():
                 queue.append((b_idx[~certain], t, p_idx[~certain]))
         if not queue:
