@@ -136,8 +136,7 @@ class _Direct:
         if len(blocked):
             deps = deps[deps < last - 1e-6]
         deps = np.unique(deps)
-        valid = np.array([self.goal.valid(float(t + D)) for t in deps], bool)
-        deps = deps[valid]
+        deps = deps[self.goal.valid_many(deps + D)]
         if len(deps) == 0:
             return None
         if skip_first:
@@ -188,7 +187,7 @@ class _Direct:
             deps = np.unique(earliest + (last - earliest) * np.arange(candidates) / max(candidates - 1, 1))
             if len(blocked):
                 deps = deps[deps < last - 1e-6]
-            deps = np.array([d for d in deps if self.goal.valid(float(d + c2[-1]))])
+            deps = deps[self.goal.valid_many(deps + c2[-1])] if len(deps) else deps
             if len(deps) == 0 or (best is not None and deps[0] + c2[-1] >= best[0][-1]):
                 continue
             C, K2, n = len(deps), len(rest), path.shape[1]

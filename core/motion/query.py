@@ -78,12 +78,12 @@ class GoalRegion:
     CHUNK_S = 2.0
 
     def __init__(self, world: SpaceTimeChecker, query: SpaceTimeQuery,
-                 then: Callable[[float], bool] | None = None, memo: dict | None = None):
+                 then: Callable[[np.ndarray], np.ndarray] | None = None, memo: dict | None = None):
         """
         Args:
-            then: arrival time -> whether what the arm must do right after arriving is free
-                (a task pose's way down, dwell and way up after its approach pose); an
-                arrival it rejects is not allowed.
+            then: arrival times (T,) -> (T,) whether what the arm must do right after
+                arriving is free (a task pose's way down, dwell and way up after its
+                approach pose); an arrival it rejects is not allowed.
             memo: a dict kept by the caller across queries to the same goal in the same
                 world (from other starts): what is known about the goal is computed once.
         """
@@ -130,19 +130,27 @@ class GoalRegion:
 
     def valid(self, t: float) -> bool:
         """Whether arriving at the goal at t is allowed (free, and free for the hold)."""
+        return bool(self.valid_many(np.array([t]))[0])
+
+    def valid_many(self, ts: np.ndarray) -> np.ndarray:
+        """(T,) `valid` for many arrival times, the goal's instants in one batched check and
+        `then` asked once for all the arrivals it does not know yet."""
         q = self.query
-        if not self.world.states_free(q.q_goal[None], np.array([t]))[0]:
-            return False
-        if q.hold_forever:
-            if self.blocked_after(t, math.inf):
-                return False
-        elif q.hold_s > 0 and self.blocked_after(t, t + q.hold_s):
-            return False
-        if self.then is not None:
-            if t not in self._then:
-                self._then[t] = bool(self.then(t))
-            return self._then[t]
-        return True
+        ts = np.asarray(ts, float)
+        ok = self.world.states_free(np.broadcast_to(q.q_goal, (len(ts), len(q.q_goal))), ts).copy()
+        for i in np.flatnonzero(ok):
+            t = float(ts[i])
+            if q.hold_forever:
+                ok[i] = not self.blocked_after(t, math.inf)
+            elif q.hold_s > 0:
+                ok[i] = not self.blocked_after(t, t + q.hold_s)
+        if self.then is not None and ok.any():
+            todo = [float(t) for t in ts[ok] if float(t) not in self._then]
+            if todo:
+                for t, free in zip(todo, self.then(np.array(todo))):
+                    self._then[t] = bool(free)
+            ok[ok] = [self._then[float(t)] for t in ts[ok]]
+        return ok
 
     def _chunk(self, k: int) -> np.ndarray:
         if k not in self._blocked:

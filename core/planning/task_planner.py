@@ -120,6 +120,9 @@ class _Counts:
     refined: int = 0
     nonstop: int = 0
     timed_out: bool = False
+    proven: dict = field(default_factory=dict)
+    """(leg, start time) -> motion already proven free with the leg before it (a stipple's
+    way up, certified together with its way down)."""
 
 
 @dataclass(frozen=True)
@@ -170,7 +173,7 @@ class _Motion:
     """Only the straight move, after the shortest wait that works (down to a task pose or
     back up from it)."""
     then: object = None
-    """Arrival time -> whether the fixed moves that follow it are free (`GoalRegion.then`)."""
+    """Arrival times -> whether the fixed moves that follow each are free (`GoalRegion.then`)."""
     memo: dict | None = None
     """Shared by the queries for this motion from other starts (`GoalRegion` memo)."""
 
@@ -343,7 +346,10 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
             # at once, as the approach's arrival was chosen for (`_dip`); else after a wait
             d = float(min_duration(seg.q - q_cur, a.limits))
             now = (np.array([t_cur, t_cur + d]), np.vstack([q_cur, seg.q]))
-            if d > 0 and t_cur + d >= m.t_min and _certified(ctx, world, _timed(ctx, now), m.hold_s):
+            proven = ctx.counts.proven.pop((k, t_cur), None)
+            if proven is None and d > 0 and t_cur + d >= m.t_min:
+                proven = _certified_dip(ctx, world, k, now, m.hold_s)
+            if proven:
                 ctx.counts.motions += 1
                 ctx.counts.direct += 1
                 return now
@@ -362,6 +368,26 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
     full, finish, events, spans, carries = _legs(ctx, work, traj, t_start, traj.at(t_start), leg)
     record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), contacts=spans)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _certified_dip(ctx: _Pair, world: PlanWorld, k: int, now, hold_s: float) -> bool:
+    """Certify the straight leg k going at once (`now`) and its hold; when the next leg is
+    the straight way back up in the same world (a stipple), that one too, in one check,
+    remembered for it."""
+    segs, a = ctx.segs, ctx.a
+    down = _timed(ctx, now)
+    nxt = segs[k + 1] if k + 1 < len(segs) else None
+    if nxt is None or not nxt.straight or nxt.exempt != segs[k].exempt or nxt.carried != segs[k].carried:
+        return _certified(ctx, world, down, hold_s)
+    dwell = segs[k].hold_s  # what the arm spends there (hold_s may ask the pose to stay free longer)
+    t_up = down.end_time + dwell
+    d = float(min_duration(nxt.q - segs[k].q, a.limits))
+    whole = down.then(Trajectory.hold(down.end, down.end_time, t_up)) if dwell > 0 else down
+    whole = whole.then(rest_to_rest(np.array([t_up, t_up + d]), np.vstack([segs[k].q, nxt.q]), a.limits))
+    if not _certified(ctx, world, whole, 0.0):
+        return _certified(ctx, world, down, hold_s)
+    ctx.counts.proven[(k + 1, t_up)] = True
+    return True
 
 
 def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
@@ -403,8 +429,15 @@ def _dip(ctx: _Pair, k: int, work: Plan, extra: list[float]):
     checks = [(PlanWorld(ctx.checker, plan, ctx.arm, carry=carry, resolution_m=ctx.settings.resolution_m,
                          exempt=exempt), np.concatenate(ts), np.vstack(qs)) for plan, carry, exempt, ts, qs in parts]
 
-    def free(t: float) -> bool:
-        return all(world.states_free(q, t + ts).all() for world, ts, q in checks)
+    def free(t: np.ndarray) -> np.ndarray:
+        t = np.atleast_1d(t)
+        ok = np.ones(len(t), bool)
+        for world, ts, q in checks:
+            if ok.any():
+                c = np.flatnonzero(ok)
+                times = (t[c, None] + ts[None, :]).ravel()
+                ok[c] = world.states_free(np.tile(q, (len(c), 1)), times).reshape(len(c), -1).all(axis=1)
+        return ok
 
     return tail, free
 
@@ -468,8 +501,10 @@ def _nonstop(ctx: _Pair, world: PlanWorld, found: tuple[np.ndarray, np.ndarray],
     if not ctx.settings.nonstop:
         return found
     a = ctx.a
-    leg = nonstop_leg(world, lambda tr: _certified(ctx, world, tr, m.hold_s, m.forever), *found, a.limits,
-                      a.model.lower, a.model.upper, t_min=m.t_min)
+    def final_ok(tr: Trajectory) -> bool:
+        return _certified(ctx, world, tr, m.hold_s, m.forever) and (m.then is None or bool(m.then(tr.end_time)[0]))
+
+    leg = nonstop_leg(world, final_ok, *found, a.limits, a.model.lower, a.model.upper, t_min=m.t_min)
     if leg is None:
         return found
     ctx.counts.nonstop += 1
