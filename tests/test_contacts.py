@@ -37,13 +37,18 @@ def test_approach_height_grows_with_the_clearance():
     assert approach_height(0.02) == pytest.approx(0.025)
 
 
+def _alone(sc, i: int, arm: int):
+    """Task i planned for `arm` alone in the scene, at the clearance."""
+    task = sc.tasks[i]
+    goal = TaskSolver(sc.scene, seed=0, clearance_m=CLEARANCE).solve(task, arm, i)
+    chk = CollisionChecker(sc.scene, clearance_m=CLEARANCE)
+    return task, plan_task(Plan.initial(sc.scene), chk, task, goal, arm, rng=np.random.default_rng(0),
+                           paths=StaticPaths(sc.scene, seed=0, clearance_m=CLEARANCE),
+                           settings=PlannerSettings(clearance_m=CLEARANCE))
+
+
 def test_a_stipple_touches_the_paper_only_on_its_axis(grid2):
-    chk = CollisionChecker(grid2.scene, clearance_m=CLEARANCE)
-    task = grid2.tasks[5]
-    goal = TaskSolver(grid2.scene, seed=0, clearance_m=CLEARANCE).solve(task, 0, 5)
-    out = plan_task(Plan.initial(grid2.scene), chk, task, goal, 0, rng=np.random.default_rng(0),
-                    paths=StaticPaths(grid2.scene, seed=0, clearance_m=CLEARANCE),
-                    settings=PlannerSettings(clearance_m=CLEARANCE))
+    task, out = _alone(grid2, 5, 0)
     (span,) = out.record.contacts
     (t_touch,) = [t for k, t in out.record.events if k == "touch"]
     assert span.event == "touch" and span.t0 < t_touch < span.t1 == pytest.approx(out.record.finish_s)
@@ -60,12 +65,7 @@ def test_a_stipple_touches_the_paper_only_on_its_axis(grid2):
 
 
 def test_a_pick_and_place_names_its_grip_and_its_supports(bin2):
-    chk = CollisionChecker(bin2.scene, clearance_m=CLEARANCE)
-    task = bin2.tasks[0]
-    goal = TaskSolver(bin2.scene, seed=0, clearance_m=CLEARANCE).solve(task, 0, 0)
-    out = plan_task(Plan.initial(bin2.scene), chk, task, goal, 0, rng=np.random.default_rng(0),
-                    paths=StaticPaths(bin2.scene, seed=0, clearance_m=CLEARANCE),
-                    settings=PlannerSettings(clearance_m=CLEARANCE))
+    task, out = _alone(bin2, 0, 0)
     pick, place = out.record.contacts
     assert (pick.event, place.event) == ("pick", "place") and pick.t1 < place.t0
     contacts = designed_contacts(out.plan, [task])

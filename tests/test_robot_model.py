@@ -154,6 +154,14 @@ def _geometry_displacement(model, q0, q1):
     return worst
 
 
+def _small_steps(model, rng, n):
+    """n random configurations, and steps of 1e-5 rad: each joint alone, then three random
+    directions."""
+    q = rng.uniform(model.lower, model.upper, (n, model.dof))
+    steps = [np.eye(model.dof)[j] for j in range(model.dof)] + [rng.normal(size=model.dof) for _ in range(3)]
+    return q, [1e-5 * dq / np.abs(dq).max() for dq in steps]
+
+
 @pytest.mark.parametrize("which", ["pen", "gripper", "panda", "ur5"])
 def test_lever_arms_bound_how_far_the_geometry_moves(which, erd_panda_urdf, erd_ur5_urdf):
     """`lever_arms` is estimated from 514 configurations times 1.05; the motion checks rely
@@ -163,12 +171,8 @@ def test_lever_arms_bound_how_far_the_geometry_moves(which, erd_panda_urdf, erd_
     path = {"pen": OWN_ARMS[0], "gripper": OWN_ARMS[1], "panda": erd_panda_urdf, "ur5": erd_ur5_urdf}[which]
     model = RobotModel.from_urdf(path)
     lever = model.lever_arms
-    rng = np.random.default_rng(2024)
-    q = rng.uniform(model.lower, model.upper, (20000, model.dof))
-    h = 1e-5
-    steps = [np.eye(model.dof)[j] for j in range(model.dof)] + [rng.normal(size=model.dof) for _ in range(3)]
+    q, steps = _small_steps(model, np.random.default_rng(2024), 20000)
     for dq in steps:
-        dq = h * dq / np.abs(dq).max()
         moved = _geometry_displacement(model, q, q + dq)
         bound = np.abs(dq) @ lever
         assert moved.max() <= bound * (1 + 1e-6), (which, dq, moved.max(), bound)
@@ -178,20 +182,15 @@ def test_lever_arms_bound_how_far_the_geometry_moves(which, erd_panda_urdf, erd_
 def test_link_levers_bound_every_point_in_every_configuration(which, erd_panda_urdf, erd_ur5_urdf):
     """The certified checks rely on `link_levers` being a bound everywhere, not a sample: it
     is computed from the joint offsets, and checked here against 5,000 random configurations
-    and small steps (each joint alone and all together), per link, with margin to spare
-    nowhere below the truth; it is also never below the sampled whole-arm estimate."""
+    and small steps (each joint alone and all together), per link."""
     path = {"pen": OWN_ARMS[0], "gripper": OWN_ARMS[1], "panda": erd_panda_urdf, "ur5": erd_ur5_urdf}[which]
     from core.model.collision_shapes import bounding_radius
 
     model = RobotModel.from_urdf(path)
     L = model.link_levers
     assert L.shape == (model.dof, len(model.link_names)) and np.all(L >= 0)
-    rng = np.random.default_rng(7)
-    q = rng.uniform(model.lower, model.upper, (5000, model.dof))
-    h = 1e-5
-    steps = [np.eye(model.dof)[j] for j in range(model.dof)] + [rng.normal(size=model.dof) for _ in range(3)]
+    q, steps = _small_steps(model, np.random.default_rng(7), 5000)
     for dq in steps:
-        dq = h * dq / np.abs(dq).max()
         P0, P1 = model.fk(q), model.fk(q + dq)
         for sh in model.shapes:
             c = sh.origin[:3, 3]

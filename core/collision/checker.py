@@ -382,17 +382,7 @@ class CollisionChecker:
                 return np.sqrt(_sphere_box_d2(ca, R, c, h)) - ra, none
             cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
             return np.linalg.norm(ca - cb, axis=1) - ra - rb, none
-        counts = t.counts[p_idx]
-        rep = np.repeat(np.arange(len(b_idx)), counts)
-        first = np.cumsum(counts) - counts
-        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
-        b_sub, b_local = np.unique(b_idx, return_inverse=True)
-        key = b_sub.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
-        W = cache[key]
-        sa, bs = t.sphere_a[offs], b_local[rep]
+        rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         if name == "arm-arm":
             sb = t.sphere_b[offs]
             d = np.linalg.norm(W[bs, sa] - W[bs, sb], axis=1)
@@ -571,17 +561,7 @@ class CollisionChecker:
     def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache, margin):
         """The geometries' own spheres, grown by `margin`, for the candidates whose bounding
         spheres met."""
-        counts = t.counts[p_idx]
-        rep = np.repeat(np.arange(len(b_idx)), counts)
-        first = np.cumsum(counts) - counts
-        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
-        b_sub, b_local = np.unique(b_idx, return_inverse=True)
-        key = b_sub.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
-        W = cache[key]
-        sa, bs = t.sphere_a[offs], b_local[rep]
+        rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
         # spheres inside the shapes nearer than the margin: the shapes are too (a sure contact)
         if name == "arm-arm":
@@ -604,6 +584,22 @@ class CollisionChecker:
         certain = np.zeros(len(b_idx), dtype=bool)
         np.logical_or.at(certain, rep, sure)
         return b_idx[keep], p_idx[keep], certain[keep]
+
+    def _sphere_pairs(self, t, b_idx, p_idx, link_poses, cache):
+        """The sphere pairs of candidates (state b_idx, pair p_idx of table t): the candidate
+        of each (rep), its offset into the table's sphere lists, the world sphere centres W
+        of the states involved (cached across tables of one batch), the first sphere of
+        each and its state's row in W."""
+        counts = t.counts[p_idx]
+        rep = np.repeat(np.arange(len(b_idx)), counts)
+        first = np.cumsum(counts) - counts
+        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
+        b_sub, b_local = np.unique(b_idx, return_inverse=True)
+        key = b_sub.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
+        return rep, offs, cache[key], t.sphere_a[offs], b_local[rep]
 
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""

@@ -145,17 +145,19 @@ def _pairs(scene, shapes):
     return pairs
 
 
-def _class(a: _Shape, b: _Shape) -> str:
-    kinds = {a.owner, b.owner}
-    if kinds == {"robot"}:
-        return "self" if a.index == b.index else "arm-arm"
-    if kinds == {"robot", "static"}:
-        return "arm-obstacle"
-    if kinds == {"robot", "object"}:
-        return "arm-object"
-    if kinds == {"object", "static"}:
-        return "object-obstacle"
-    return "object-object"
+_NAMES = {  # owners of the two shapes -> (pair class, contact kind)
+    frozenset({"robot", "static"}): ("arm-obstacle", "robot-environment"),
+    frozenset({"robot", "object"}): ("arm-object", "robot-object"),
+    frozenset({"object", "static"}): ("object-obstacle", "object-environment"),
+    frozenset({"object"}): ("object-object", "object-object"),
+}
+
+
+def _names(a: _Shape, b: _Shape) -> tuple[str, str]:
+    """(pair class, contact kind) of two shapes: 'arm-arm' / 'robot-robot', 'self', ..."""
+    if a.owner == b.owner == "robot":
+        return ("self", "self") if a.index == b.index else ("arm-arm", "robot-robot")
+    return _NAMES[frozenset({a.owner, b.owner})]
 
 
 def object_states(plan, times, link_poses):
@@ -271,7 +273,7 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
     lows = []  # (class, lower bound, pair, instant) of checked instants nearer than the clearance plus the margin
     for i, j in pairs:
         a, b = shapes[i], shapes[j]
-        cls = _class(a, b)
+        cls = _names(a, b)[0]
         need = 0.0 if cls == "self" else clearance_m
         record = out.clearance[cls]
         lb = _lower_bounds(a, b, P[:, i], P[:, j])
@@ -455,19 +457,7 @@ def _on_axis(plan, rec, span, positions, out, step_s: float = 0.002) -> bool:
 def _violation(scene, a, b, cls, t, d, need) -> Violation:
     robots = tuple(dict.fromkeys(scene.arms[x.index].name for x in (a, b) if x.owner == "robot"))
     if d <= 0:
-        return Violation("collision", t, f"{_kind(a, b)}: {a.name} and {b.name}", robots, (a.name, b.name))
+        return Violation("collision", t, f"{_names(a, b)[1]}: {a.name} and {b.name}", robots, (a.name, b.name))
     return Violation("clearance", t, f"{cls}: {a.name} and {b.name} {d * 1000:.2f} mm apart, less than the "
                      f"{need * 1000:g} mm clearance", robots, (a.name, b.name))
 
-
-def _kind(a, b) -> str:
-    kinds = {a.owner, b.owner}
-    if kinds == {"robot"}:
-        return "self" if a.index == b.index else "robot-robot"
-    if kinds == {"robot", "static"}:
-        return "robot-environment"
-    if kinds == {"robot", "object"}:
-        return "robot-object"
-    if kinds == {"object", "static"}:
-        return "object-environment"
-    return "object-object"
