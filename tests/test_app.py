@@ -4,6 +4,7 @@ its result, animation and downloads. The real-browser test is test_browser.py.""
 import os
 
 import numpy as np
+import pytest
 import yaml
 from streamlit.testing.v1 import AppTest
 
@@ -107,14 +108,19 @@ def test_run_a_greedy_search_and_get_the_result():
     at.sidebar.slider(key="time_limit").set_value(5)
     at.sidebar.checkbox(key="free_order").check()
     at.sidebar.number_input(key="pose_options").set_value(2)
+    at.sidebar.number_input(key="clearance_mm").set_value(8.0)
     at.sidebar.button(key="run").click().run()
     job = at.session_state["job"]
     job.wait(300)
     assert job.error == "" and job.result is not None
     assert not job.result.serial and job.result.pose_options == 2  # the sidebar's choices reach solve
+    assert job.result.clearance_m == pytest.approx(0.008)
     at.run()
     assert not at.exception
-    assert any(s.value.startswith("verified") for s in at.success)
+    assert any(s.value.startswith("verified") and "8 mm clear" in s.value for s in at.success)
+    assert any(e.label == "How close the arms come" for e in at.expander)
+    near = next(d.value for d in at.dataframe if "closest [mm]" in d.value.columns)
+    assert set(near["pairs"]) >= {"arm-arm", "arm-obstacle"} and (near["closest [mm]"].dropna() >= 8.0 - 0.01).all()
     labels = [b.label for b in at.get("download_button")]
     for name in ("trajectories.csv", "tasks.csv", "summary.json", "animation.html"):
         assert f"Download {name}" in labels
