@@ -137,3 +137,28 @@ def test_certify_is_not_fooled_by_where_the_first_instants_fall(graze):
 
     cert = certify(world.checker, _PlanMotion(world, traj), np.array([0.0, 1.0]), focus=0)
     assert not cert.ok and abs(cert.time_s - t_star) < 2e-3
+
+
+def test_a_deferred_escape_that_grazes_is_planned_again_when_certified(graze):
+    """A sequence's evaluation checks escapes at instants and certifies only the last one of
+    each arm (`certify_escapes`): one that grazes is planned again, and the result proven."""
+    from core.planning.task_planner import PlannerSettings, certify_escapes
+
+    arm, traj, scene, plan, t_star = graze
+    grazing = Plan.initial(scene).with_arm(0, traj, escape_from=0.0)
+    checker = CollisionChecker(scene)
+    fixed = certify_escapes(grazing, checker, PlannerSettings(), np.random.default_rng(0))
+    assert fixed.trajectories[0] is not traj
+    world = PlanWorld(checker, fixed, 0)
+    assert world.certified(fixed.trajectories[0].since(0.0), forever=True).ok
+    np.testing.assert_allclose(fixed.trajectories[0].end, arm.rest)
+    assert verify(fixed, []).ok
+    kept = Plan.initial(scene).with_arm(0, _swing_away(arm, traj), escape_from=0.0)
+    assert certify_escapes(kept, checker, PlannerSettings(), np.random.default_rng(0)) is kept  # nothing to do
+
+
+def _swing_away(arm, traj):
+    """The same swing turned the other way: it never comes near the post."""
+    q0, q1 = traj.at(0.0), traj.end.copy()
+    q1[0] = q0[0] - (q1[0] - q0[0])
+    return rest_to_rest(np.array([0.0, 1.0]), np.vstack([q0, q1]), arm.limits)

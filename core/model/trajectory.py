@@ -207,6 +207,19 @@ class Trajectory:
                           np.vstack([self.velocities[keep], np.zeros((1, self.dof))]),
                           np.vstack([self.accelerations[keep], np.zeros((1, self.dof))]))
 
+    def since(self, t: float) -> Trajectory:
+        """The part from time t on, where the arm must be at rest (it holds there before t)."""
+        if t <= self.start_time:
+            return self
+        if t >= self.end_time:
+            return Trajectory.hold(self.end, t)
+        if not self.at_rest(t):
+            raise CoreError(f"cannot cut a trajectory at t={t:.6f} s: the arm is moving then")
+        keep = self.times > t + TIME_EPS_S
+        return Trajectory(np.insert(self.times[keep], 0, t), np.vstack([self.at(t)[None], self.positions[keep]]),
+                          np.vstack([np.zeros((1, self.dof)), self.velocities[keep]]),
+                          np.vstack([np.zeros((1, self.dof)), self.accelerations[keep]]))
+
     def then(self, other: Trajectory) -> Trajectory:
         """Append `other`, which must start where and no earlier than this one ends (both are
         at rest there, so the joined motion is as smooth as its parts)."""

@@ -144,6 +144,9 @@ class _Pair:
     settings: PlannerSettings
     paths: StaticPaths | None
     counts: _Counts
+    defer_escape: bool = False
+    """The escape is checked at instants only, its certified check left to the caller
+    (`certify_escapes`): most escapes are dropped when the arm's next task is planned."""
 
     @property
     def a(self):
@@ -190,15 +193,19 @@ class _Failed(Exception):
 
 def plan_task(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal, arm: int, *,
               rng: np.random.Generator, t_min: float = 0.0, paths: StaticPaths | None = None,
-              settings: PlannerSettings = PlannerSettings()) -> TaskOutcome:
+              settings: PlannerSettings = PlannerSettings(), defer_escape: bool = False) -> TaskOutcome:
     """Add (task, arm) to `plan`; the task must finish no earlier than `t_min`.
 
     Args:
         paths: cache of static paths to try first (shared across the tasks of a search).
+        defer_escape: leave the escape's certified check to `certify_escapes` (a sequence's
+            evaluation: an escape is dropped when its arm's next task is planned, so only
+            the last one of each arm is ever executed).
     """
     clock = time.perf_counter()
     segs, obj, grasp = _segments(checker, task, goal, arm, plan)
-    ctx = _Pair(plan, checker, task, arm, tuple(segs), obj, grasp, rng, t_min, settings, paths, _Counts())
+    ctx = _Pair(plan, checker, task, arm, tuple(segs), obj, grasp, rng, t_min, settings, paths, _Counts(),
+                defer_escape)
     try:
         new_plan, record = _plan_normal(ctx)
         fb, why = False, ""
@@ -330,7 +337,7 @@ def _plan_motions(ctx: _Pair, extra: list[float], tree: bool):
         if seg is None:  # the escape to the rest pose, from where the task finished
             world = PlanWorld(ctx.checker, work, arm, resolution_m=settings.resolution_m)
             m = _Motion(q_cur, t_cur, a.rest, 0.0, 0.0, True, "the escape to the rest pose")
-            found = _solve(ctx, world, m, tree=tree)
+            found = _solve(ctx, world, m, tree=tree, certify=not ctx.defer_escape)
             if found is None:
                 raise _Failed("the escape to the rest pose: no direct motion")
             return found  # stopping where it does: the next task's step back reads those stops
@@ -511,16 +518,18 @@ def _nonstop(ctx: _Pair, world: PlanWorld, found: tuple[np.ndarray, np.ndarray],
     return leg
 
 
-def _solve(ctx: _Pair, world: PlanWorld, m: _Motion, *, tree: bool = True, midway: bool = True):
+def _solve(ctx: _Pair, world: PlanWorld, m: _Motion, *, tree: bool = True, midway: bool = True,
+           certify: bool = True):
     """Space-time motion (times, positions), shortcut; with tree=False only the direct
     motions are tried and None is returned when they fail.
 
     The search checks motions at instants `settings.resolution_m` apart; the motion it
     returns must then pass the certified check (`PlanWorld.certified`: free over
     continuous time, with the clearance, the goal's hold included). One that does not is
-    planned again at the finer `settings.final_resolution_m`, and certified again."""
+    planned again at the finer `settings.final_resolution_m`, and certified again
+    (`certify` False: the motion as the search found it, certified later by the caller)."""
     found = _attempt(ctx, world, m, tree, midway)
-    if found is None or _certified(ctx, world, _timed(ctx, found), m.hold_s, m.forever):
+    if found is None or not certify or _certified(ctx, world, _timed(ctx, found), m.hold_s, m.forever):
         return found
     ctx.counts.refined += 1
     fine = world.refined(ctx.settings.final_resolution_m)
@@ -607,6 +616,9 @@ def _plan_fallback(ctx: _Pair):
     a, arm, plan, settings, segs = ctx.a, ctx.arm, ctx.plan, ctx.settings, ctx.segs
     traj = plan.trajectories[arm]
     others_end = max((tr.end_time for r, tr in enumerate(plan.trajectories) if r != arm), default=0.0)
+    if not _escape_certified(ctx.checker, plan, arm, settings):  # it was only checked at instants, and it stays
+        raise PlanningError(ctx.task.name, a.name, "the fallback's way to rest along the old escape path does not "
+                            f"keep the clearance ({settings.clearance_m * 1000:g} mm)")
 
     def leg(k, seg, work, t_cur, q_cur):
         q_to = seg.q if seg is not None else a.rest
@@ -649,3 +661,37 @@ def _plan_fallback(ctx: _Pair):
     t_start = plan.escape_from[arm] if plan.escape_from[arm] is not None else 0.0
     record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), fallback=True, contacts=spans)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _escape_certified(checker: CollisionChecker, plan: Plan, arm: int, settings: PlannerSettings) -> bool:
+    """Whether arm `arm`'s trailing escape (from `plan.escape_from`) keeps the clearance
+    over continuous time, the rest pose for good after it."""
+    t0 = plan.escape_from[arm]
+    if t0 is None:
+        return True
+    world = PlanWorld(checker, plan, arm, resolution_m=settings.resolution_m)
+    return world.certified(plan.trajectories[arm].since(t0), forever=True, step_m=settings.certify_step_m).ok
+
+
+def certify_escapes(plan: Plan, checker: CollisionChecker, settings: PlannerSettings, rng: np.random.Generator,
+                    paths: StaticPaths | None = None) -> Plan:
+    """The plan with every arm's trailing escape certified (`PlanWorld.certified`): the
+    escapes a sequence's evaluation planned with `defer_escape` were checked at instants
+    only, and the last one of each arm is executed. One that fails is planned again, among
+    everything else as it stands, and certified; `PlanningError` when that fails too."""
+    for arm, t0 in enumerate(plan.escape_from):
+        if _escape_certified(checker, plan, arm, settings):
+            continue
+        a = checker.scene.arms[arm]
+        traj = plan.trajectories[arm]
+        last = next((rec.task for rec in reversed(plan.tasks) if rec.robot == a.name), "-")
+        ctx = _Pair(plan, checker, None, arm, (), None, None, rng, 0.0, settings, paths, _Counts())
+        world = PlanWorld(checker, plan.with_arm(arm, traj.until(t0), escape_from=None), arm,
+                          resolution_m=settings.final_resolution_m)
+        m = _Motion(traj.at(t0), t0, a.rest, 0.0, 0.0, True, "the escape to the rest pose")
+        try:
+            found = _solve(ctx, world, m, tree=True)
+        except _Failed as exc:
+            raise PlanningError(last, a.name, exc.reason) from None
+        plan = plan.with_arm(arm, traj.until(t0).then(rest_to_rest(*found, a.limits)), escape_from=t0)
+    return plan

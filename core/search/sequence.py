@@ -37,7 +37,7 @@ from core.model.timing import joint_min_duration, min_duration
 from core.motion.static_paths import StaticPaths
 from core.planning.ik import TaskGoal
 from core.planning.reachability import Reachability, analyse
-from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, plan_task
+from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, certify_escapes, plan_task
 
 Pair = tuple[int, int]
 """(task index, robot index)."""
@@ -311,6 +311,12 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
     if plan.makespan >= bound:
         return Evaluation(seq, "pruned", math.inf, None, m, len(seq) - m, time.perf_counter() - clock, len(seq),
                           f"makespan {plan.makespan:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
+    try:  # the escapes were checked at instants; the last one of each arm is executed: certified now
+        plan = certify_escapes(plan, problem.checker, problem.settings, pair_seed(problem.seed, seq + ((-1, -1),)),
+                               problem.paths)
+    except PlanningError as exc:
+        return Evaluation(seq, "failed", math.inf, None, m, len(seq) - m, time.perf_counter() - clock, len(seq),
+                          str(exc), fallbacks, tuple(stats))
     return Evaluation(seq, "complete", plan.makespan, plan, m, len(seq) - m, time.perf_counter() - clock, None, "",
                       fallbacks, tuple(stats))
 
@@ -349,7 +355,7 @@ def _plan_goal(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, 
 
     def planned(finish_after: float):
         return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=finish_after,
-                         paths=problem.paths, settings=problem.settings)
+                         paths=problem.paths, settings=problem.settings, defer_escape=True)
 
     out = planned(t_min)
     if problem.serial or not isinstance(t, PickPlace) or out.record.finish_s >= plan.makespan:
