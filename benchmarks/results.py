@@ -51,11 +51,15 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}; a loop of 10^7 additions {loop:.2f} s"
 
 
+_COMMIT = commit()
+"""The commit the benchmark started from (taken when it imports this module)."""
+
+
 def write_section(name: str, how: str, lines: list[str]) -> str:
     """Replace (or add) the section `name` of RESULTS.md with `how` (the command run) and
     `lines` (markdown). Returns the section's text."""
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    body = (f"## {name}\n\n`{how}`, commit {commit()}, {stamp}; {machine()}.\n\n" + "\n".join(lines).rstrip()
+    body = (f"## {name}\n\n`{how}`, commit {_COMMIT}, {stamp}; {machine()}.\n\n" + "\n".join(lines).rstrip()
             + "\n")
     text = open(RESULTS).read() if os.path.isfile(RESULTS) else _HEADER
     pattern = re.compile(rf"^## {re.escape(name)}\n.*?(?=^## |\Z)", re.S | re.M)
