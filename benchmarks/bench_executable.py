@@ -8,8 +8,9 @@ certified (free and clear over continuous time), and the smallest distance per p
 
 Prints one line per run and a table per scenario: the worst ratio of finite-difference
 value to limit over all runs and joints (1.00 = at the limit), runs verified and certified
-(plan and CSV), collisions, and per pair class the smallest distance over all runs (plan
-and CSV) against the clearance. Writes the table to RESULTS.md.
+(plan and CSV), collisions, plans `solve` passed over because they failed the verifier, and
+per pair class the smallest distance over all runs (plan and CSV) against the clearance.
+Writes the table to RESULTS.md.
 """
 from __future__ import annotations
 
@@ -71,26 +72,27 @@ def main():
             collisions = sum(1 for x in s["violations"] + s["csv"]["violations"] if x.startswith("collision"))
             near = {c: min((t[c]["min_m"] for t in (s["clearance"]["plan"], s["csv"]["clearance"])
                             if t.get(c, {}).get("min_m") is not None), default=None) for c in CLASSES}
+            dropped = sum(1 for n in s["notes"] if "failed verification" in n)  # plans solve had to pass over
             rows.append((v, a, j, s["verified"], collisions, s["makespan"], s["clearance"]["certified"], near,
-                         s["clearance"]["setting_m"]))
+                         s["clearance"]["setting_m"], dropped))
             print(f"{name} seed {seed}: makespan {s['makespan']:.2f} s, CSV at {rate:.0f} Hz: velocity {v:.3f}, "
                   f"acceleration {a:.3f}, jerk {j:.3f} of the limits; verified {s['verified']} (plan "
                   f"{not s['violations']}, csv {s['csv']['verified']}), certified {s['clearance']['certified']}; "
-                  f"{collisions} collisions; nearest "
+                  f"{collisions} collisions; {dropped} plans failed verification before; nearest "
                   + ", ".join(f"{c} {d * 1000:.1f} mm" for c, d in near.items() if d is not None)
                   + f"; {time.perf_counter() - clock:.0f} s", flush=True)
         r = np.array([x[:3] for x in rows])
         nearest = {c: min((x[7][c] for x in rows if x[7][c] is not None), default=None) for c in CLASSES}
         table.append((name, len(rows), r.max(axis=0), sum(x[3] for x in rows), sum(x[4] for x in rows),
-                      sum(x[6] for x in rows), nearest, rows[0][8]))
+                      sum(x[6] for x in rows), nearest, rows[0][8], sum(x[9] for x in rows)))
     lines = ["| scenario | runs | worst velocity / limit | worst acceleration / limit | worst jerk / limit | "
-             "verified | certified | collisions | clearance | nearest arm-arm | arm-obstacle | arm-object | "
-             "object-obstacle | object-object |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name, n, worst, ok, col, cert, nearest, setting in table:
+             "verified | certified | collisions | plans dropped | clearance | nearest arm-arm | arm-obstacle | "
+             "arm-object | object-obstacle | object-object |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, n, worst, ok, col, cert, nearest, setting, dropped in table:
         cells = " | ".join("-" if nearest[c] is None else f"{nearest[c] * 1000:.1f} mm" for c in CLASSES)
         lines.append(f"| {name} | {n} | {worst[0]:.3f} | {worst[1]:.3f} | {worst[2]:.3f} | {ok}/{n} | {cert}/{n} | "
-                     f"{col} | {setting * 1000:g} mm | {cells} |")
+                     f"{col} | {dropped} | {setting * 1000:g} mm | {cells} |")
     how = "python -m benchmarks.bench_executable " + " ".join(sys.argv[1:])
     print("\n" + write_section("bench_executable", how.strip(), lines))
 
