@@ -65,6 +65,7 @@ def main():
     lines = ["| scenario | cache | tasks | per task median [s] | p90 | p99 | max | success | fallback | direct | "
              "plans verified | failing seeds | refined motions | mean makespan [s] |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    notes = []
     for name in args.scenarios:
         sc = load(name)
         # what `solve` plans with: posture IK goals, its settings, the scenario's clearance
@@ -106,11 +107,9 @@ def main():
                          f"{np.mean(makespans):.2f} |")
         line = compare(name, sc, problem.checker, sample_queries[: args.compare])
         if line:
-            lines.append("")
-            lines.append(line)
-            lines.append("")
+            notes.append(f"- {line}")
     how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
-    write_section("bench_planner", how.strip(), lines)
+    write_section("bench_planner", how.strip(), lines + [""] + notes)
 
 
 def compare(name, sc, chk, queries):
