@@ -10,22 +10,19 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import tempfile
 
 import streamlit as st
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from app import editor  # noqa: E402
-from app.job import Job  # noqa: E402
-from app.views import gantt, joints  # noqa: E402
-from core.io.export import makespan_figure  # noqa: E402
-from core.io.scenario import MAX_CLEARANCE_MM  # noqa: E402
-from core.model.contacts import DEFAULT_CLEARANCE_M  # noqa: E402
-from core.model.errors import CoreError  # noqa: E402
-from core.model.tasks import Stipple  # noqa: E402
-from core.solve import METHODS, SolveResult, write  # noqa: E402
+from app import editor
+from app.job import Job
+from app.views import gantt, joints
+from core.io.export import makespan_figure
+from core.io.scenario import MAX_CLEARANCE_MM
+from core.model.contacts import DEFAULT_CLEARANCE_M
+from core.model.errors import CoreError
+from core.model.tasks import Stipple
+from core.solve import METHODS, SolveResult, write
 
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state

@@ -18,13 +18,10 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from core.io.export import makespan_figure, write_figure  # noqa: E402
-from core.io.scenario import builtin_names, load  # noqa: E402
-from core.solve import solve  # noqa: E402
+from core.io.export import makespan_figure, write_figure
+from core.io.scenario import builtin_names, load
+from core.solve import solve
 
 
 def pct(better: float, worse: float | None) -> str:
