@@ -1,40 +1,42 @@
 """A search running in a background thread, for the app to poll and stop.
 
-The app holds no planning logic: this only runs `core.solve.solve`, keeps its anytime log as
-it comes, and turns failures into a readable message instead of a traceback.
+The app holds no planning logic: this only runs `core.solve.solve` with the sidebar's
+`SolveSettings`, keeps its anytime log as it comes, and turns failures into a readable
+message instead of a traceback.
 """
 from __future__ import annotations
 
+import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from core.io.scenario import Scenario
+from core.model.budget import Stop
 from core.model.errors import CoreError
-from core.search.descent import Progress, Search
-from core.solve import SolveResult, solve
+from core.search.descent import Progress
+from core.solve import SolveResult, SolveSettings, solve
 
 
 @dataclass
 class Job:
     scenario: Scenario
-    method: str
-    time_limit_s: float
-    seed: int
-    workers: int = 1
-    serial: bool = True
-    """The paper's rule: each pair finishes no earlier than the one before (`Problem.serial`)."""
-    pose_options: int = 1
-    """Goals kept per task and arm (`Problem.pose_options`)."""
-    clearance_m: float | None = None
-    """How far the arms keep from everything (None: the scenario's, else the default)."""
+    settings: SolveSettings
+    """As the sidebar set them; the files go to a fresh temporary directory."""
     log: list[Progress] = field(default_factory=list)
     result: SolveResult | None = None
     error: str = ""
     started: float = field(default_factory=time.time)
-    _search: Search | None = None
+    _stop: Stop = field(default_factory=Stop)
     _thread: threading.Thread | None = None
-    _stop: bool = False
+
+    @property
+    def method(self) -> str:
+        return self.settings.method
+
+    @property
+    def time_limit_s(self) -> float:
+        return self.settings.time_limit_s
 
     def start(self) -> Job:
         self._thread = threading.Thread(target=self._run, name="search", daemon=True)
@@ -42,15 +44,9 @@ class Job:
         return self
 
     def _run(self) -> None:
-        def hook(search: Search) -> None:
-            self._search = search
-            if self._stop:
-                search.stop()
-
+        settings = replace(self.settings, out_dir=tempfile.mkdtemp(prefix="result-"), png=False)
         try:
-            self.result = solve(self.scenario, method=self.method, time_limit_s=self.time_limit_s, seed=self.seed,
-                                workers=self.workers, callback=self.log.append, search_hook=hook,
-                                serial=self.serial, pose_options=self.pose_options, clearance_m=self.clearance_m)
+            self.result = solve(self.scenario, settings, stop=self._stop, callback=self.log.append)
         except CoreError as exc:
             self.error = str(exc)
         except Exception as exc:  # the page shows a message, never a traceback
@@ -62,9 +58,7 @@ class Job:
 
     def stop(self) -> None:
         """End the search after the evaluation under way; the best plan so far is kept."""
-        self._stop = True
-        if self._search is not None:
-            self._search.stop()
+        self._stop.set("stopped")
 
     def wait(self, timeout_s: float | None = None) -> None:
         if self._thread is not None:

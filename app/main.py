@@ -8,9 +8,7 @@ to them (`editor.py` for the problem, `job.py` for the background search, `views
 """
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 
 import streamlit as st
 
@@ -22,7 +20,7 @@ from core.io.scenario import MAX_CLEARANCE_MM
 from core.model.contacts import DEFAULT_CLEARANCE_M
 from core.model.errors import CoreError
 from core.model.tasks import Stipple
-from core.solve import METHODS, SolveResult, write
+from core.solve import METHODS, SolveResult, SolveSettings
 
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state
@@ -56,8 +54,9 @@ def search_settings(scenario) -> None:
     running = job is not None and job.running
     c1, c2 = st.sidebar.columns(2)
     if c1.button("Run", type="primary", disabled=running or scenario is None, key="run", width="stretch"):
-        state["job"] = Job(scenario, method, float(budget), int(seed), workers=int(workers), serial=not free,
-                           pose_options=int(poses), clearance_m=float(clearance) / 1000).start()
+        settings = SolveSettings(method=method, time_limit_s=float(budget), seed=int(seed), workers=int(workers),
+                                 serial=not free, pose_options=int(poses), clearance_m=float(clearance) / 1000)
+        state["job"] = Job(scenario, settings).start()
         state.pop("result_view", None)
         st.rerun()
     if c2.button("Stop", disabled=not running, key="stop", width="stretch"):
@@ -113,8 +112,6 @@ def show_result(job: Job) -> None:
         st.error("No plan: " + "; ".join(res.notes or ["no sequence could be planned"]))
         return
     view = result_view(res)
-    summary = json.loads(view["summary.json"])
-    ok = bool(summary["verified"])
     cols = st.columns(5)
     cols[0].metric("makespan", f"{res.makespan:.2f} s")
     for col, (label, which) in zip(cols[1:3], [("greedy", "greedy"), ("single arm", "single-arm")]):
@@ -135,18 +132,16 @@ def show_result(job: Job) -> None:
                    help="no plan within the joint limits can be faster: collisions and the order ignored, every "
                         "move between task poses as quick as the velocity, acceleration and jerk limits allow")
     cols[4].metric("sequences planned", f"{max(res.evaluations, 1)}", help=f"{res.seconds:.1f} s in all")
-    if ok:
+    if res.verified:
         st.success(f"verified: collision-free and {res.clearance_m * 1000:g} mm clear over the whole motion "
                    "(proven, not sampled), every task done at rest, every joint's position, velocity, acceleration "
                    "and jerk limit kept, in the plan and in trajectories.csv as exported")
     else:
-        why = res.report.summary() if res.report is not None and not res.report.ok else \
-            "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3])
-        st.error("NOT verified: " + why)
+        st.error("NOT verified: " + res.why_not_verified())
     with st.expander("How close the arms come"):
         st.caption("Per pair class, the smallest distance measured and the pair and instant where it happens; "
                    "the proof holds it above the clearance in between.")
-        st.dataframe(clearance_rows(summary["clearance"]["plan"]), hide_index=True)
+        st.dataframe(clearance_rows(res.summary["clearance"]["plan"]), hide_index=True)
     with st.expander("Joint limits the plan was made for"):
         st.caption("From the scenario's `joint_limits` (MoveIt's joint_limits.yaml format), the URDF, or the "
                    "conservative default (full speed in 0.5 s, full acceleration in 0.1 s); velocity scale applied.")
@@ -183,15 +178,13 @@ def clearance_rows(table: dict) -> list[dict]:
 
 
 def result_view(res: SolveResult) -> dict[str, bytes | str]:
-    """The files of a result with a plan, written once per result exactly as `solve` writes
-    them (the animation as text, for the iframe)."""
+    """The files `solve` wrote for a result with a plan, read once per result (the animation
+    as text, for the iframe)."""
     view = state.get("result_view")
     if view is None or view.get("_for") is not res:
-        out = tempfile.mkdtemp(prefix="result-")
-        write(res, out, png=False)
         view = {"_for": res}
         for name in ("trajectories.csv", "tasks.csv", "summary.json", "animation.html"):
-            with open(os.path.join(out, name), "rb") as f:
+            with open(os.path.join(res.out_dir, name), "rb") as f:
                 view[name] = f.read()
         view["animation.html"] = view["animation.html"].decode("utf-8")
         state["result_view"] = view
@@ -205,9 +198,9 @@ def record(job: Job, res: SolveResult) -> None:
         return
     gap = f"{res.gap:.2f}x" if res.gap < float("inf") else ""
     history.append({"_id": id(res), "scenario": job.scenario.name, "tasks": len(job.scenario.tasks),
-                    "method": job.method, "seed": job.seed,
+                    "method": job.method, "seed": job.settings.seed,
                     "makespan [s]": round(res.makespan, 2) if res.plan is not None else None,
-                    "makespan / bound": gap, "verified": bool(res.report is not None and res.report.ok),
+                    "makespan / bound": gap, "verified": res.verified,
                     "sequences": res.evaluations, "time [s]": round(res.seconds, 1)})
 
 

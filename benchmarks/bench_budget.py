@@ -17,7 +17,7 @@ import yaml
 from core.io import authoring
 from core.io.scenario import from_dict, load, resolve
 from core.io.stipple import picture_dots, word_image
-from core.solve import solve, write
+from core.solve import SolveSettings, solve
 
 
 def word_scenario(n_dots: int = 128, word: str = "ROBOT", width_m: float = 0.45):
@@ -42,9 +42,8 @@ def main() -> None:
         sc = word_scenario(int(name.split("-")[1])) if name.startswith("word-") else load(name)
         for T in args.limits:
             t0 = time.perf_counter()
-            r = solve(sc, time_limit_s=T, seed=0, workers=args.workers)
             with tempfile.TemporaryDirectory() as d:
-                write(r, d)
+                r = solve(sc, SolveSettings(time_limit_s=T, seed=0, workers=args.workers, out_dir=d))
             wall = time.perf_counter() - t0
             target = T * 1.05 + 5.0
             notes = "; ".join(r.notes) or "-"

@@ -18,8 +18,9 @@ from scipy.stats import spearmanr
 
 from core.io.scenario import load
 from core.search.conflicts import ConflictEstimate
-from core.search.descent import _ProcessPool, random_round_robin
+from core.search.descent import random_round_robin
 from core.search.estimate import DurationTable, estimate
+from core.search.pools import ProcessPool
 from core.search.sequence import Problem, evaluate
 
 
@@ -41,7 +42,7 @@ def main() -> None:
             seqs.append(s)
     clock = time.perf_counter()
     if args.workers > 1:
-        pool = _ProcessPool(problem, args.workers)
+        pool = ProcessPool(problem, args.workers)
         evs = [e for e, _, _ in pool.map([(s, math.inf) for s in seqs])]
         pool.close()
     else:

@@ -26,7 +26,7 @@ import numpy as np
 
 from benchmarks.results import write_section
 from core.io.scenario import builtin_names, load
-from core.solve import solve, write
+from core.solve import SolveSettings, solve
 
 CLASSES = ("arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
 
@@ -63,9 +63,9 @@ def main():
         rows = []
         for seed in range(args.seeds):
             clock = time.perf_counter()
-            res = solve(sc, time_limit_s=args.time_limit, seed=seed)
             out = tempfile.mkdtemp(prefix=f"exec-{name}-{seed}-")
-            write(res, out, rate_hz=args.rate, png=False)
+            solve(sc, SolveSettings(time_limit_s=args.time_limit, seed=seed, out_dir=out, rate_hz=args.rate,
+                                    png=False))
             with open(os.path.join(out, "summary.json")) as f:
                 s = json.load(f)
             v, a, j, rate = csv_ratios(out)

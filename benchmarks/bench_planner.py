@@ -71,7 +71,7 @@ def main():
         # what `solve` plans with: posture IK goals, its settings, the scenario's clearance
         problem = Problem.build(sc, seed=0, settings=PlannerSettings(clearance_m=sc.clearance()))
         if name == args.scenarios[0]:
-            print(f"per-task budget: ST-RRT* wall-clock cap {problem.settings.strrt.time_limit_s:.1f} s per motion, "
+            print(f"per-task budget: ST-RRT* wall-clock cap {problem.settings.strrt.wall_cap_s:.1f} s per motion, "
                   "then the fallback")
         shared = problem.with_fresh_paths()
         for label in ("cold cache", "warm cache"):

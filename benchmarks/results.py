@@ -55,18 +55,18 @@ _COMMIT = commit()
 """The commit the benchmark started from (taken when it imports this module)."""
 
 
-def write_section(name: str, how: str, lines: list[str]) -> str:
-    """Replace (or add) the section `name` of RESULTS.md with `how` (the command run) and
-    `lines` (markdown). Returns the section's text."""
+def write_section(name: str, how: str, lines: list[str], path: str = RESULTS) -> str:
+    """Replace (or add) the section `name` of RESULTS.md (or `path`) with `how` (the command
+    run) and `lines` (markdown). Returns the section's text."""
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     body = (f"## {name}\n\n`{how}`, commit {_COMMIT}, {stamp}; {machine()}.\n\n" + "\n".join(lines).rstrip()
             + "\n")
-    text = open(RESULTS).read() if os.path.isfile(RESULTS) else _HEADER
+    text = open(path).read() if os.path.isfile(path) else _HEADER
     pattern = re.compile(rf"^## {re.escape(name)}\n.*?(?=^## |\Z)", re.S | re.M)
     if pattern.search(text):
         text = pattern.sub(lambda _m: body + "\n", text)
     else:
         text = text.rstrip() + "\n\n" + body
-    with open(RESULTS, "w") as f:
+    with open(path, "w") as f:
         f.write(text.rstrip() + "\n")
     return body

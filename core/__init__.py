@@ -1,36 +1,23 @@
 """Multi-arm task allocation and space-time planning: the library behind the app and CLI.
 
-Data flows one way: scenario file -> Scene + Tasks -> IK goals -> (search ->) planner -> Plan
--> verifier. Smoothing (CasADi) lives in `core.motion.smoothing`, the OMPL comparison planners in
-`core.motion.ompl_bridge`; both are imported on use.
+The front door:
+
+    from core import SolveSettings, load, solve
+    result = solve(load("grid-2"), SolveSettings(time_limit_s=30, out_dir="result"))
+    result.makespan, result.verified, result.files
+
+Data flows one way: scenario file -> Scene + Tasks -> IK goals -> search -> planner -> Plan
+-> verifier -> files. The layers below (`core.model`, `core.collision`, `core.motion`,
+`core.planning`, `core.search`, `core.verify`, `core.io`) are importable on their own.
 """
-from core.collision.checker import CollisionChecker, Contact, WorldBatch
-from core.collision.worlds import PlanWorld, SoloWorld
 from core.io.scenario import Scenario, builtin_names, load
-from core.model.collision_shapes import CollisionShape
-from core.model.errors import CoreError, ScenarioError, UnreachableError, URDFError
-from core.model.plan import Carry, ObjectTrack, Plan, TaskRecord
-from core.model.robot_model import RobotModel
-from core.model.scene import Arm, Box, Scene
-from core.model.tasks import PickPlace, Stipple, Task, ToolTarget
-from core.model.trajectory import Trajectory
-from core.motion.direct import Candidates
-from core.motion.planner import plan_motion
-from core.motion.query import GoalRegion, SpaceTimeQuery, SpaceTimeResult
-from core.motion.space_time import SpaceTimeChecker
-from core.motion.static_paths import StaticPaths
-from core.motion.strrt import STRRTSettings, STRRTStar
-from core.planning.ik import TaskGoal, TaskSolver
-from core.planning.reachability import Reachability, analyse
-from core.planning.task_planner import PlannerSettings, PlanningError, TaskOutcome, TaskStats, plan_task
-from core.verify.verifier import VerificationReport, Violation, verify
+from core.model.budget import Deadline, Stop
+from core.model.errors import CoreError
+from core.model.plan import Plan
+from core.solve import SolveResult, SolveSettings, solve, write
+from core.verify.verifier import VerificationReport, verify
 
 __all__ = [
-    "Arm", "Box", "Candidates", "Carry", "CollisionChecker", "CollisionShape", "Contact", "CoreError",
-    "GoalRegion", "ObjectTrack", "PickPlace", "Plan", "PlanWorld", "SoloWorld", "PlannerSettings", "PlanningError",
-    "Reachability", "RobotModel", "STRRTSettings", "STRRTStar", "Scenario", "ScenarioError", "Scene",
-    "SpaceTimeChecker", "SpaceTimeQuery", "SpaceTimeResult", "StaticPaths", "Stipple", "Task", "TaskGoal",
-    "TaskOutcome", "TaskRecord", "TaskSolver", "TaskStats", "ToolTarget", "Trajectory", "URDFError",
-    "UnreachableError", "VerificationReport", "Violation", "WorldBatch", "analyse", "builtin_names", "load",
-    "plan_motion", "plan_task", "verify",
+    "CoreError", "Deadline", "Plan", "Scenario", "SolveResult", "SolveSettings", "Stop", "VerificationReport",
+    "builtin_names", "load", "solve", "verify", "write",
 ]

@@ -2,11 +2,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
-import threading
 
 from core.model.errors import CoreError
 
@@ -97,13 +95,14 @@ INTERRUPTED_EXIT = {"SIGINT": 130, "SIGTERM": 143}
 
 
 class _StopOnSignal:
-    """While solving, Ctrl-C (SIGINT) and SIGTERM stop the run like the app's Stop: the
-    evaluation under way finishes, the best plan so far is verified and written. A second
-    signal aborts at once."""
+    """While solving, Ctrl-C (SIGINT) and SIGTERM set the run's `Stop`, as the app's Stop
+    button does: the evaluation under way finishes, the best plan so far is verified and
+    written. A second signal aborts at once."""
 
     def __init__(self):
-        self.event = threading.Event()
-        self.name = ""
+        from core.model.budget import Stop
+
+        self.stop = Stop()
         self._old = {}
 
     def __enter__(self):
@@ -116,32 +115,33 @@ class _StopOnSignal:
             signal.signal(sig, old)
 
     def _handle(self, signum, frame):
-        if self.event.is_set():
+        if self.stop.is_set():
             raise KeyboardInterrupt
-        self.name = signal.Signals(signum).name
-        self.event.set()
-        print(f"\n{self.name}: stopping after the evaluation under way; the best plan so far will be written "
+        self.stop.set(signal.Signals(signum).name)
+        print(f"\n{self.stop.reason}: stopping after the evaluation under way; the best plan so far will be written "
               "(again to abort now)", file=sys.stderr, flush=True)
 
 
 def _cmd_solve(args) -> int:
     from core.io import scenario as S
-    from core.solve import solve, write
+    from core.solve import SolveSettings, solve
 
     sc = S.load(args.scenario)
+    settings = SolveSettings(
+        method=args.method, time_limit_s=args.time_limit, seed=args.seed, max_evaluations=args.max_evaluations,
+        workers=args.workers, ray_address=args.ray, baselines=not args.no_baselines, smooth=not args.no_smooth,
+        serial=not args.free_order, pose_options=args.pose_options,
+        clearance_m=None if args.clearance is None else args.clearance / 1000.0, out_dir=args.out,
+        rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
           f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}", flush=True)
     bar = _Progress(args.time_limit) if args.method == "descent" and not args.quiet else None
     with _StopOnSignal() as guard:
-        result = solve(sc, method=args.method, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
-                       baselines=not args.no_baselines, smooth=not args.no_smooth, callback=bar,
-                       max_evaluations=args.max_evaluations, stop=guard.event, ray_address=args.ray,
-                       serial=not args.free_order, pose_options=args.pose_options,
-                       clearance_m=None if args.clearance is None else args.clearance / 1000.0)
-        result.interrupted = guard.name
-        if bar is not None:
-            bar.close()
-        files = write(result, args.out, rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
+        try:
+            result = solve(sc, settings, stop=guard.stop, callback=bar)
+        finally:
+            if bar is not None:
+                bar.close()
     fmt = (lambda ms: f"{ms:.2f} s" if ms is not None else "n/a")
     gap = f", {result.gap:.2f}x the bound" if result.gap < float("inf") else ""
     print(
@@ -151,26 +151,21 @@ def _cmd_solve(args) -> int:
     )
     if result.smoothing:
         print(result.smoothing)
-    for n in result.notes:
+    for n in result.summary["notes"]:
         print(f"note: {n}")
-    with open(os.path.join(args.out, "summary.json")) as f:
-        summary = json.load(f)
-    ok = bool(summary["verified"])
-    if ok:
+    if result.verified:
         how = (f", certified collision-free and {result.clearance_m * 1000:g} mm clear over continuous time"
-               if summary["clearance"]["certified"] else "")
+               if result.certified else "")
         print(f"verified: plan.json and trajectories.csv ({args.rate:g} Hz){how}")
-        for line in _clearance_lines(summary["clearance"]["plan"]):
+        for line in _clearance_lines(result.summary["clearance"]["plan"]):
             print(f"  {line}")
     else:
-        why = result.report.summary() if result.report is not None and not result.report.ok else (
-            "no plan" if result.plan is None else "trajectories.csv: " + "; ".join(summary["csv"]["violations"][:3]))
-        print("NOT verified: " + why)
-    print(f"wrote {', '.join(files)} to {args.out}")
-    if result.interrupted:
-        print(f"interrupted by {result.interrupted}: the files hold the best plan found before it")
-        return INTERRUPTED_EXIT[result.interrupted]
-    return 0 if ok else 1
+        print("NOT verified: " + result.why_not_verified())
+    print(f"wrote {', '.join(result.files)} to {args.out}")
+    if result.stopped in INTERRUPTED_EXIT:
+        print(f"interrupted by {result.stopped}: the files hold the best plan found before it")
+        return INTERRUPTED_EXIT[result.stopped]
+    return 0 if result.verified else 1
 
 
 def _clearance_lines(table: dict) -> list[str]:

@@ -13,6 +13,7 @@ import numpy as np
 
 from core.collision.checker import CollisionChecker
 from core.collision.worlds import PlanWorld
+from core.model.budget import Deadline
 from core.model.plan import Plan
 from core.model.tasks import Task
 from core.motion.smoothing import SmoothingSettings, smooth_trajectory
@@ -40,7 +41,7 @@ class SmoothingReport:
 
 def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings = SmoothingSettings(), *,
                 checker: CollisionChecker | None = None, resolution_s: float = DEFAULT_RESOLUTION_S,
-                deadline: float | None = None, clearance_m: float = 0.0) -> tuple[Plan, SmoothingReport]:
+                deadline: Deadline = Deadline(), clearance_m: float = 0.0) -> tuple[Plan, SmoothingReport]:
     """Smooth every arm's trajectory, one arm at a time against the others as they are by
     then; keep a smoothed one only if the whole plan still passes the independent verifier
     (robots named in a violation go back to their shortcut trajectories, one at a time).
@@ -48,7 +49,7 @@ def smooth_plan(plan: Plan, tasks: Sequence[Task], settings: SmoothingSettings =
     Args:
         checker: the planner's collision checker for the same scene; with it, the tube is
             narrowed where a smoothed arm would touch something (far fewer rejections).
-        deadline: `time.perf_counter()` after which no more stretches are smoothed.
+        deadline: after it no more stretches are smoothed.
         clearance_m: the clearance the verifier checks the smoothed plan for.
     """
     scene = plan.scene

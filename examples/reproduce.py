@@ -21,7 +21,7 @@ import statistics
 
 from core.io.export import makespan_figure, write_figure
 from core.io.scenario import builtin_names, load
-from core.solve import solve
+from core.solve import SolveSettings, solve
 
 
 def pct(better: float, worse: float | None) -> str:
@@ -34,7 +34,7 @@ def run(name: str, seed: int, time_limit: float, workers: int):
     """One (scenario, seed): its name, table row, anytime log, and the baselines and bound
     for the plot."""
     sc = load(name)
-    r = solve(sc, method="descent", time_limit_s=time_limit, seed=seed, workers=workers, smooth=False)
+    r = solve(sc, SolveSettings(time_limit_s=time_limit, seed=seed, workers=workers, smooth=False))
     g, s = r.greedy_makespan, r.single_arm_makespan
     secs = [p.seconds for p in r.log if p.status == "complete"]
     med = statistics.median(secs) if secs else float("nan")

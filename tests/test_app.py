@@ -113,7 +113,7 @@ def test_run_a_greedy_search_and_get_the_result():
     job = at.session_state["job"]
     job.wait(300)
     assert job.error == "" and job.result is not None
-    assert not job.result.serial and job.result.pose_options == 2  # the sidebar's choices reach solve
+    assert not job.settings.serial and job.settings.pose_options == 2  # the sidebar's choices reach solve
     assert job.result.clearance_m == pytest.approx(0.008)
     at.run()
     assert not at.exception
@@ -156,7 +156,7 @@ def test_stop_ends_the_search_and_keeps_the_best():
     at.sidebar.button(key="stop").click().run()
     job.wait(240)
     assert not job.running and job.result is not None and job.result.plan is not None
-    assert job.result.seconds < 200
+    assert job.result.seconds < 200 and job.result.stopped == "stopped"
     at.run()
     assert any(s.value.startswith("verified") for s in at.success)
 

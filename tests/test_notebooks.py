@@ -32,7 +32,7 @@ CLAIMS = {
                                         r"variant: makespan [\d.]+ s, 8 pairs from the cache",
                                         r"against the bound: pruned at pair \d+"],
     "05_the_search.py": [r"lower bound [\d.]+ s, greedy [\d.]+ s, single arm [\d.]+ s",
-                         r"best makespan [\d.]+ s after \d+ sequences", r"\d+% below greedy"],
+                         r"best makespan [\d.]+ s after \d+ sequences", r"(?<![-\d])[1-9]\d*% below greedy"],
     "06_from_a_picture_to_a_drawing.py": [r"'HI' as 14 dots", r"verified: True",
                                           r"within 1\.02x of every limit: True"],
     "07_hundreds_of_dots.py": [r"96 dots; best sweep: arms left\+right", r"sweep planned at [\d.]+ s against greedy's"],

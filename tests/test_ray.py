@@ -1,5 +1,5 @@
-"""The search on Ray: the same results as serially, on a private local instance and on a
-cluster started the way a user starts one (`ray start --head`)."""
+"""The search on Ray: the same results as serially, on a cluster started the way a user
+starts one (`ray start --head`)."""
 import json
 import os
 import socket
@@ -20,21 +20,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_search_on_ray_equals_the_serial_search(grid2, tmp_path):
-    from core.solve import solve
+def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
+    """A cluster started the way a user starts one (`ray start --head`, two CPUs), joined by
+    address from the command line: every sequence's makespan and the plan as serially."""
+    import csv
 
-    kw = dict(method="descent", time_limit_s=600.0, seed=0, max_evaluations=12, baselines=False, smooth=False)
-    serial = solve(grid2, workers=1, **kw)
-    on_ray = solve(grid2, workers=2, ray_address="local", **kw)  # a private two-actor instance
-    assert not ray.is_initialized()  # stopped again: it was ours
-    assert on_ray.evaluations == serial.evaluations == 12
-    assert [p.makespan for p in on_ray.log] == [p.makespan for p in serial.log]
-    assert [p.status for p in on_ray.log] == [p.status for p in serial.log]
-    for a, b in zip(on_ray.plan.trajectories, serial.plan.trajectories):
-        np.testing.assert_array_equal(a.times, b.times)
-        np.testing.assert_array_equal(a.positions, b.positions)
+    from core.solve import SolveSettings, solve
 
-    # a cluster of its own (head with two CPUs), joined by address from the command line
+    serial = solve(grid2, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
+    assert serial.evaluations == 6
     port = _free_port()
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
@@ -44,21 +38,29 @@ def test_search_on_ray_equals_the_serial_search(grid2, tmp_path):
     try:
         out = tmp_path / "on-cluster"
         r = subprocess.run([sys.executable, "-m", "core", "solve", "grid-2", "--ray", f"127.0.0.1:{port}",
-                            "--workers", "2", "--max-evaluations", "12", "--time-limit", "600", "--seed", "0",
+                            "--workers", "2", "--max-evaluations", "6", "--time-limit", "600", "--seed", "0",
                             "--no-baselines", "--no-smooth", "--no-png", "-q", "--out", str(out)],
                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
         assert r.returncode == 0, r.stdout + r.stderr
         summary = json.loads((out / "summary.json").read_text())
-        assert summary["sequences_evaluated"] == 12 and summary["verified"]
+        assert summary["sequences_evaluated"] == 6 and summary["verified"]
         assert summary["makespan"] == pytest.approx(serial.makespan, abs=0.0)
+        with open(out / "progress.csv") as f:
+            rows = list(csv.DictReader(f))
+        assert [row["status"] for row in rows] == [p.status for p in serial.log]
+        assert [row["makespan"] for row in rows] == [f"{p.makespan:.4f}" if np.isfinite(p.makespan) else ""
+                                                     for p in serial.log]
+        plan = json.loads((out / "plan.json").read_text())
+        for traj, ours in zip(plan["trajectories"], serial.plan.trajectories):
+            np.testing.assert_allclose(traj["positions"], ours.positions, rtol=0, atol=1e-12)
     finally:
         subprocess.run([ray_cli, "stop", "--force"], capture_output=True, env=env, timeout=120)
 
 
 def test_an_unreachable_cluster_is_a_clear_error(grid2):
     from core.model.errors import CoreError
-    from core.solve import solve
+    from core.solve import SolveSettings, solve
 
     with pytest.raises(CoreError, match="Ray cluster"):
-        solve(grid2, method="descent", max_evaluations=2, baselines=False, smooth=False,
-              ray_address=f"127.0.0.1:{_free_port()}")
+        solve(grid2, SolveSettings(max_evaluations=2, baselines=False, smooth=False,
+                                   ray_address=f"127.0.0.1:{_free_port()}"))

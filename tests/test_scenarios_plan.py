@@ -14,7 +14,7 @@ from core.smooth_plan import smooth_plan
 from core.verify.verifier import verify
 
 # iteration budgets only: a wall-clock cap hit on a loaded CI machine would change the plan
-SETTINGS = PlannerSettings(strrt=STRRTSettings(time_limit_s=600.0))
+SETTINGS = PlannerSettings(strrt=STRRTSettings(wall_cap_s=600.0))
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -38,3 +38,16 @@ def test_round_robin_prefix_plans_smooths_and_verifies(name):
     smoothed, report = smooth_plan(plan, done, checker=chk)
     assert verify(smoothed, done).ok
     assert smoothed.makespan == pytest.approx(plan.makespan)
+    # the report names an arm once at most, smoothed or kept with a reason; the others did no task
+    names = [a.name for a in sc.scene.arms]
+    kept = [r for r, _ in report.kept]
+    named = list(report.smoothed) + kept
+    assert len(named) == len(set(named)) and set(named) <= set(names), report.message()
+    assert all(why for _, why in report.kept), report.message()
+    changed = [a.name for a, b, c in zip(sc.scene.arms, plan.trajectories, smoothed.trajectories)
+               if b.times.shape != c.times.shape or not np.array_equal(b.positions, c.positions)]
+    assert set(changed) <= set(report.smoothed), (changed, report.message())  # a kept arm is as planned
+    if changed:
+        assert report.verification is not None and report.verification.ok
+    if name == "bin-2":  # carries along guide paths stop at their corners: something to smooth
+        assert changed, report.message()

@@ -88,7 +88,7 @@ def test_optimistic_bound_never_exceeds_the_real_makespan(five_dots):
 
 
 def test_search_is_deterministic_and_parallel_equals_serial(five_dots):
-    s = SearchSettings(max_evaluations=12, time_limit_s=600, patience=8)
+    s = SearchSettings(max_evaluations=12, patience=8)
     runs = [Search(five_dots, SearchSettings(**{**s.__dict__, "workers": w}), seed=4).run() for w in (1, 1, 2)]
     seqs = [r.best.sequence for r in runs]
     assert seqs[0] == seqs[1] == seqs[2]
@@ -98,7 +98,7 @@ def test_search_is_deterministic_and_parallel_equals_serial(five_dots):
 
 
 def test_stop_keeps_the_best(five_dots):
-    search = Search(five_dots, SearchSettings(time_limit_s=600), seed=0)
+    search = Search(five_dots, SearchSettings(max_restarts=1000), seed=0)
     search.callback = lambda p: search.stop() if p.evaluation >= 3 else None
     res = search.run()
     assert res.stopped == "stopped" and res.best is not None and res.evaluations <= 7
@@ -199,7 +199,7 @@ def test_lower_bound_holds_for_every_planned_sequence(five_dots, name, count):
         assert ev.ok
         makespans.append(ev.makespan)
     if name in ("five", "grid-2"):  # a search's best, where it is quick
-        best = Search(pb, SearchSettings(max_evaluations=8, time_limit_s=600), seed=1).run().best
+        best = Search(pb, SearchSettings(max_evaluations=8), seed=1).run().best
         makespans.append(best.makespan)
     assert lb > 0 and all(lb <= m + 1e-9 for m in makespans), (lb, makespans)
 
@@ -249,15 +249,15 @@ def test_the_first_descent_starts_from_the_rival_only_when_it_estimates_better(f
     from core.search.estimate import estimate
 
     pb = five_dots
-    search = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0)
+    search = Search(pb, SearchSettings(max_evaluations=1), seed=0)
     seqs = sorted([greedy_sequence(pb)] + single_arm_sequences(pb), key=lambda s: estimate(search.table, s))
     good, bad = seqs[0], seqs[-1]
     assert estimate(search.table, good) < estimate(search.table, bad)
     monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: bad)
-    first = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0, rival=good).run()
+    first = Search(pb, SearchSettings(max_evaluations=1), seed=0, rival=good).run()
     assert first.complete[0].sequence == good
     monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: good)
-    kept = Search(pb, SearchSettings(max_evaluations=1, time_limit_s=600), seed=0, rival=bad).run()
+    kept = Search(pb, SearchSettings(max_evaluations=1), seed=0, rival=bad).run()
     assert kept.complete[0].sequence == good
 
 

@@ -10,7 +10,7 @@ import time
 import pytest
 import yaml
 
-from core.io.scenario import resolve
+from core.io.scenario import load, resolve
 
 from .conftest import ROOT
 
@@ -213,24 +213,28 @@ def test_progress_piped_into_a_log_writes_short_lines_not_a_rewritten_bar():
     assert "7 sequences, best 8.00 s" in lines[-1]
 
 
-def test_the_time_limit_is_the_whole_wall_clock(grid2, tmp_path):
+def test_the_time_limit_is_the_whole_wall_clock(four_dots, tmp_path):
     """Baselines, search, verification, smoothing and the files share one budget, the search
-    getting some of it. The target itself (T + 5% + 5 s) is a speed figure and lives in
-    `benchmarks/bench_budget.py`; here only a budget ignored (a search running on, files
-    after it) would fail: the run must end within three times its budget plus 20 s, which
-    held on a day this machine ran 3-4x slower (22.6 s for 15 s under the parallel suite). On
-    a machine slow enough that 15 s go to the baselines the run must say so, and a budget
-    three (or, about 8x slower and loaded, as on 2026-12-17: nine) times as long must then
-    leave the search its share."""
-    from core.solve import solve, write
+    getting some of it. Past the budget only what cannot be cut may run on: the evaluation
+    under way (the longest one logged), the final verifications and the files (timed here by
+    doing them again, under the same load), and a smoothing stretch; the speed target itself
+    lives in `benchmarks/bench_budget.py`. A machine slow enough that the baselines use the
+    budget up must say so, and a budget three times as long must leave the search its share."""
+    from core.solve import SolveSettings, solve, write
+    from core.verify.verifier import verify
 
-    for budget in (15.0, 45.0, 135.0):
+    sc = load(four_dots)
+    for budget in (8.0, 24.0):
         t0 = time.perf_counter()
-        r = solve(grid2, time_limit_s=budget, seed=0)
-        write(r, str(tmp_path / f"b{budget:.0f}"), png=False)
+        r = solve(sc, SolveSettings(time_limit_s=budget, seed=0, out_dir=str(tmp_path / f"b{budget:.0f}"), png=False))
         took = time.perf_counter() - t0
-        assert r.report.ok, r.report.summary()
-        assert took <= budget * 3.0 + 20.0, (budget, took)
+        assert r.verified, r.why_not_verified()
+        t1 = time.perf_counter()
+        verify(r.plan, sc.tasks, clearance_m=r.clearance_m)
+        write(r, str(tmp_path / f"again{budget:.0f}"))
+        tail = time.perf_counter() - t1
+        longest = max((p.seconds for p in r.log), default=0.0)
+        assert took <= budget * 1.2 + longest + 3 * tail + 2.0, (budget, took, longest, tail)
         if r.evaluations > 0:
             return
         assert any("no search" in n for n in r.notes), r.notes
@@ -238,14 +242,13 @@ def test_the_time_limit_is_the_whole_wall_clock(grid2, tmp_path):
 
 
 def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_path):
-    from core.solve import solve, write
+    from core.solve import SolveSettings, solve
 
-    r = solve(grid2, time_limit_s=0.1, seed=0)
+    r = solve(grid2, SolveSettings(time_limit_s=0.1, seed=0, out_dir=str(tmp_path / "c")))
     assert r.evaluations == 0 and r.plan is not None and r.report.ok  # the better baseline, verified
     assert any("no search" in n for n in r.notes), r.notes
     assert "time budget was used up" in r.smoothing or "out of time" in r.smoothing, r.smoothing
-    files = write(r, str(tmp_path / "c"), png=True)
-    assert "makespan.png" not in files
+    assert "makespan.png" not in r.files
     summary = json.loads((tmp_path / "c" / "summary.json").read_text())
     assert any("makespan.png skipped" in n for n in summary["notes"]), summary["notes"]
 
@@ -254,14 +257,13 @@ def test_a_scenario_built_in_memory_is_written_without_its_file(tmp_path):
     import yaml
 
     from core.io.scenario import from_dict
-    from core.solve import solve, write
+    from core.solve import SolveSettings, solve
 
     with open(resolve("grid-2")) as f:
         data = yaml.safe_load(f)
     data["tasks"] = data["tasks"][:2]
     sc = from_dict(data)  # no file behind it
-    r = solve(sc, method="greedy", seed=0)
-    files = write(r, str(tmp_path / "m"), png=False)
-    assert "scenario.yaml" not in files and "plan.json" in files
+    r = solve(sc, SolveSettings(method="greedy", seed=0, out_dir=str(tmp_path / "m"), png=False))
+    assert "scenario.yaml" not in r.files and "plan.json" in r.files and r.verified
     summary = json.loads((tmp_path / "m" / "summary.json").read_text())
     assert summary["verified"] and any("not read from a file" in n for n in summary["notes"])

@@ -63,8 +63,8 @@ def test_segment_distance():
 
 
 def test_the_search_plans_the_sweeps_with_its_first_start(word64):
-    on = Search(word64, SearchSettings(max_evaluations=3, time_limit_s=600, workers=1), seed=0).run()
-    off = Search(word64, SearchSettings(max_evaluations=1, time_limit_s=600, workers=1, sweep_starts=0), seed=0).run()
+    on = Search(word64, SearchSettings(max_evaluations=3, workers=1), seed=0).run()
+    off = Search(word64, SearchSettings(max_evaluations=1, workers=1, sweep_starts=0), seed=0).run()
     assert on.evaluations == 3 and off.evaluations == 1
     assert on.best.makespan < off.best.makespan
 
@@ -106,23 +106,23 @@ def test_the_probed_score_is_the_estimate_scaled_by_a_late_start(word64):
 
 def test_after_the_first_batch_the_best_probed_sweep_is_planned(word64):
     """The first batch plans the first start and the best sweep; then the next sweeps by
-    score are planned over their first fifth and the best of them by probed score, if it
+    score are planned over their first fifth, and the best of them by probed score, if it
     beats the batch, in full."""
-    import math
+    from core.search.sweep import choose, every_sweep
 
-    from core.search.sweep import probed_score
-
-    settings = SearchSettings(max_evaluations=3, time_limit_s=600, workers=1, sweep_starts=1, sweep_probes=3,
-                              probe_min_tasks=0)
+    settings = SearchSettings(max_evaluations=3, workers=1, sweep_starts=1, sweep_probes=3, probe_min_tasks=0)
     r = Search(word64, settings, seed=0).run()
     table = DurationTable.build(word64)
     first = sweep_starts(word64, table, 1)[0].sequence
-    cands = [w for w in sweep_starts(word64, table, 3, crowded_share=None, ties=True) if w.sequence != first]
-    n = math.ceil(0.2 * word64.n_tasks)
-    scores = [probed_score(table, w, evaluate(word64, w.sequence, upto=n).makespan, n) for w in cands]
-    planned = [e.sequence for e in r.complete]
-    assert first in planned
-    best_of_batch = min(e.makespan for e in r.complete if e.sequence == first or e.sequence not in
-                        [w.sequence for w in cands])
-    pick = cands[int(np.argmin(scores))].sequence
-    assert (pick in planned) == (min(scores) < best_of_batch), (scores, best_of_batch)
+    every = choose(every_sweep(word64, table), 3, crowded_share=None, ties=True)
+    probed = [w for w, _ in r.probes]
+    assert probed and first not in [w.sequence for w in probed]
+    assert probed == [w for w in every if w.sequence != first]  # the next ones by score, crowded ones too
+    assert all(score >= w.estimate_s for w, score in r.probes)  # a probe never scores below its estimate
+    batch = [e for e in r.complete if e.sequence not in r.probe_picks]
+    best_of_batch = min(e.makespan for e in batch)
+    w_best, s_best = min(r.probes, key=lambda p: p[1])
+    if s_best < best_of_batch:
+        assert r.probe_picks == [w_best.sequence] and w_best.sequence in [e.sequence for e in r.complete]
+    else:
+        assert r.probe_picks == []

@@ -45,7 +45,7 @@ def test_tree_search_alone_plans_the_wait(g2):
     other = _occupy(sc.scene, 1, solver.solve(task, 1, 5).approaches[0], 2.0)
     plan = Plan.initial(sc.scene).with_arm(1, other)
     settings = PlannerSettings(direct_motions=False, strrt=STRRTSettings(max_iterations=3000, improve_iterations=30,
-                                                   time_limit_s=60.0), fallback=False)
+                                                   wall_cap_s=60.0), fallback=False)
     out = plan_task(plan, chk, task, solver.solve(task, 0, 5), 0, rng=np.random.default_rng(3), settings=settings)
     # the tree plans the way to the approach pose and the escape; the ways down and up are straight
     assert out.stats.direct == 2 and out.stats.iterations > 0

@@ -18,13 +18,13 @@ left alone: nothing within the limits differs from them.
 """
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from core.model.budget import Deadline
 from core.model.limits import JointLimits
 from core.model.timing import min_duration
 from core.model.trajectory import Trajectory
@@ -57,7 +57,7 @@ class SmoothingSettings:
 def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointLimits, lower: np.ndarray,
                       upper: np.ndarray, settings: SmoothingSettings = SmoothingSettings(),
                       collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                      deadline: float | None = None, frozen: Sequence[tuple[float, float]] = ()
+                      deadline: Deadline = Deadline(), frozen: Sequence[tuple[float, float]] = ()
                       ) -> tuple[Trajectory | None, str]:
     """Smoothed copy of a planned trajectory, or (None, reason) when no stretch changed.
 
@@ -68,7 +68,7 @@ def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointL
             anchors.
         collides: (T,) times and (T, n) positions -> (T,) bool; where the smoothed motion
             collides, the tube is narrowed around those instants and the QP solved again.
-        deadline: `time.perf_counter()` after which no further stretch is smoothed (the rest
+        deadline: after it no further stretch is smoothed (the rest
             stays as planned, still executable).
     """
     if len(traj.times) == 1:
@@ -81,7 +81,7 @@ def smooth_trajectory(traj: Trajectory, anchors: Sequence[float], limits: JointL
             continue
         if any(a - 1e-9 <= (ta + tb) / 2 <= b + 1e-9 for a, b in frozen):
             part = False
-        elif deadline is not None and time.perf_counter() > deadline:
+        elif deadline.passed():
             part, late = False, late + 1  # out of time: as planned
         else:
             part = _segment(traj, ta, tb, limits, lower, upper, settings, collides)

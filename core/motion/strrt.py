@@ -49,7 +49,7 @@ class STRRTSettings:
     """Give up after this many iterations without a solution (deterministic budget)."""
     improve_iterations: int = 100
     """Iterations spent improving after the first solution."""
-    time_limit_s: float = 10.0
+    wall_cap_s: float = 10.0
     """Wall-clock safety cap (a run cut by it is not reproducible; it is reported)."""
     range: float = 1.0
     """Longest motion added to a tree, in distance units (seconds)."""
@@ -150,7 +150,7 @@ class _Run:
         it = improve = 0
         timed_out = False
         while True:
-            if time.perf_counter() - clock > s.time_limit_s:
+            if time.perf_counter() - clock > s.wall_cap_s:
                 timed_out = True
                 break
             if self.best_path is None and it >= s.max_iterations:
@@ -225,7 +225,7 @@ class _Run:
         sec = time.perf_counter() - clock
         if t is None:
             reason = (f"no collision-free motion found within {it} iterations"
-                      + (f" (wall-clock cap of {s.time_limit_s:.1f} s hit)" if timed_out else ""))
+                      + (f" (wall-clock cap of {s.wall_cap_s:.1f} s hit)" if timed_out else ""))
             status = "invalid-goal" if self.goal_tree.count() == 0 else "no-solution"
             if status == "invalid-goal":
                 reason = "the goal configuration is in collision at every arrival time tried"

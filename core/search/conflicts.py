@@ -57,11 +57,8 @@ class ConflictEstimate:
         """When each pair is done [s] (non-decreasing under `Problem.serial`, as the planner's
         pairs; inf from a pair its robot cannot do)."""
         R = self.problem.n_robots
-        serial = self.problem.serial
-        last = [-1] * R
-        free = [0.0] * R
-        finish = 0.0
-        done: dict[int, float] = {}
+        line = self.problem.rule.timeline(R)
+        last, free = [-1] * R, line.free
         out: list[float] = []
         # per arm, its motions so far in time order: keys, starts, ends (each arm's timeline only grows)
         keys: list[list] = [[] for _ in range(R)]
@@ -84,12 +81,7 @@ class ConflictEstimate:
                 starts[r].append(s)
                 ends[r].append(s + m.duration)
                 s += m.duration + (self._dwell[t] if at_pose else 0.0)
-            if serial:
-                finish = max(finish, s)
-            else:
-                finish = max([s] + [done[b] for b in self.problem.predecessors(t) if b in done])
-            out.append(float(finish))
-            done[t] = free[r] = finish
+            out.append(float(line.finish(t, r, s)))
             last[r] = t
         return out
 

@@ -18,31 +18,28 @@ far the search gets, so with an evaluation budget the result is identical for an
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
-import os
-import signal
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from multiprocessing.managers import SyncManager
 
 import numpy as np
 
+from core.model.budget import Deadline, Stop
 from core.model.errors import CoreError
 from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
+from core.search.pools import make_pool
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
-from core.search.sweep import probed_score, sweep_starts
+from core.search.sweep import Sweep, choose, every_sweep, probed_score
 
 MOVES = ("swap-robot", "swap-two", "reverse-subtour")
 
 
 @dataclass(frozen=True)
 class SearchSettings:
-    time_limit_s: float = 60.0
     max_evaluations: int | None = None
-    """Evaluation budget (the reproducible one); None: only the time limit."""
+    """Evaluation budget (the reproducible one); None: only the deadline `Search` is given."""
     patience: int = 24
     """Neighbours in a row without improvement before a restart."""
     batch: int = 4
@@ -130,6 +127,11 @@ class SearchResult:
     """Why the search ended: 'time limit' | 'evaluation budget' | 'stopped' | 'restarts'."""
     complete: list[Evaluation] = field(default_factory=list)
     """The best few complete evaluations, best first (a fallback if the best fails verification)."""
+    probes: list[tuple[Sweep, float]] = field(default_factory=list)
+    """The sweeps planned over their first pairs after the first batch, each with its probed
+    score (`sweep.probed_score`)."""
+    probe_picks: list[tuple[Pair, ...]] = field(default_factory=list)
+    """The probed sweeps then planned in full."""
 
     @property
     def seconds_per_sequence(self) -> list[float]:
@@ -190,76 +192,25 @@ def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator)
     return seq, "none"
 
 
-# ---------------------------------------------------------------------- parallel evaluation
-_WORKER: dict = {}
-
-
-def _detach() -> None:
-    """Out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
-    to the group reach only the main process, which stops the search and keeps its best; the
-    pool still ends its workers (and the manager) when the search is done."""
-    os.setpgrp()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
-
-
-def _init_worker(problem: Problem, paths_store=None) -> None:
-    _detach()
-    if paths_store is not None:
-        problem.paths.share(paths_store)
-    _WORKER["evaluator"] = CachedEvaluator(problem)
-
-
-def _evaluate_in_worker(args):
-    return _WORKER["evaluator"].evaluate(*args)
-
-
-class _ProcessPool:
-    """Worker processes on this machine (forked, so the problem is not pickled), with the
-    same `map` / `close` as `RayPool`. The workers share their static paths through a
-    manager process (`StaticPaths.share`): each one planned by one worker only."""
-
-    def __init__(self, problem: Problem, workers: int):
-        ctx = mp.get_context("fork")
-        self._manager = SyncManager(ctx=ctx)
-        self._manager.start(initializer=_detach)
-        store = self._manager.dict()
-        self._pool = ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store))
-
-    def map(self, items):
-        return self._pool.map(_evaluate_in_worker, items)
-
-    def close(self) -> None:
-        self._pool.terminate()
-        self._manager.shutdown()
-
-
-def _pool(problem: Problem, s: SearchSettings):
-    if s.ray_address is not None:
-        from core.search.ray_pool import RayPool
-
-        return RayPool(problem, address=s.ray_address, workers=s.workers if s.workers > 1 else None)
-    return _ProcessPool(problem, s.workers) if s.workers > 1 else None
-
-
 class Search:
     """Anytime greedy descent; `run()` blocks, `stop()` (from another thread) ends it after
     the evaluation under way, keeping the best plan."""
 
     def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
                  callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
-                 stop: threading.Event | None = None, rival: tuple[Pair, ...] = ()):
+                 stop: Stop | threading.Event | None = None, rival: tuple[Pair, ...] = ()):
         """
         Args:
             starts: sequences the first descents start from (for instance the greedy one)
                 before the random round-robin restarts.
-            stop: an event shared with the caller; setting it is `stop()`.
+            stop: shared with the caller; setting it is `stop()`.
             rival: a sequence (greedy's) the first descent starts from instead of its
                 polished random start when the estimate says it is the better one: true of
                 drawings of a hundred dots and more (128 stippled dots, 100 s: 11.71 s from
                 greedy against greedy's 12.63 s never beaten from random starts), not of
                 grid-2 (the polished start 3.2 s, greedy 8.3 s).
         """
+        self.deadline = Deadline()
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
         self.rival = tuple(rival) if rival and problem.feasible(tuple(rival)) else ()
         self.problem = problem
@@ -272,18 +223,24 @@ class Search:
         self.conflicts = (ConflictEstimate(problem) if settings.rank_by_conflicts and settings.screen
                           and problem.n_robots > 1 and problem.n_tasks <= settings.rank_max_tasks else None)
         self.screened = 0
+        self._all_sweeps = None
         self._hits = 0
         self._lookups = 0
 
     def stop(self) -> None:
         self._stop.set()
 
-    def run(self) -> SearchResult:
+    def run(self, deadline: Deadline = Deadline()) -> SearchResult:
+        """Descend until `deadline` (no evaluation starts that would probably end after it),
+        the evaluation budget, the restart limit or `stop()`, whichever comes first."""
         s = self.settings
+        if not deadline.bounded and s.max_evaluations is None and s.max_restarts is None:
+            raise CoreError("a search needs a deadline, an evaluation budget or a restart limit")
+        self.deadline = deadline
         rng = np.random.default_rng([self.seed, 7])
         result = SearchResult(None)
         clock = time.perf_counter()
-        pool = _pool(self.problem, s)
+        pool = make_pool(self.problem, workers=s.workers, ray_address=s.ray_address)
         best_ms, pruned = math.inf, 0
         try:
             while True:
@@ -306,8 +263,7 @@ class Search:
                 firsts = [current]
                 first_batch = result.evaluations == 0 and self.table is not None and s.sweep_starts > 0
                 if first_batch:
-                    firsts += [w.sequence for w in sweep_starts(self.problem, self.table, s.sweep_starts)
-                               if w.sequence != current]
+                    firsts += [w.sequence for w in choose(self._sweeps(), s.sweep_starts) if w.sequence != current]
                     if s.max_evaluations is not None:
                         firsts = firsts[: max(1, s.max_evaluations - result.evaluations)]
                 evs = self._evaluate(firsts, math.inf, pool)
@@ -391,18 +347,18 @@ class Search:
 
     def _should_stop(self, result: SearchResult, clock: float, upcoming: int = 1) -> str:
         """Why to stop before evaluating `upcoming` more sequences ('' to go on): also when
-        they could end after the time limit (the longest of the recent evaluations, in rounds
+        they could end after the deadline (the longest of the recent evaluations, in rounds
         of `workers`), so the search ends within its budget."""
         s = self.settings
         if self._stop.is_set():
             return "stopped"
         if s.max_evaluations is not None and result.evaluations >= s.max_evaluations:
             return "evaluation budget"
-        elapsed = time.perf_counter() - clock
+        left = self.deadline.left()
         recent = [p.seconds for p in result.log[-8:]]
         rounds = -(-upcoming // max(s.workers, 1))
         expected = max(recent) * rounds if recent else 0.0
-        if elapsed >= s.time_limit_s or (s.max_evaluations is None and elapsed + expected > s.time_limit_s):
+        if left <= 0 or (s.max_evaluations is None and expected > left):
             return "time limit"
         return ""
 
@@ -415,7 +371,7 @@ class Search:
         s, pb = self.settings, self.problem
         if pb.n_tasks < s.probe_min_tasks or s.sweep_probes <= 0:
             return []
-        cands = [w for w in sweep_starts(pb, self.table, s.sweep_probes, crowded_share=None, ties=True)
+        cands = [w for w in choose(self._sweeps(), s.sweep_probes, crowded_share=None, ties=True)
                  if w.sequence not in tried]
         n = max(1, math.ceil(s.probe_share * pb.n_tasks))
         cost = math.ceil(len(cands) * s.probe_share) + s.sweep_starts  # in whole sequences
@@ -425,13 +381,21 @@ class Search:
         if len(probes) < len(cands):  # stopped
             return []
         score = {w.sequence: probed_score(self.table, w, e.makespan, n) for w, e in zip(cands, probes)}
+        result.probes = [(w, score[w.sequence]) for w in cands]
         picks = [w.sequence for w in sorted(cands, key=lambda w: score[w.sequence]) if score[w.sequence] < best]
         picks = picks[: s.sweep_starts]
         if s.max_evaluations is not None:
             picks = picks[: max(0, s.max_evaluations - result.evaluations)]
         if not picks or self._should_stop(result, clock, len(picks)):
             return []
+        result.probe_picks = picks
         return self._evaluate(picks, math.inf, pool)
+
+    def _sweeps(self):
+        """Every sweep start of the problem, made once per search (`sweep.every_sweep`)."""
+        if self._all_sweeps is None:
+            self._all_sweeps = every_sweep(self.problem, self.table)
+        return self._all_sweeps
 
     def _evaluate(self, seqs, bound, pool, upto: int | None = None) -> list[Evaluation]:
         items = [(q, bound) if upto is None else (q, bound, upto) for q in seqs]

@@ -27,6 +27,7 @@ from core.model.tasks import PickPlace
 from core.model.timing import joint_min_duration, min_duration, path_times
 from core.model.transforms import invert
 from core.search.sequence import Pair, Problem
+from core.search.timeline import FinishRule, chain_time
 
 
 @dataclass(frozen=True)
@@ -37,10 +38,8 @@ class DurationTable:
     """(R, N) from the rest pose to task j done [s] (inf where robot r cannot do j)."""
     step: np.ndarray
     """(R, N, N) from the end of task i to task j done [s]."""
-    serial: bool = True
-    """As `Problem.serial`: each pair finishes no earlier than the one before it."""
-    preds: tuple[tuple[int, ...], ...] = ()
-    """Per task, the tasks the user's precedence puts before it (used when not serial)."""
+    rule: FinishRule = FinishRule()
+    """When a pair may finish (`Problem.rule`)."""
 
     @staticmethod
     def build(problem: Problem, *, bound: bool = False) -> DurationTable:
@@ -83,7 +82,7 @@ class DurationTable:
             between = np.full((M, M), math.inf)
             np.minimum.at(between, (which[:, None], which[None, :]), hop)
             step[r, idx[:, None], idx[None, :]] = between
-        return DurationTable(first, step, problem.serial, tuple(problem.predecessors(j) for j in range(N)))
+        return DurationTable(first, step, problem.rule)
 
 
 class _StaticTiming:
@@ -155,27 +154,17 @@ def _inner(problem: Problem, task: int, r: int, goal, move) -> float:
     confs, poses = goal.chain()
     carry = _carry(problem, task, r, goal)
     held = carrying(goal)
-    t = sum(float(move(confs[k][None], confs[k + 1][None], carry if held[k] else None)[0])
-            for k in range(len(confs) - 1))
-    return t + sum(poses) * problem.scenario.tasks[task].dwell_s
+    return chain_time(confs, poses, problem.scenario.tasks[task].dwell_s,
+                      lambda k, a, b: float(move(a[None], b[None], carry if held[k] else None)[0]))
 
 
 def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:
     """Estimated makespan of `seq` (inf if a robot cannot do its task)."""
-    R = table.first.shape[0]
-    last = [-1] * R
-    free = [0.0] * R
-    finish = 0.0
-    first, step, serial, preds = table.first, table.step, table.serial, table.preds
-    done: dict[int, float] = {}
+    line = table.rule.timeline(table.first.shape[0])
+    last = [-1] * table.first.shape[0]
+    first, step, free = table.first, table.step, line.free
     for t, r in seq:
         p = last[r]
-        d = first[r, t] if p < 0 else step[r, p, t]
-        if serial:  # no earlier than the pair before
-            finish = max(finish, free[r] + d)
-        else:  # after its arm's previous task and the user's precedence
-            finish = max([free[r] + d] + [done[b] for b in preds[t] if b in done])
-            done[t] = finish
-        free[r] = finish
+        line.finish(t, r, free[r] + (first[r, t] if p < 0 else step[r, p, t]))
         last[r] = t
-    return float(max(free))
+    return float(line.makespan)

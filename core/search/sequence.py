@@ -24,6 +24,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -38,6 +39,7 @@ from core.motion.static_paths import StaticPaths
 from core.planning.ik import TaskGoal
 from core.planning.reachability import Reachability, analyse
 from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, certify_escapes, plan_task
+from core.search.timeline import FinishRule, Timeline, chain_time
 
 Pair = tuple[int, int]
 """(task index, robot index)."""
@@ -139,12 +141,15 @@ class Problem:
         (`TaskGoal.chain`), dwells included, each move timed by `timing` (default: the
         quickest any motion can be), and the configuration it ends in."""
         limits = self.scenario.scene.arms[robot].limits
-        dwell = self.scenario.tasks[task].dwell_s
         confs, poses = goal.chain()
-        t = float(np.min(timing(confs[0][None] - q_from, limits))) + dwell * sum(poses)
-        for a, b in zip(confs, confs[1:]):
-            t += float(timing(b - a, limits))
-        return t, confs[-1]
+        inner = chain_time(confs, poses, self.scenario.tasks[task].dwell_s,
+                           lambda k, a, b: float(timing(b - a, limits)))
+        return float(np.min(timing(confs[0][None] - q_from, limits))) + inner, confs[-1]
+
+    @cached_property
+    def rule(self) -> FinishRule:
+        """When a pair of this problem's sequences may finish (`core.search.timeline`)."""
+        return FinishRule(self.serial, tuple(self.predecessors(j) for j in range(self.n_tasks)))
 
 
 @dataclass(frozen=True)
@@ -232,41 +237,21 @@ def pair_seed(seed: int, prefix: tuple[Pair, ...]) -> np.random.Generator:
 
 
 def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[Pair, ...]) -> float:
-    """Lower bound on the makespan of `plan` extended by the pairs `rest`."""
+    """Lower bound on the makespan of `plan` extended by the pairs `rest`: each arm sets off
+    when its escape begins, every task as quick as the joint limits allow, no collisions."""
     t, q = (list(x) for x in zip(*(_set_off(problem, plan, r) for r in range(problem.n_robots))))
-    if problem.serial:
-        finish = t_lb
-        for task, r in rest:
-            dur, q[r] = problem.quickest_time(r, q[r], task)
-            finish = max(finish, t[r] + dur)
-            t[r] = finish
-        return max(finish, plan.makespan)
-    done = _finishes(problem, plan)
-    finish = plan.makespan
+    line = _timeline(problem, plan, t_lb, free=t)
     for task, r in rest:
         dur, q[r] = problem.quickest_time(r, q[r], task)
-        t[r] = max([t[r] + dur] + [done[p] for p in problem.predecessors(task) if p in done])
-        done[task] = t[r]
-        finish = max(finish, t[r])
-    return finish
+        line.finish(task, r, line.free[r] + dur)
+    return max(line.last, plan.makespan)
 
 
-def _finishes(problem: Problem, plan: Plan) -> dict[int, float]:
-    """Task index -> when it is done, for the tasks in `plan`."""
+def _timeline(problem: Problem, plan: Plan, t_lb: float, free=None) -> Timeline:
+    """The finish rule's timeline after `plan`, whose last pair finished at `t_lb`."""
     index = {t.name: i for i, t in enumerate(problem.scenario.tasks)}
-    return {index[rec.task]: rec.finish_s for rec in plan.tasks}
-
-
-def _t_min(problem: Problem, plan: Plan, t_lb: float, task: int) -> float:
-    """When pair `task` may finish at the earliest: after the pair before it (serial), or
-    after the tasks the user's precedence puts before it."""
-    if problem.serial:
-        return t_lb
-    preds = problem.predecessors(task)
-    if not preds:
-        return 0.0
-    done = _finishes(problem, plan)
-    return max(done[p] for p in preds)
+    done = {index[rec.task]: rec.finish_s for rec in plan.tasks}
+    return problem.rule.timeline(problem.n_robots, free=free, done=done, last=t_lb)
 
 
 def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache | None = None,
@@ -296,7 +281,7 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
                               f"optimistic makespan {lb:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
         task, r = seq[k]
         try:
-            out = _plan_pair(problem, plan, task, r, _t_min(problem, plan, t_lb, task), seq[: k + 1])
+            out = _plan_pair(problem, plan, task, r, _timeline(problem, plan, t_lb).earliest(task), seq[: k + 1])
         except PlanningError as exc:
             return Evaluation(seq, "failed", math.inf, None, m, k - m, time.perf_counter() - clock, k, str(exc),
                               fallbacks, tuple(stats))

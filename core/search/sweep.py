@@ -20,13 +20,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from core.model.tasks import PickPlace, Stipple
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import Pair, Problem
+from core.search.timeline import INDEPENDENT, FinishRule
 
 NEAR_M = 0.12
 """Two arms whose reach lines (base to task, on the table plane) come closer than this
@@ -37,7 +39,7 @@ arms cannot keep apart that way (four arms around one drawing; a drawing smaller
 arms' spacing), and its plan is far above its estimate."""
 AXES_DEG = (0.0, 45.0, 90.0, 135.0)
 TIE_M = 0.01
-"""Bases closer than this along a slab axis are level on it (`_families(ties=True)`)."""
+"""Bases closer than this along a slab axis are level on it (`Sweep.variant`)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,8 @@ class Sweep:
     estimate_s: float
     crowding_s: float
     name: str
+    variant: bool = False
+    """Another order of arms level along the slab axis (`Sweep.variant`)."""
 
     @property
     def score(self) -> float:
@@ -57,28 +61,43 @@ class Sweep:
 
 def sweep_starts(problem: Problem, table: DurationTable, count: int = 2,
                  crowded_share: float | None = CROWDED_SHARE, ties: bool = False) -> list[Sweep]:
-    """The `count` best structured starts by score, leaving out crowded ones (crowding over
-    `crowded_share` of the estimate; None keeps them), and fewer when there is one arm or a
-    start would break the user's precedence. `ties`: see `_families`."""
-    if problem.n_robots < 2 or count <= 0 or problem.n_tasks < 2 * problem.n_robots:
-        return []
+    """The `count` best structured starts by score (`choose` over `every_sweep`)."""
+    return choose(every_sweep(problem, table), count, crowded_share, ties)
+
+
+def every_sweep(problem: Problem, table: DurationTable) -> tuple[Sweep, ...]:
+    """Every structured start, in the order they are made: per team of arms, per way of
+    cutting the table (level orders included), both directions; none when there is one arm,
+    too few tasks, or a start would break the user's precedence. A search makes them once."""
+    if problem.n_robots < 2 or problem.n_tasks < 2 * problem.n_robots:
+        return ()
     points = task_points(problem)
     bases = np.array([a.base[:2, 3] for a in problem.scenario.scene.arms])
     reach = np.isfinite(table.first)  # (R, N)
-    found: dict[tuple, Sweep] = {}
+    out = []
     for arms in _teams(problem.n_robots):
         if not reach[list(arms)].any(axis=0).all():
             continue
         team = f"arms {'+'.join(problem.scenario.scene.arms[r].name for r in arms)}: "
-        for name, u, v, order in _families(points.mean(axis=1), bases[list(arms)], ties):
+        for name, u, v, order, variant in _families(points.mean(axis=1), bases[list(arms)]):
             for direction in (1.0, -1.0):
                 sw = _sweep(problem, table, points, bases, u, v, tuple(arms[k] for k in order), direction,
                             f"{team}{name}, sweep {direction:+.0f}")
-                if sw is None or not problem.feasible(sw.sequence):
-                    continue
-                if crowded_share is None or sw.crowding_s <= crowded_share * sw.estimate_s:
-                    found.setdefault(sw.sequence, sw)
-    return sorted(found.values(), key=lambda s: (s.score, s.name))[:count]
+                if sw is not None and problem.feasible(sw.sequence):
+                    out.append(replace(sw, variant=variant))
+    return tuple(out)
+
+
+def choose(sweeps: Sequence[Sweep], count: int = 2, crowded_share: float | None = CROWDED_SHARE,
+           ties: bool = False) -> list[Sweep]:
+    """The `count` best of `sweeps` by score, each sequence once, leaving out crowded ones
+    (crowding over `crowded_share` of the estimate; None keeps them) and, unless `ties`, the
+    level-order variants."""
+    found: dict[tuple, Sweep] = {}
+    for sw in sweeps:
+        if (ties or not sw.variant) and (crowded_share is None or sw.crowding_s <= crowded_share * sw.estimate_s):
+            found.setdefault(sw.sequence, sw)
+    return sorted(found.values(), key=lambda s: (s.score, s.name))[:max(count, 0)]
 
 
 def _teams(n_robots: int) -> list[tuple[int, ...]]:
@@ -102,28 +121,26 @@ def task_points(problem: Problem) -> np.ndarray:
     return np.array(out)
 
 
-def _families(points: np.ndarray, bases: np.ndarray, ties: bool = False):
-    """(name, sweep coordinate u (N,), band coordinate v (N,), arm order) per way of cutting
-    the table: slabs across each axis, and sectors around the tasks' centre.
-
-    Args:
-        ties: also every other order of the arms whose bases are level along the axis
-            (within `TIE_M`): which of them takes the slab further along is otherwise
-            decided by the other coordinate, and the arms are not mirror images of each
-            other (`SearchSettings.sweep_probes`)."""
+def _families(points: np.ndarray, bases: np.ndarray):
+    """(name, sweep coordinate u (N,), band coordinate v (N,), arm order, variant) per way
+    of cutting the table: slabs across each axis, and sectors around the tasks' centre.
+    Variants are every other order of the arms whose bases are level along the axis (within
+    `TIE_M`): which of them takes the slab further along is otherwise decided by the other
+    coordinate, and the arms are not mirror images of each other
+    (`SearchSettings.sweep_probes`)."""
     for deg in AXES_DEG:
         d = np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
         n = np.array([-d[1], d[0]])
         order = tuple(int(r) for r in np.lexsort((bases @ n, bases @ d)))
-        for k, o in enumerate(_level_orders(order, bases @ d) if ties else [order]):
-            yield f"slabs across {deg:.0f} deg" + (f" (order {k + 1})" if k else ""), points @ d, points @ n, o
+        for k, o in enumerate(_level_orders(order, bases @ d)):
+            yield f"slabs across {deg:.0f} deg" + (f" (order {k + 1})" if k else ""), points @ d, points @ n, o, k > 0
     c = points.mean(axis=0)
     ang = np.arctan2(*(points - c).T[::-1])
     base_ang = np.arctan2(*(bases - c).T[::-1])
     cut = _widest_gap(ang)  # sectors unrolled where the tasks leave the widest angular gap
     u = np.mod(ang - cut, 2 * math.pi)
     order = tuple(int(r) for r in np.argsort(np.mod(base_ang - cut, 2 * math.pi)))
-    yield "sectors", u, np.linalg.norm(points - c, axis=1), order
+    yield "sectors", u, np.linalg.norm(points - c, axis=1), order, False
 
 
 def _level_orders(order: tuple[int, ...], along: np.ndarray) -> list[tuple[int, ...]]:
@@ -228,12 +245,21 @@ def _tour_end(table: DurationTable, r: int, order: list[int]) -> float:
 
 def _tour_times(table: DurationTable, r: int, order: list[int]) -> np.ndarray:
     """(len(order),) estimated finish times of arm r doing `order` on its own."""
-    t, prev, out = 0.0, -1, []
-    for j in order:
-        t += table.first[r, j] if prev < 0 else table.step[r, prev, j]
-        prev = j
-        out.append(t)
-    return np.array(out)
+    return _pair_times(table, [(j, r) for j in order], INDEPENDENT)[1]
+
+
+def _pair_times(table: DurationTable, seq, rule: FinishRule) -> tuple[np.ndarray, np.ndarray]:
+    """(len(seq),) twice: when each pair's arm sets off for it and when it finishes, by the
+    estimate's durations under `rule`."""
+    R = table.first.shape[0]
+    line = rule.timeline(R)
+    start, finish, last = np.zeros(len(seq)), np.zeros(len(seq)), [-1] * R
+    for k, (j, r) in enumerate(seq):
+        d = table.first[r, j] if last[r] < 0 else table.step[r, last[r], j]
+        start[k] = line.free[r]
+        finish[k] = line.finish(j, r, line.free[r] + d)
+        last[r] = j
+    return start, finish
 
 
 def crowding(problem: Problem, table: DurationTable, seq: tuple[Pair, ...], points: np.ndarray,
@@ -241,16 +267,7 @@ def crowding(problem: Problem, table: DurationTable, seq: tuple[Pair, ...], poin
     """Seconds during which two arms, by the estimate's timeline, work on tasks whose reach
     lines (from the arm's base to the task's points (N, 2, 2) on the table plane) pass within
     `near_m` of each other; summed over pairs of arms."""
-    R = problem.n_robots
-    start = np.zeros(len(seq))
-    finish = np.zeros(len(seq))
-    free, last, t_fin = [0.0] * R, [-1] * R, 0.0
-    for k, (j, r) in enumerate(seq):
-        d = table.first[r, j] if last[r] < 0 else table.step[r, last[r], j]
-        start[k] = free[r]
-        t_fin = max(t_fin, free[r] + d) if table.serial else free[r] + d  # (precedence waits left out: a heuristic)
-        finish[k] = free[r] = t_fin
-        last[r] = j
+    start, finish = _pair_times(table, seq, table.rule)
     arms = np.array([r for _, r in seq])
     a = bases[arms]
     b = points[[j for j, _ in seq]]  # (len, 2, 2)

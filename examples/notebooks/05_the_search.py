@@ -33,6 +33,7 @@ import plotly.io as pio
 
 from core.io import scenario
 from core.io.export import makespan_figure
+from core.model.budget import Deadline
 from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
 from core.search.descent import Search, SearchSettings, neighbour, random_round_robin
 from core.search.sequence import Problem, describe, evaluate
@@ -71,8 +72,8 @@ print(f"lower bound {bound:.2f} s, greedy {greedy.makespan:.2f} s, single arm {s
 # ## The search, anytime
 
 # %%
-search = Search(problem, SearchSettings(time_limit_s=BUDGET_S), seed=SEED, starts=(greedy_sequence(problem),))
-result = search.run()
+search = Search(problem, SearchSettings(), seed=SEED, starts=(greedy_sequence(problem),))
+result = search.run(Deadline.after(BUDGET_S))
 best = result.best
 print(f"best makespan {best.makespan:.2f} s after {result.evaluations} sequences ({result.stopped}): "
       f"{100 * (1 - best.makespan / greedy.makespan):.0f}% below greedy, "

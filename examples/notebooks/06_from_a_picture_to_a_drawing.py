@@ -43,7 +43,7 @@ from core.io import authoring
 from core.io.animation import animation_html
 from core.io.scenario import from_dict, resolve
 from core.io.stipple import darkness, fit, stipple, word_image
-from core.solve import solve, write
+from core.solve import SolveSettings, solve
 
 pio.renderers.default = "plotly_mimetype+notebook"
 WORD, DOTS, BUDGET_S, RATE_HZ, SEED = "HI", 14, 15, 100.0, 0
@@ -70,8 +70,9 @@ table_view(sc, height=420).show()
 # ## Planned, verified, written
 
 # %%
-result = solve(sc, method="descent", time_limit_s=BUDGET_S, seed=SEED)
-files = write(result, OUT, rate_hz=RATE_HZ, csv_columns=("position", "velocity", "acceleration"), png=False)
+result = solve(sc, SolveSettings(time_limit_s=BUDGET_S, seed=SEED, out_dir=OUT, rate_hz=RATE_HZ,
+                                 csv_columns=("position", "velocity", "acceleration"), png=False))
+files = result.files
 def seconds(x):  # a baseline the budget had no room for is None
     return "skipped" if x is None else f"{x:.2f} s"
 
