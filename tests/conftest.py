@@ -55,3 +55,38 @@ def bin2():
 
 def random_configs(model, n, rng):
     return rng.uniform(model.lower, model.upper, (n, model.dof))
+
+
+@pytest.fixture(scope="session")
+def five_dots(tmp_path_factory):
+    """grid-2 with five dots, as a search problem: small enough to evaluate many sequences."""
+    import yaml
+
+    from core.io.scenario import load, resolve
+    from core.search.sequence import Problem
+
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data["name"] = "five-dots"
+    data["tasks"] = [t for t in data["tasks"] if t["name"] in ("dot-00", "dot-03", "dot-05", "dot-10", "dot-15")]
+    path = tmp_path_factory.mktemp("scen") / "five.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return Problem.build(load(str(path)), seed=0)
+
+
+SLOW_FIRST = (
+    "test_browser.py", "test_ray.py::test_search_on_a_ray_cluster", "test_notebooks.py::test_notebook_runs",
+    "test_app.py::test_stop", "test_app.py::test_run_a_greedy", "test_baselines.py::test_lower_bound_holds",
+    "test_estimate.py::test_the_estimate_times_motions_blocked", "test_collision.py::test_broad_phase_never",
+    "test_notebooks.py::test_run_sh", "test_scenarios_plan.py", "test_sweep.py", "test_solve.py",
+)
+"""Tests that take the longest, run first: the two workers (`pytest -n 2`, which takes tests
+one at a time, `--maxschedchunk 1` in pytest.ini) then end together instead of one of
+them finishing a long test alone."""
+
+
+def pytest_collection_modifyitems(items):
+    def rank(item):
+        return next((k for k, s in enumerate(SLOW_FIRST) if s in item.nodeid), len(SLOW_FIRST))
+
+    items.sort(key=rank)

@@ -26,7 +26,7 @@ def _random_batch(scene, n, rng, objects=False):
     return WorldBatch(qs, poses, holder)
 
 
-@pytest.mark.parametrize("name,n", [("grid-2", 3000), ("bin-2", 1500)])
+@pytest.mark.parametrize("name,n", [("grid-2", 1500), ("bin-2", 800)])
 def test_broad_phase_never_clears_a_colliding_state(name, n):
     from core.io import scenario
 

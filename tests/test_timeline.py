@@ -4,13 +4,11 @@ the estimate, the conflict estimate and the sweeps' timelines agreeing on it."""
 from dataclasses import replace
 
 import pytest
-import yaml
 
-from core.io.scenario import load, resolve
 from core.model.plan import Plan
 from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
-from core.search.sequence import Problem, evaluate, optimistic_makespan
+from core.search.sequence import evaluate, optimistic_makespan
 from core.search.sweep import _pair_times
 from core.search.timeline import INDEPENDENT, FinishRule
 
@@ -36,16 +34,6 @@ def test_an_independent_arm_waits_for_nothing():
     line = INDEPENDENT.timeline(2)
     line.finish(0, 0, 5.0)
     assert line.finish(1, 1, 1.0) == 1.0
-
-
-@pytest.fixture(scope="module")
-def five_dots(tmp_path_factory):
-    with open(resolve("grid-2")) as f:
-        data = yaml.safe_load(f)
-    data["tasks"] = [t for t in data["tasks"] if t["name"] in ("dot-00", "dot-03", "dot-05", "dot-10", "dot-15")]
-    path = tmp_path_factory.mktemp("scen") / "five.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return Problem.build(load(str(path)), seed=0)
 
 
 def test_every_timeline_of_the_search_keeps_the_precedence(five_dots):

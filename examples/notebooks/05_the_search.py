@@ -39,7 +39,7 @@ from core.search.descent import Search, SearchSettings, neighbour, random_round_
 from core.search.sequence import Problem, describe, evaluate
 
 pio.renderers.default = "plotly_mimetype+notebook"
-SCENARIO, BUDGET_S, SEED = "grid-2", 20, 1
+SCENARIO, BUDGET_S, SEED = "grid-2", 10, 1
 
 # %% [markdown]
 # ## The three moves, on one sequence

@@ -46,7 +46,7 @@ from core.io.stipple import darkness, fit, stipple, word_image
 from core.solve import SolveSettings, solve
 
 pio.renderers.default = "plotly_mimetype+notebook"
-WORD, DOTS, BUDGET_S, RATE_HZ, SEED = "HI", 14, 15, 100.0, 0
+WORD, DOTS, BUDGET_S, RATE_HZ, SEED = "HI", 14, 10, 100.0, 0
 OUT = os.path.join("..", "out", f"word-{WORD}")  # examples/out/word-HI, next to these notebooks
 
 # %% [markdown]

@@ -1,0 +1,77 @@
+"""The anytime descent over sequences: feasible moves, determinism for any number of workers,
+the stop, screening on the estimate and the rival start."""
+
+import numpy as np
+
+from core.search.baselines import greedy_sequence, single_arm_sequences
+from core.search.descent import MOVES, Search, SearchSettings, neighbour, random_round_robin
+from core.search.sequence import evaluate
+
+
+def test_round_robin_and_neighbours_stay_feasible(five_dots):
+    pb = five_dots
+    rng = np.random.default_rng(0)
+    seq = random_round_robin(pb, rng)
+    assert pb.feasible(seq)
+    robots = [r for _, r in seq]
+    assert robots[:2] in ([0, 1], [1, 0])  # robots take turns
+    seen = set()
+    for _ in range(300):
+        cand, move = neighbour(pb, seq, rng)
+        assert pb.feasible(cand) and cand != seq
+        seen.add(move)
+        if move == "swap-robot":
+            assert [t for t, _ in cand] == [t for t, _ in seq] and sum(a != b for a, b in zip(cand, seq)) == 1
+        elif move == "swap-two":
+            assert sorted(cand) == sorted(seq) and sum(a != b for a, b in zip(cand, seq)) == 2
+        else:
+            assert sorted(cand) == sorted(seq)
+    assert seen == set(MOVES)
+
+
+def test_search_is_deterministic_and_parallel_equals_serial(five_dots):
+    s = SearchSettings(max_evaluations=12, patience=8)
+    runs = [Search(five_dots, SearchSettings(**{**s.__dict__, "workers": w}), seed=4).run() for w in (1, 1, 2)]
+    seqs = [r.best.sequence for r in runs]
+    assert seqs[0] == seqs[1] == seqs[2]
+    assert [p.makespan for p in runs[0].log] == [p.makespan for p in runs[2].log]
+    assert runs[0].evaluations == 12 and runs[0].stopped == "evaluation budget"
+    assert all(p.best >= runs[0].best.makespan for p in runs[0].log)
+
+
+def test_stop_keeps_the_best(five_dots):
+    search = Search(five_dots, SearchSettings(max_restarts=1000), seed=0)
+    search.callback = lambda p: search.stop() if p.evaluation >= 3 else None
+    res = search.run()
+    assert res.stopped == "stopped" and res.best is not None and res.evaluations <= 7
+
+
+def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_dots):
+    from core.search.estimate import estimate
+
+    pb = five_dots
+    (seq,) = [s for s in single_arm_sequences(pb) if s[0][1] == 0]
+    current = evaluate(pb, seq).makespan
+    search = Search(pb, SearchSettings(batch=4, screen_tries=8), seed=0)
+    cands, skipped = search._neighbours(seq, current, np.random.default_rng(0))
+    assert cands and all(estimate(search.table, c) < current for c in cands)
+    assert skipped == search.screened and len(cands) + skipped <= 32
+    plain = Search(pb, SearchSettings(batch=4, screen=False), seed=0)
+    cands, skipped = plain._neighbours(seq, current, np.random.default_rng(0))
+    assert len(cands) == 4 and skipped == 0
+
+
+def test_the_first_descent_starts_from_the_rival_only_when_it_estimates_better(five_dots, monkeypatch):
+    from core.search.estimate import estimate
+
+    pb = five_dots
+    search = Search(pb, SearchSettings(max_evaluations=1), seed=0)
+    seqs = sorted([greedy_sequence(pb)] + single_arm_sequences(pb), key=lambda s: estimate(search.table, s))
+    good, bad = seqs[0], seqs[-1]
+    assert estimate(search.table, good) < estimate(search.table, bad)
+    monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: bad)
+    first = Search(pb, SearchSettings(max_evaluations=1), seed=0, rival=good).run()
+    assert first.complete[0].sequence == good
+    monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: good)
+    kept = Search(pb, SearchSettings(max_evaluations=1), seed=0, rival=bad).run()
+    assert kept.complete[0].sequence == good
