@@ -1,6 +1,6 @@
 """A search running in a background thread, for the app to poll and stop.
 
-The app holds no planning logic: this only runs `core.solve.solve` with the sidebar's
+The app holds no planning logic: this only runs `core.solve` with the sidebar's
 `SolveSettings`, keeps its anytime log as it comes, and turns failures into a readable
 message instead of a traceback.
 """
@@ -11,11 +11,11 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 
+from core import SolveResult, SolveSettings, solve
 from core.io.scenario import Scenario
 from core.model.budget import Stop
 from core.model.errors import CoreError
 from core.search.descent import Progress
-from core.solve import SolveResult, SolveSettings, solve
 
 
 @dataclass

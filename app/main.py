@@ -15,12 +15,11 @@ import streamlit as st
 from app import editor
 from app.job import Job
 from app.views import gantt, joints
+from core import METHODS, SolveResult, SolveSettings
 from core.io.export import makespan_figure
 from core.io.scenario import MAX_CLEARANCE_MM
 from core.model.contacts import DEFAULT_CLEARANCE_M
 from core.model.errors import CoreError
-from core.model.tasks import Stipple
-from core.solve import METHODS, SolveResult, SolveSettings
 
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state
@@ -217,7 +216,7 @@ except CoreError as exc:  # a problem that validated once but no longer loads (e
 search_settings(scenario)
 
 if scenario is not None:
-    kinds = sorted({"dots" if isinstance(t, Stipple) else "objects to move" for t in scenario.tasks})
+    kinds = sorted({t.label for t in scenario.tasks})
     with st.expander(f"**1 · Problem: {scenario.name}**: {len(scenario.tasks)} {', '.join(kinds)}, "
                      f"{len(scenario.scene.arms)} arms", expanded=True):
         if scenario.description:

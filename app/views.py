@@ -75,7 +75,6 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
     `layout.meta` gives the trace numbers of the click grid ('grid') and the dots ('dots',
     whose points carry the dot's number as customdata), to read a selection back."""
     from core.io.animation import ARM_COLOURS, OBJECT_COLOUR
-    from core.model.tasks import PickPlace, Stipple
 
     scene = scenario.scene
     fig = go.Figure()
@@ -125,7 +124,7 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
         arms = reach.arms_for(i)
         return ("reached by " + ", ".join(scene.arms[a].name for a in arms)) if arms else "NO ARM REACHES IT"
 
-    dots = [(i, tk) for i, tk in enumerate(scenario.tasks) if isinstance(tk, Stipple)]
+    dots = [(i, tk) for i, tk in enumerate(scenario.tasks) if tk.kind == "stipple"]
     if dots:
         bad = [reach is not None and not reach.arms_for(i) for i, _ in dots]
         meta["dots"] = len(fig.data)
@@ -135,7 +134,7 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
                         symbol=["x" if b else "circle" for b in bad]),
             customdata=list(range(len(dots))), text=[f"{tk.name}: {who(i)}" for i, tk in dots],
             hovertemplate="%{text}<br>(%{x:.3f}, %{y:.3f}) m<extra></extra>", showlegend=False))
-    picks = [(i, tk) for i, tk in enumerate(scenario.tasks) if isinstance(tk, PickPlace)]
+    picks = [(i, tk) for i, tk in enumerate(scenario.tasks) if tk.kind == "pick_place"]
     for i, tk in picks:
         s, g = tk.start[:2, 3], tk.goal[:2, 3]
         bad = reach is not None and not reach.arms_for(i)

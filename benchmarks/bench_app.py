@@ -16,6 +16,7 @@ import time
 import numpy as np
 from streamlit.testing.v1 import AppTest
 
+from benchmarks.results import recorded
 from core.io import authoring
 
 APP = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "app", "main.py")
@@ -79,4 +80,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_app"):
+        main()

@@ -19,6 +19,8 @@ import time
 
 from playwright.sync_api import sync_playwright
 
+from benchmarks.results import recorded
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -88,4 +90,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_app_browser"):
+        main()

@@ -14,10 +14,11 @@ import time
 
 import yaml
 
+from benchmarks.results import recorded
+from core import SolveSettings, solve
 from core.io import authoring
 from core.io.scenario import from_dict, load, resolve
 from core.io.stipple import picture_dots, word_image
-from core.solve import SolveSettings, solve
 
 
 def word_scenario(n_dots: int = 128, word: str = "ROBOT", width_m: float = 0.45):
@@ -52,4 +53,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_budget"):
+        main()

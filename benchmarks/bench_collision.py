@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from benchmarks.results import recorded
 from core.collision.checker import CollisionChecker, WorldBatch
 from core.collision.joint_motions import motion_free, motion_samples, motions_free
 from core.io import scenario
@@ -127,4 +128,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_collision"):
+        main()

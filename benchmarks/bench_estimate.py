@@ -16,6 +16,7 @@ import time
 import numpy as np
 from scipy.stats import spearmanr
 
+from benchmarks.results import recorded
 from core.io.scenario import load
 from core.search.conflicts import ConflictEstimate
 from core.search.descent import random_round_robin
@@ -76,4 +77,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_estimate"):
+        main()

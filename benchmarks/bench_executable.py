@@ -25,8 +25,8 @@ import time
 import numpy as np
 
 from benchmarks.results import write_section
+from core import SolveSettings, solve
 from core.io.scenario import builtin_names, load
-from core.solve import SolveSettings, solve
 
 CLASSES = ("arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
 

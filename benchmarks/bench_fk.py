@@ -10,6 +10,7 @@ import time
 import numpy as np
 import yourdfpy
 
+from benchmarks.results import recorded
 from core.io.scenario import ARM_DIR
 from core.model.robot_model import RobotModel
 
@@ -48,4 +49,5 @@ def main(n: int = 1000) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_fk"):
+        main()

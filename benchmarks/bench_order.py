@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from benchmarks.results import recorded
 from core.io.scenario import load
 from core.search.descent import random_round_robin
 from core.search.sequence import Problem, evaluate
@@ -53,4 +54,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_order"):
+        main()

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from benchmarks.bench_planner import random_sequence, run_sequence
+from benchmarks.results import recorded
 from core.collision.checker import CollisionChecker
 from core.collision.worlds import PlanWorld
 from core.io.scenario import load
@@ -92,4 +93,5 @@ def _rms_acceleration(traj: Trajectory, dt_s: float = 1e-3) -> float:
 
 
 if __name__ == "__main__":
-    main()
+    with recorded("bench_smoothing"):
+        main()

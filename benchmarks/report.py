@@ -3,6 +3,7 @@ time budget, each run's makespan beside greedy's, the single arm's and the lower
 whether the plan and its CSV passed the verifier, and the nearest any arm came to anything.
 
     .venv/bin/python -m benchmarks.report [SCENARIO ...] [--time-limit 120] [--seed 0] [--workers 2]
+    .venv/bin/python -m benchmarks.report --also bench_fk bench_collision   # and run those benchmarks after
 
 Writes the table into `benchmarks/RESULTS.md` (section `report`, stamped with the commit and
 the machine) and between the `results:begin` / `results:end` markers of the README, so that
@@ -15,6 +16,8 @@ import argparse
 import math
 import os
 import re
+import subprocess
+import sys
 import tempfile
 from dataclasses import replace
 
@@ -74,6 +77,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--results", default=RESULTS, help="the RESULTS.md to write")
     ap.add_argument("--readme", default=README, help="the README whose result markers get the table")
+    ap.add_argument("--also", nargs="*", default=[], metavar="BENCHMARK",
+                    help="benchmark modules to run afterwards with their defaults (each writes its own section)")
     args = ap.parse_args(argv)
     settings = SolveSettings(time_limit_s=args.time_limit, seed=args.seed, workers=args.workers, png=False)
     rows = []
@@ -90,6 +95,8 @@ def main(argv: list[str] | None = None) -> None:
                "else outside the designed contacts. " + stamp)
     write_readme(args.readme, lines, caption)
     print("\n".join(lines))
+    for name in args.also:
+        subprocess.run([sys.executable, "-m", f"benchmarks.{name}"], check=True)
 
 
 if __name__ == "__main__":

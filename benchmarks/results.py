@@ -4,14 +4,22 @@ that no figure is ever copied by hand.
 
     from benchmarks.results import write_section
     write_section("bench_clearance", "what was run", table_lines)
+
+or, for a benchmark that prints its figures, everything it prints:
+
+    with recorded("bench_fk"):
+        main()
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import io
 import os
 import platform
 import re
 import subprocess
+import sys
 
 RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "RESULTS.md")
 _HEADER = ("# Benchmark results\n\nWritten by the benchmark scripts (`benchmarks/results.py`); each section is "
@@ -70,3 +78,28 @@ def write_section(name: str, how: str, lines: list[str], path: str = RESULTS) ->
     with open(path, "w") as f:
         f.write(text.rstrip() + "\n")
     return body
+
+
+class _Tee(io.TextIOBase):
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, s: str) -> int:
+        for st in self.streams:
+            st.write(s)
+        return len(s)
+
+    def flush(self) -> None:
+        for st in self.streams:
+            st.flush()
+
+
+@contextlib.contextmanager
+def recorded(name: str, path: str = RESULTS):
+    """Print as usual, and write what was printed into section `name` of RESULTS.md (or
+    `path`) as the command that ran it, when the block ends without an error."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(_Tee(sys.stdout, buf)):
+        yield
+    how = " ".join(["python -m benchmarks." + name] + sys.argv[1:])
+    write_section(name, how, ["```"] + buf.getvalue().rstrip().splitlines() + ["```"], path=path)

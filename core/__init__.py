@@ -10,14 +10,14 @@ Data flows one way: scenario file -> Scene + Tasks -> IK goals -> search -> plan
 -> verifier -> files. The layers below (`core.model`, `core.collision`, `core.motion`,
 `core.planning`, `core.search`, `core.verify`, `core.io`) are importable on their own.
 """
+from core.api import CSV_COLUMNS, METHODS, SolveResult, SolveSettings, solve, write
 from core.io.scenario import Scenario, builtin_names, load
 from core.model.budget import Deadline, Stop
 from core.model.errors import CoreError
 from core.model.plan import Plan
-from core.solve import SolveResult, SolveSettings, solve, write
 from core.verify.verifier import VerificationReport, verify
 
 __all__ = [
-    "CoreError", "Deadline", "Plan", "Scenario", "SolveResult", "SolveSettings", "Stop", "VerificationReport",
-    "builtin_names", "load", "solve", "verify", "write",
+    "CSV_COLUMNS", "METHODS", "CoreError", "Deadline", "Plan", "Scenario", "SolveResult", "SolveSettings", "Stop",
+    "VerificationReport", "builtin_names", "load", "solve", "verify", "write",
 ]

@@ -123,8 +123,8 @@ class _StopOnSignal:
 
 
 def _cmd_solve(args) -> int:
+    from core import SolveSettings, solve
     from core.io import scenario as S
-    from core.solve import SolveSettings, solve
 
     sc = S.load(args.scenario)
     settings = SolveSettings(

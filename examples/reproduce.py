@@ -1,6 +1,6 @@
 """The paper's experiment on our scenarios: descent against greedy and a single arm.
 
-For each scenario and seed, `core.solve.solve` runs the greedy descent for the time budget
+For each scenario and seed, `core.solve` runs the greedy descent for the time budget
 and the two baselines alongside; the table gives the makespans, the improvement of descent
 over each baseline, the gap to the lower bound (makespan / bound: no plan within the joint
 limits can beat the bound, so 1.00x would be provably optimal) and the planning time per
@@ -19,9 +19,9 @@ import argparse
 import os
 import statistics
 
+from core import SolveSettings, solve
 from core.io.export import makespan_figure, write_figure
 from core.io.scenario import builtin_names, load
-from core.solve import SolveSettings, solve
 
 
 def pct(better: float, worse: float | None) -> str:

@@ -8,16 +8,22 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet --upgrade pip
-if [ "${1:-}" = "dev" ]; then
-  .venv/bin/python -m pip install --quiet -r requirements-dev.txt -r requirements-cluster.txt \
-    -r requirements-notebooks.txt
-elif [ "${1:-}" = "notebooks" ]; then
-  .venv/bin/python -m pip install --quiet -r requirements-notebooks.txt
-elif [ "${1:-}" = "cluster" ]; then
-  .venv/bin/python -m pip install --quiet -r requirements-cluster.txt
+case "${1:-}" in
+  dev) reqs=(-r requirements-dev.txt -r requirements-cluster.txt -r requirements-notebooks.txt) ;;
+  notebooks) reqs=(-r requirements-notebooks.txt) ;;
+  cluster) reqs=(-r requirements-cluster.txt) ;;
+  *) reqs=(-r requirements.txt) ;;
+esac
+# uv installs the same pinned requirements as pip would, downloading in parallel: a fresh
+# set-up in a fraction of the time. Where uv cannot be had or fails, pip does it.
+if [ -n "${PIP_CERT:-}" ]; then export SSL_CERT_FILE="$PIP_CERT" UV_NATIVE_TLS=1; fi
+if .venv/bin/python -m pip install --quiet uv==0.13.15 && [ -x .venv/bin/uv ] \
+    && .venv/bin/uv pip install --quiet --python .venv/bin/python "${reqs[@]}"; then
+  :
 else
-  .venv/bin/python -m pip install --quiet -r requirements.txt
+  echo "note: uv was not available; installing with pip" >&2
+  .venv/bin/python -m pip install --quiet --upgrade pip
+  .venv/bin/python -m pip install --quiet "${reqs[@]}"
 fi
 # a headless browser for plotly's PNG export (and, later, the app's browser tests): Debian's
 # chromium, when this machine has apt and we may use it; without it everything else still works

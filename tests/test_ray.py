@@ -25,7 +25,7 @@ def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
     address from the command line: every sequence's makespan and the plan as serially."""
     import csv
 
-    from core.solve import SolveSettings, solve
+    from core import SolveSettings, solve
 
     serial = solve(grid2, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
     assert serial.evaluations == 6
@@ -57,10 +57,11 @@ def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
         subprocess.run([ray_cli, "stop", "--force"], capture_output=True, env=env, timeout=120)
 
 
-def test_an_unreachable_cluster_is_a_clear_error(grid2):
+def test_an_unreachable_cluster_is_a_clear_error():
+    """An address nobody answers is one clear error at once, before any work (the search
+    makes its pool first: `core.search.pools.make_pool`)."""
     from core.model.errors import CoreError
-    from core.solve import SolveSettings, solve
+    from core.search.pools import make_pool
 
-    with pytest.raises(CoreError, match="Ray cluster"):
-        solve(grid2, SolveSettings(max_evaluations=2, baselines=False, smooth=False,
-                                   ray_address=f"127.0.0.1:{_free_port()}"))
+    with pytest.raises(CoreError, match="cannot reach the Ray cluster at '127.0.0.1:"):
+        make_pool(None, workers=2, ray_address=f"127.0.0.1:{_free_port()}")

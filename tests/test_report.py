@@ -28,3 +28,18 @@ def test_the_report_writes_its_table_into_results_and_the_readme(tmp_path):
     section = results.read_text()
     assert "## report" in section and "commit " in section and "| three-dots |" in section
     assert "python -m benchmarks.report --time-limit 8" in section
+
+
+def test_a_benchmark_that_prints_writes_what_it_printed(tmp_path, capsys):
+    from benchmarks.results import recorded
+
+    path = tmp_path / "RESULTS.md"
+    with recorded("bench_demo", path=str(path)):
+        print("| what | figure |")
+        print("| one | 1.0 |")
+    assert "| one | 1.0 |" in capsys.readouterr().out  # still printed
+    text = path.read_text()
+    assert "## bench_demo" in text and "python -m benchmarks.bench_demo" in text and "| one | 1.0 |" in text
+    with recorded("bench_other", path=str(path)):
+        print("second")
+    assert "| one | 1.0 |" in path.read_text() and "second" in path.read_text()  # sections side by side

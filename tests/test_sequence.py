@@ -96,12 +96,12 @@ def test_without_the_serial_rule_the_user_precedence_still_holds(five_dots):
 
 
 def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
-    """`_others_clear`: the object the left arm puts down at t=1 s is where the right arm's
+    """`others_clear`: the object the left arm puts down at t=1 s is where the right arm's
     hand is until t=3 s; once that arm is back at rest nothing is in the way."""
     from core.model.plan import Carry
     from core.model.timing import path_times, rest_to_rest
     from core.model.trajectory import Trajectory
-    from core.search.sequence import _others_clear
+    from core.planning.pair_planner import others_clear
 
     pb = Problem.build(bin2, seed=0)
     scene = bin2.scene
@@ -117,8 +117,9 @@ def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
     plan = Plan.initial(scene).with_arm(right, Trajectory.hold(q, 0.0, 3.0).then(away), escape_from=None)
     plan = plan.with_arm(0, Trajectory.hold(scene.arms[0].rest, 0.0, 1.0), escape_from=1.0,
                          carries={m: Carry(0, 0.5, 1.0, grasp, hand)})
-    assert not _others_clear(pb, plan, 0, 1.0)
-    assert _others_clear(pb, plan, 0, away.end_time)
+    res = pb.settings.final_resolution_m
+    assert not others_clear(pb.checker, plan, 0, 1.0, res)
+    assert others_clear(pb.checker, plan, 0, away.end_time, res)
 
 
 def test_pose_options_keep_the_bound_below_every_plan_and_change_nothing_unhindered(five_dots):
@@ -147,9 +148,12 @@ def test_a_pair_held_up_at_its_first_goal_takes_an_option(grid2):
     """The other arm stands for 6 s at one of its dots, where the first goal of a dot runs
     into it and an option does not. The pair never finishes later than at its first goal,
     and where the option's way in and out is clear too it finishes long before 6 s, there."""
+    from dataclasses import replace
+
     from core.model.plan import Plan
     from core.model.timing import min_duration, rest_to_rest
-    from core.search.sequence import _plan_goal, _plan_pair
+    from core.planning.pair_planner import plan_pair
+    from core.search.sequence import pair_seed
 
     pb = Problem.build(grid2, seed=0, pose_options=3)
     scene = grid2.scene
@@ -172,8 +176,10 @@ def test_a_pair_held_up_at_its_first_goal_takes_an_option(grid2):
                              arm.limits)
         plan = Plan.initial(scene).with_arm(a, stand)
         goal = pb.reach.goals[(t, b)]
-        out = _plan_pair(pb, plan, t, b, 0.0, ((t, b),))
-        first = _plan_goal(pb, plan, t, b, goal, 0.0, ((t, b),))
+        kw = dict(rng=lambda: pair_seed(pb.seed, ((t, b),)), t_min=0.0, paths=pb.paths, settings=pb.settings,
+                  serial=pb.serial)
+        out = plan_pair(plan, pb.checker, pb.scenario.tasks[t], goal, b, **kw)
+        first = plan_pair(plan, pb.checker, pb.scenario.tasks[t], replace(goal, options=()), b, **kw)
         assert out.record.finish_s <= first.record.finish_s + 1e-9
         if out.record.finish_s < 3.0 <= first.record.finish_s:
             (touch,) = [time for kind, time in out.record.events if kind == "touch"]

@@ -220,7 +220,7 @@ def test_the_time_limit_is_the_whole_wall_clock(four_dots, tmp_path):
     doing them again, under the same load), and a smoothing stretch; the speed target itself
     lives in `benchmarks/bench_budget.py`. A machine slow enough that the baselines use the
     budget up must say so, and a budget three times as long must leave the search its share."""
-    from core.solve import SolveSettings, solve, write
+    from core import SolveSettings, solve, write
     from core.verify.verifier import verify
 
     sc = load(four_dots)
@@ -242,7 +242,7 @@ def test_the_time_limit_is_the_whole_wall_clock(four_dots, tmp_path):
 
 
 def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_path):
-    from core.solve import SolveSettings, solve
+    from core import SolveSettings, solve
 
     r = solve(grid2, SolveSettings(time_limit_s=0.1, seed=0, out_dir=str(tmp_path / "c")))
     assert r.evaluations == 0 and r.plan is not None and r.report.ok  # the better baseline, verified
@@ -256,8 +256,8 @@ def test_a_budget_smaller_than_the_baselines_says_what_it_skipped(grid2, tmp_pat
 def test_a_scenario_built_in_memory_is_written_without_its_file(tmp_path):
     import yaml
 
+    from core import SolveSettings, solve
     from core.io.scenario import from_dict
-    from core.solve import SolveSettings, solve
 
     with open(resolve("grid-2")) as f:
         data = yaml.safe_load(f)

@@ -18,78 +18,20 @@ motion checks (`core.collision.certify`) are built on.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import fcl
 import numpy as np
 
-from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
+from core.collision.batch import CHUNK_STATES, NO_EXEMPT, Contact, Exempt, NearPairs, WorldBatch, _chunks
 from core.collision.model import KIND, KINDS, CollisionModel, PairTable
+from core.collision.sphere_levels import SphereLevels, sphere_box_d2
 from core.model.scene import Scene
 
-__all__ = ["CHUNK_STATES", "KINDS", "CollisionChecker", "CollisionModel", "Contact", "Exempt", "NearPairs",
+__all__ = ["CHUNK_STATES", "KINDS", "NO_EXEMPT", "CollisionChecker", "CollisionModel", "Contact", "Exempt", "NearPairs",
            "WorldBatch"]
 
-Exempt = frozenset
-"""A set of geometry pairs (i, j), i < j (indices into `CollisionModel.geoms`) left unchecked:
-the pairs of designed contacts in force (`CollisionChecker.exempt_pairs`)."""
-NO_EXEMPT: frozenset = frozenset()
 
-@dataclass(frozen=True)
-class Contact:
-    """One colliding pair in one state of a batch."""
-
-    state: int
-    kind: str
-    """One of `KINDS`."""
-    a: str
-    """'robot:link' or object/obstacle name."""
-    b: str
-    distance_m: float | None = None
-    """How far apart they are when that is more than zero but less than the clearance."""
-
-    def __str__(self) -> str:
-        if self.distance_m is not None and self.distance_m > 0:
-            return f"{self.kind} pair {self.a} and {self.b} {self.distance_m * 1000:.1f} mm apart, within the clearance"
-        return f"{self.kind} collision between {self.a} and {self.b}"
-
-
-@dataclass(frozen=True)
-class NearPairs:
-    """The pairs of a batch nearer than a margin, with their exact distances (FCL); every
-    other pair is at least the margin apart."""
-
-    state: np.ndarray
-    """(P,) state of the batch."""
-    a: np.ndarray
-    """(P,) first geometry (index into `CollisionModel.geoms`)."""
-    b: np.ndarray
-    """(P,) second geometry (a < b)."""
-    distance: np.ndarray
-    """(P,) a lower bound on the distance [m] (below 0: the covers overlap, which proves nothing)."""
-    required: np.ndarray
-    """(P,) the clearance the pair must keep [m] (0 for links of one arm)."""
-    contact: np.ndarray
-    """(P,) bool: proven in contact (spheres inside both shapes overlap)."""
-
-
-@dataclass(frozen=True)
-class WorldBatch:
-    """B world states: every arm's configuration and every object's pose and holder."""
-
-    q: tuple[np.ndarray, ...]
-    """Per arm, (B, n_r) joint positions."""
-    object_poses: np.ndarray | None = None
-    """(B, M, 4, 4) object poses; None means every object at its initial pose."""
-    holder: np.ndarray | None = None
-    """(B, M) index of the arm holding each object, -1 when it rests; None means all rest."""
-
-    @property
-    def size(self) -> int:
-        return int(self.q[0].shape[0])
-
-
-class CollisionChecker:
+class CollisionChecker(SphereLevels):
     """Checks batches of world states of one `Scene`.
 
     Call `check` for a verdict per state, `contacts` to name the colliding pairs,
@@ -146,28 +88,6 @@ class CollisionChecker:
             mine = [g for g in range(m.n_robot_geoms) if m.geom_arm[g] == arm and m.geom_link[g] in links]
         return frozenset((min(g, tgt), max(g, tgt)) for g in mine if g != tgt)
 
-    def _tables_for(self, focus: int | None, exempt: Exempt = NO_EXEMPT) -> dict[str, PairTable]:
-        key = ("tables", focus, exempt)
-        if key not in self._cache:
-            t = self.model.pairs
-            ga = self.model.geom_arm
-            out = dict(t)
-            if focus is not None:
-                out["arm-arm"] = t["arm-arm"].subset((ga[t["arm-arm"].a] == focus) | (ga[t["arm-arm"].b] == focus))
-                out["arm-static"] = t["arm-static"].subset(ga[t["arm-static"].a] == focus)
-                # other arms vs objects stay: an object carried by the focus arm may hit them
-            if exempt:
-                for name, tab in out.items():
-                    lo, hi = np.minimum(tab.a, tab.b), np.maximum(tab.a, tab.b)
-                    drop = np.array([(int(x), int(y)) in exempt for x, y in zip(lo, hi)], bool)
-                    if drop.any():
-                        out[name] = tab.subset(~drop)
-            self._cache[key] = out
-        return self._cache[key]
-
-    def _required(self, t: PairTable, p: np.ndarray) -> np.ndarray:
-        """(P,) the clearance pairs p of table t must keep: 0 for links of one arm."""
-        return np.where(t.kind_ids[p] == KIND["self"], 0.0, self.clearance_m)
 
     # ------------------------------------------------------------------ public API
     def check(self, batch: WorldBatch, *, focus: int | None = None, broad_phase: bool = True,
@@ -243,103 +163,7 @@ class CollisionChecker:
         return self.contacts(WorldBatch(tuple(np.atleast_2d(np.asarray(c, float)) for c in configs)))
 
     # ------------------------------------------------------------------ internals
-    def _dense_masks(self, focus, exempt, margin):
-        """Per focus: (G, G) pair ids of the self/robot-robot table (-1: not a candidate),
-        (G, K) ids of the robot-static table, (G, M) ids of the robot-object table, and the
-        squared first-level threshold of each arm-arm candidate."""
-        key = ("dense", focus, exempt, margin)
-        if key not in self._cache:
-            t = self._tables_for(focus, exempt)
-            G, K, M = self.model.n_robot_geoms, len(self.model.static_ids), len(self.model.object_ids)
-            ss = np.full((G, G), -1, np.int64)
-            ss[t["arm-arm"].a, t["arm-arm"].b] = np.arange(len(t["arm-arm"]))
-            sb = np.full((G, max(K, 1)), -1, np.int64)
-            if K:
-                col = np.searchsorted(self.model.static_ids, t["arm-static"].b)
-                sb[t["arm-static"].a, col] = np.arange(len(t["arm-static"]))
-            so = np.full((G, max(M, 1)), -1, np.int64)
-            if M:
-                col = np.searchsorted(self.model.object_ids, t["arm-object"].b)
-                so[t["arm-object"].a, col] = np.arange(len(t["arm-object"]))
-            # squared first-level distance of each candidate pair, -1 where the pair is not checked
-            r = self.model.bound_radius
-            pad = np.full((G, G), margin)
-            if margin == self.clearance_m:
-                pad[t["arm-arm"].a, t["arm-arm"].b] = self._required(t["arm-arm"], np.arange(len(t["arm-arm"])))
-            ss_thr = np.where(ss >= 0, (r[:, None] + r[None, :] + pad) ** 2, -1.0)
-            self._cache[key] = (ss, sb, so, ss_thr)
-        return self._cache[key]
 
-    def _object_poses(self, batch: WorldBatch):
-        B, M = batch.size, len(self.scene.objects)
-        if not M:
-            return None, None
-        obj_pose = batch.object_poses if batch.object_poses is not None else np.broadcast_to(
-            np.stack([o.pose for o in self.scene.objects]), (B, M, 4, 4))
-        holder = batch.holder if batch.holder is not None else np.full((B, M), -1, np.int64)
-        return obj_pose, holder
-
-    def _candidates(self, batch: WorldBatch, focus, exempt, margin, broad_phase):
-        """Link poses, object poses, and the (state, table, pair) candidates that the sphere
-        levels could not clear at `margin`, with the candidates proven in contact."""
-        B = batch.size
-        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(self.scene.arms)]  # (B, L_r, 4, 4) each
-        obj_pose, holder = self._object_poses(batch)
-        tables = self._tables_for(focus, exempt)
-        if broad_phase:
-            level1 = self._level1(link_poses, obj_pose, holder, focus, exempt, tables, margin)
-        else:
-            level1 = {name: tuple(np.nonzero(np.ones((B, len(t)), bool))) for name, t in tables.items() if len(t)}
-        sphere_cache = {}
-        candidates = []  # (table, state idx array, pair idx array, certain)
-        for name, (b_idx, p_idx) in level1.items():
-            t = tables[name]
-            if len(b_idx) and name in ("arm-object", "object-static", "object-object"):
-                keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
-                b_idx, p_idx = b_idx[keep], p_idx[keep]
-            certain = np.zeros(len(b_idx), bool)
-            if len(b_idx) and broad_phase and name in ("arm-arm", "arm-static", "arm-object"):
-                b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sphere_cache,
-                                                     margin)
-            if len(b_idx):
-                candidates.append((t, b_idx, p_idx, certain))
-        return link_poses, obj_pose, candidates
-
-    def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts):
-        link_poses, obj_pose, candidates = self._candidates(batch, focus, exempt, self.clearance_m, broad_phase)
-        queue = []
-        for t, b_idx, p_idx, certain in candidates:
-            # inner spheres overlap: a proven collision, no FCL call needed
-            hit[b_idx[certain]] = True
-            if contacts is not None:  # named with their distance when they only come too near
-                for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
-                    d = self._distance(int(t.a[p]), int(t.b[p]), b, link_poses, obj_pose)
-                    contacts.append(self._contact(b, t, p, d if d > 0 else None))
-            if (~certain).any():
-                queue.append((b_idx[~certain], t, p_idx[~certain]))
-        if not queue:
-            return
-        b_all = np.concatenate([c[0] for c in queue])
-        order = np.argsort(b_all, kind="stable")
-        table_of = np.concatenate([np.full(len(c[0]), i) for i, c in enumerate(queue)])[order]
-        pair_of = np.concatenate([c[2] for c in queue])[order]
-        b_all = b_all[order]
-        for b, ti, p in zip(b_all.tolist(), table_of.tolist(), pair_of.tolist()):
-            if hit[b] and contacts is None:
-                continue
-            t = queue[ti][1]
-            ga, gb = int(t.a[p]), int(t.b[p])
-            need = 0.0 if t.kind_ids[p] == KIND["self"] else self.clearance_m
-            if need > 0:
-                d = self._distance(ga, gb, b, link_poses, obj_pose)
-                if d < need:
-                    hit[b] = True
-                    if contacts is not None:
-                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
-            elif self._narrow(ga, gb, b, link_poses, obj_pose):
-                hit[b] = True
-                if contacts is not None:
-                    contacts.append(self._contact(b, t, p))
 
     def _near(self, batch: WorldBatch, focus, exempt, within: float) -> NearPairs:
         """`distances` of one chunk: the first level at `within`, then per candidate the
@@ -379,7 +203,7 @@ class CollisionChecker:
             none = np.zeros(len(b_idx), bool)
             if name == "object-static":
                 R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-                return np.sqrt(_sphere_box_d2(ca, R, c, h)) - ra, none
+                return np.sqrt(sphere_box_d2(ca, R, c, h)) - ra, none
             cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
             return np.linalg.norm(ca - cb, axis=1) - ra - rb, none
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
@@ -391,7 +215,7 @@ class CollisionChecker:
             sure = (ia > 0) & (ib > 0) & (d < ia + ib)
         else:
             R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
-            d = np.sqrt(_sphere_box_d2(W[bs, sa], R, c, h))
+            d = np.sqrt(sphere_box_d2(W[bs, sa], R, c, h))
             gap = d - self.model.sphere_radius[sa]
             sure = (self.model.sphere_inner[sa] > 0) & (d < self.model.sphere_inner[sa])
         out = np.full(len(b_idx), np.inf)
@@ -400,229 +224,47 @@ class CollisionChecker:
         np.logical_or.at(proven, rep, sure)
         return out, proven
 
-    def _kernel_inputs(self, focus, exempt, margin):
-        """Per focus, what the compiled first level reads and that never changes: the squared
-        first-level distance of each arm-arm pair, and the inputs of `sphere_box_candidates`
-        for the static boxes (posed once for every state)."""
-        key = ("kernel", focus, exempt, margin)
-        if key not in self._cache:
-            t = self._tables_for(focus, exempt)["arm-arm"]
-            r = self.model.bound_radius
-            statics = self.model.static_ids
-            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus, exempt, margin)[1], statics,
-                                                            margin)
-            frames = np.array([self.model.geoms[g].origin for g in statics], float).reshape(1, -1, 4, 4)
-            pad = self._required(t, np.arange(len(t))) if margin == self.clearance_m else np.full(len(t), margin)
-            self._cache[key] = ((r[t.a] + r[t.b] + pad) ** 2, (geoms, r2, k, pair, frames, half))
-        return self._cache[key]
+    def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts):
+        link_poses, obj_pose, candidates = self._candidates(batch, focus, exempt, self.clearance_m, broad_phase)
+        queue = []
+        for t, b_idx, p_idx, certain in candidates:
+            # inner spheres overlap: a proven collision, no FCL call needed
+            hit[b_idx[certain]] = True
+            if contacts is not None:  # named with their distance when they only come too near
+                for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
+                    d = self._distance(int(t.a[p]), int(t.b[p]), b, link_poses, obj_pose)
+                    contacts.append(self._contact(b, t, p, d if d > 0 else None))
+            if (~certain).any():
+                queue.append((b_idx[~certain], t, p_idx[~certain]))
+        if not queue:
+            return
+        b_all = np.concatenate([c[0] for c in queue])
+        order = np.argsort(b_all, kind="stable")
+        table_of = np.concatenate([np.full(len(c[0]), i) for i, c in enumerate(queue)])[order]
+        pair_of = np.concatenate([c[2] for c in queue])[order]
+        b_all = b_all[order]
+        for b, ti, p in zip(b_all.tolist(), table_of.tolist(), pair_of.tolist()):
+            if hit[b] and contacts is None:
+                continue
+            t = queue[ti][1]
+            ga, gb = int(t.a[p]), int(t.b[p])
+            need = 0.0 if t.kind_ids[p] == KIND["self"] else self.clearance_m
+            if need > 0:
+                d = self._distance(ga, gb, b, link_poses, obj_pose)
+                if d < need:
+                    hit[b] = True
+                    if contacts is not None:
+                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
+            elif self._narrow(ga, gb, b, link_poses, obj_pose):
+                hit[b] = True
+                if contacts is not None:
+                    contacts.append(self._contact(b, t, p))
 
-    def _object_kernel_inputs(self, focus, exempt, margin):
-        """Per focus, the inputs of `sphere_box_candidates` for the objects but their poses
-        (per state): the box of candidate k is object `index` of the batch's object poses."""
-        key = ("object kernel", focus, exempt, margin)
-        if key not in self._cache:
-            objects = self.model.object_ids
-            geoms, r2, k, pair, half = self._box_candidates(self._dense_masks(focus, exempt, margin)[2], objects,
-                                                            margin)
-            index = np.array([self.model.geoms[objects[j]].index for j in k], np.int64).reshape(-1)
-            self._cache[key] = (geoms, r2, index, pair, half)
-        return self._cache[key]
-
-    def _box_candidates(self, ids: np.ndarray, box_geoms, margin: float) -> tuple[np.ndarray, ...]:
-        """Every (geometry, box) pair checked, box by box, from a (G, K) table of pair ids
-        (-1: not checked) against the K box geometries `box_geoms`: geometry, its squared
-        bounding radius grown by `margin`, box column, pair id and the box's half extents (N, 3)."""
-        k, geoms = np.nonzero(ids[:, :len(box_geoms)].T >= 0)
-        half = np.array([self.model.geoms[g].half for g in box_geoms], float).reshape(-1, 3)
-        return (np.ascontiguousarray(geoms, np.int64), (self.model.bound_radius[geoms] + margin) ** 2,
-                np.ascontiguousarray(k, np.int64), np.ascontiguousarray(ids[geoms, k], np.int64),
-                np.ascontiguousarray(half[k]))
-
-    def _per_arm(self, groups, local: np.ndarray) -> dict:
-        """Per arm: (link of each point, its local position, its column), for the kernel."""
-        key = ("points", id(groups))
-        if key not in self._cache:
-            arms: dict = {}
-            for r, l, idx in groups:
-                links, cols = arms.setdefault(r, ([], []))
-                links.extend([l] * len(idx))
-                cols.extend(idx.tolist())
-            self._cache[key] = {r: (np.array(links, np.int64), np.ascontiguousarray(local[cols]),
-                                    np.array(cols, np.int64)) for r, (links, cols) in arms.items()}
-        return self._cache[key]
 
     def _contact(self, b: int, t: PairTable, p: int, distance: float | None = None) -> Contact:
         g = self.model.geoms
         return Contact(b, KINDS[t.kind_ids[p]], g[t.a[p]].name, g[t.b[p]].name, distance)
 
-    def _link_points(self, link_poses, groups, local: np.ndarray, states=slice(None)) -> np.ndarray:
-        """World positions (B', K, 3) of points fixed to links, for some or all states.
-
-        Args:
-            groups: [(arm, link, indices)], as `CollisionModel.geoms_by_link`.
-            local: (K, 3) points in their link frames.
-        """
-        if self.compiled:
-            sel = np.arange(link_poses[0].shape[0]) if isinstance(states, slice) else np.asarray(states, np.int64)
-            out = np.empty((len(sel), len(local), 3))
-            for r, (links, pts, cols) in self._per_arm(groups, local).items():
-                points_on_links(link_poses[r], sel, links, pts, cols, out)
-            return out
-        first = link_poses[0][states]
-        out = np.empty((first.shape[0], len(local), 3))
-        for r, l, idx in groups:
-            P = link_poses[r][states, l]
-            out[:, idx] = (P[:, None, :3, :3] @ local[idx][None, :, :, None])[..., 0] + P[:, None, :3, 3]
-        return out
-
-    def _level1(self, link_poses, obj_pose, holder, focus, exempt, tables, margin):
-        """Geometry bounding spheres against each other and against boxes, dense over the
-        batch, grown by `margin`: returns per table the (state, pair) candidates that were
-        not cleared."""
-        ss_id, sb_id, so_id, ss_thr = self._dense_masks(focus, exempt, margin)
-        C = self._link_points(link_poses, self.model.geoms_by_link, self.model.bound_centre)
-        out = {}
-        t = tables["arm-arm"]
-        r = self.model.bound_radius + margin
-        pair_thr, boxes = self._kernel_inputs(focus, exempt, margin) if self.compiled else (None, None)
-        if len(t) and self.compiled:
-            out["arm-arm"] = sphere_pair_candidates(C, t.a, t.b, pair_thr)
-        elif len(t):  # the numpy reference: dense over every pair of geometries
-            sq = np.einsum("bgi,bgi->bg", C, C)
-            d2 = C @ np.swapaxes(C, 1, 2)
-            d2 *= -2.0
-            d2 += sq[:, :, None]
-            d2 += sq[:, None, :]
-            b_idx, ga, gb = np.nonzero(d2 < ss_thr)
-            out["arm-arm"] = (b_idx, ss_id[ga, gb])
-        if len(tables["arm-static"]) and self.compiled:
-            out["arm-static"] = sphere_box_candidates(C, *boxes)
-        elif len(tables["arm-static"]):
-            parts = []
-            for k, g_static in enumerate(self.model.static_ids):
-                geo = self.model.geoms[g_static]
-                near = (_points_box_d2(C, geo.origin[:3, :3], geo.origin[:3, 3], geo.half) < r * r) & (sb_id[:, k] >= 0)
-                b_idx, g = np.nonzero(near)
-                parts.append((b_idx, sb_id[g, k]))
-            out["arm-static"] = _cat(parts)
-        if len(tables["arm-object"]) and self.compiled:
-            geoms, r2, obj, pair, half = self._object_kernel_inputs(focus, exempt, margin)
-            out["arm-object"] = sphere_box_candidates(C, geoms, r2, obj, pair, np.ascontiguousarray(obj_pose), half)
-        elif len(tables["arm-object"]):
-            parts = []
-            for k, g_obj in enumerate(self.model.object_ids):
-                P = obj_pose[:, self.model.geoms[g_obj].index]
-                d2 = _points_box_d2(C, P[:, :3, :3], P[:, None, :3, 3], self.model.geoms[g_obj].half)
-                near = (d2 < r * r) & (so_id[:, k] >= 0)
-                b_idx, g = np.nonzero(near)
-                parts.append((b_idx, so_id[g, k]))
-            out["arm-object"] = _cat(parts)
-        B = C.shape[0]
-        for name in ("object-static", "object-object"):
-            t = tables[name]
-            if not len(t):
-                continue
-            b_idx, p_idx = np.nonzero(np.ones((B, len(t)), bool))
-            # pairs of resting objects are never checked: drop them before any geometry
-            keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
-            b_idx, p_idx = b_idx[keep], p_idx[keep]
-            if name == "object-static":
-                R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-                oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-                near = _sphere_box(oc, orad + margin, R, c, h)
-            else:
-                ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-                cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
-                d = ca - cb
-                near = np.einsum("ij,ij->i", d, d) < (ra + rb + margin) ** 2
-            out[name] = (b_idx[near], p_idx[near])
-        return out
-
-    def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
-        """Which (state, pair) candidates apply, given who holds which object in that state:
-        the touch links of an arm never meet the object it holds (the grip is a designed
-        contact), and two objects that both rest never meet."""
-        if name == "arm-object":
-            arm = self.model.geom_arm[t.a[p_idx]]
-            obj = self.model.geom_index[t.b[p_idx]]
-            h = holder[b_idx, obj]
-            active = ~((h == arm) & self.model.geom_touch[t.a[p_idx]])
-            if focus is not None:
-                active &= (arm == focus) | (h == focus)
-            return active
-        ha = holder[b_idx, self.model.geom_index[t.a[p_idx]]]
-        if name == "object-static":
-            return (ha == focus) if focus is not None else (ha >= 0)
-        hb = holder[b_idx, self.model.geom_index[t.b[p_idx]]]
-        if focus is not None:
-            return (ha == focus) | (hb == focus)
-        return (ha >= 0) | (hb >= 0)
-
-    def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache, margin):
-        """The geometries' own spheres, grown by `margin`, for the candidates whose bounding
-        spheres met."""
-        rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
-        pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
-        # spheres inside the shapes nearer than the margin: the shapes are too (a sure contact)
-        if name == "arm-arm":
-            sb = t.sphere_b[offs]
-            d = W[bs, sa] - W[bs, sb]
-            d2 = np.einsum("ij,ij->i", d, d)
-            rr = self.model.sphere_radius[sa] + self.model.sphere_radius[sb] + pad
-            ov = d2 < rr * rr
-            ia, ib = self.model.sphere_inner[sa], self.model.sphere_inner[sb]
-            # a zero inner radius (convex hulls) says nothing: its centre need not be inside
-            sure = (ia > 0) & (ib > 0) & (d2 < (ia + ib + pad) ** 2)
-        else:
-            R, c, h = self._box_frames(t.sphere_b[offs], b_idx[rep], obj_pose)
-            d2 = _sphere_box_d2(W[bs, sa], R, c, h)
-            ov = d2 < (self.model.sphere_radius[sa] + pad) ** 2
-            ri = self.model.sphere_inner[sa]
-            sure = (ri > 0) & (d2 < (ri + pad) ** 2)
-        keep = np.zeros(len(b_idx), dtype=bool)
-        np.logical_or.at(keep, rep, ov)
-        certain = np.zeros(len(b_idx), dtype=bool)
-        np.logical_or.at(certain, rep, sure)
-        return b_idx[keep], p_idx[keep], certain[keep]
-
-    def _sphere_pairs(self, t, b_idx, p_idx, link_poses, cache):
-        """The sphere pairs of candidates (state b_idx, pair p_idx of table t): the candidate
-        of each (rep), its offset into the table's sphere lists, the world sphere centres W
-        of the states involved (cached across tables of one batch), the first sphere of
-        each and its state's row in W."""
-        counts = t.counts[p_idx]
-        rep = np.repeat(np.arange(len(b_idx)), counts)
-        first = np.cumsum(counts) - counts
-        offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
-        b_sub, b_local = np.unique(b_idx, return_inverse=True)
-        key = b_sub.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
-        return rep, offs, cache[key], t.sphere_a[offs], b_local[rep]
-
-    def _box_frames(self, geom_ids, b_idx, obj_pose):
-        """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
-        N = len(geom_ids)
-        R = np.empty((N, 3, 3))
-        c = np.empty((N, 3))
-        h = np.empty((N, 3))
-        for g in np.unique(geom_ids):
-            sel = geom_ids == g
-            geo = self.model.geoms[g]
-            h[sel] = geo.half
-            if geo.owner == "static":
-                R[sel] = geo.origin[:3, :3]
-                c[sel] = geo.origin[:3, 3]
-            else:
-                P = obj_pose[b_idx[sel], geo.index]
-                R[sel] = P[:, :3, :3]
-                c[sel] = P[:, :3, 3]
-        return R, c, h
-
-    def _object_spheres(self, geom_ids, b_idx, obj_pose):
-        m = self.model.geom_index[geom_ids]
-        return obj_pose[b_idx, m, :3, 3], self.model.object_radius[m]
 
     def _pose_of(self, g: int, b: int, link_poses, obj_pose) -> np.ndarray:
         geo = self.model.geoms[g]
@@ -655,50 +297,8 @@ FCL_TOL_M = 1e-6
 """Taken off every distance FCL reports, so that its convergence tolerance (about 1e-9 m
 measured on boxes and cylinders) can never make a pair look farther than it is."""
 
-CHUNK_STATES = 512
-"""States per internal batch, so the dense first level stays in cache (measured on grid-2:
-15.4 us per state in chunks of 512, 18.9 us in one batch of 2,000)."""
-
 
 def _rebuild(scene: Scene, compiled: bool, clearance_m: float = 0.0) -> CollisionChecker:
     return CollisionChecker(scene, compiled=compiled, clearance_m=clearance_m)
-
-
-def _chunks(batch: WorldBatch):
-    """(offset, sub-batch) slices of at most CHUNK_STATES states."""
-    n = batch.size
-    if n <= CHUNK_STATES:
-        yield 0, batch
-        return
-    for lo in range(0, n, CHUNK_STATES):
-        sl = slice(lo, lo + CHUNK_STATES)
-        yield lo, WorldBatch(tuple(q[sl] for q in batch.q),
-                             None if batch.object_poses is None else batch.object_poses[sl],
-                             None if batch.holder is None else batch.holder[sl])
-
-
-def _cat(parts):
-    if not parts:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-
-
-def _points_box_d2(points, R, c, h) -> np.ndarray:
-    """(B, G) squared distances from points (B, G, 3) to one box per state or one for all:
-    rotation R (3, 3) or (B, 3, 3), centre c (3,) or (B, 1, 3), half extents h (3,)."""
-    excess = np.maximum(np.abs((points - c) @ R) - h, 0.0)
-    return np.einsum("bgi,bgi->bg", excess, excess)
-
-
-def _sphere_box_d2(centres, R, c, h) -> np.ndarray:
-    """(N,) squared distance from points (N, 3) to oriented boxes: rotation R (N, 3, 3), centre c, half h."""
-    local = np.einsum("nij,ni->nj", R, centres - c)
-    excess = np.maximum(np.abs(local) - h, 0.0)
-    return np.einsum("ij,ij->i", excess, excess)
-
-
-def _sphere_box(centres, radii, R, c, h) -> np.ndarray:
-    """(N,) bool: spheres (N, 3), (N,) overlap the oriented boxes."""
-    return _sphere_box_d2(centres, R, c, h) < radii * radii
 
 

@@ -22,7 +22,6 @@ from scipy.spatial.transform import Rotation
 
 from core.model.collision_shapes import CollisionShape
 from core.model.plan import Plan
-from core.model.tasks import PickPlace, Stipple
 
 ARM_COLOURS = (0x4C72B0, 0xDD8452, 0x55A868, 0xC44E52)
 """One colour per arm (the same order as the app's plots)."""
@@ -131,7 +130,7 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
 
     touched = {rec.task: next((t for kind, t in rec.events if kind == "touch"), rec.finish_s) for rec in plan.tasks}
     for task in tasks:
-        if isinstance(task, Stipple):
+        if task.kind == "stipple":
             p = np.asarray(task.point, float)
             pose = np.eye(4)
             pose[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # meshcat cylinders run along y
@@ -150,7 +149,7 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
                     "visible", "boolean", [0.0, ft, frames[-1]], [False, True, True]
                 )
                 anim.clips[ink.path] = clip
-        elif isinstance(task, PickPlace):
+        elif task.kind == "pick_place":
             goal = root["goals"][task.name]
             goal.set_object(g.Box((np.asarray(task.size) * 1.02).tolist()),
                             g.MeshLambertMaterial(color=OBJECT_COLOUR, opacity=0.25, transparent=True))

@@ -134,40 +134,19 @@ def _z_range(pose: np.ndarray, size: np.ndarray) -> tuple[float, float]:
 
 
 def designed_contacts(plan, tasks) -> tuple[DesignedContact, ...]:
-    """Every designed contact of a plan, from its task records' spans (`TaskRecord.contacts`)."""
-    from core.model.tasks import PickPlace, Stipple
-
-    scene = plan.scene
+    """Every designed contact of a plan, from its task records' spans (`TaskRecord.contacts`),
+    as each kind of task has them (`contacts_in`)."""
     by_name = {t.name: t for t in tasks}
     out: list[DesignedContact] = []
     for rec in plan.tasks:
         task = by_name.get(rec.task)
         if task is None or not rec.contacts:
             continue
-        r = scene.arm_index(rec.robot)
-        links = scene.arms[r].touch_links
-        spans = {s.event: s for s in rec.contacts}
-        if isinstance(task, Stipple) and "touch" in spans:
-            s = spans["touch"]
-            out += [DesignedContact("pen-on-paper", task.name, r, links, -1, ("static", k), s.t0, s.t1)
-                    for k in surfaces_under(scene, task.point)]
-        elif isinstance(task, PickPlace) and "pick" in spans and "place" in spans:
-            m = scene.object_index(task.object)
-            pick, place = spans["pick"], spans["place"]
-            out.append(DesignedContact("hand-on-object", task.name, r, links, m, ("object", m), pick.t0, place.t1))
-            carry = next((c for c in plan.objects[m].carries if c.arm == r and pick.t0 <= c.t_pick <= pick.t1), None)
-            if carry is None:
-                continue
-            # the others where they rest when it leaves (the pick's start) and arrives (the place's end)
-            for span, pose, t_rest in ((pick, plan.objects[m].resting_pose_at(pick.t0), pick.t0),
-                                       (place, carry.place_pose, place.t1)):
-                resting = _resting_at(plan, t_rest)
-                out += [DesignedContact("object-on-support", task.name, r, (), m, target, span.t0, span.t1)
-                        for target in supports_of(scene, m, pose, resting)]
+        out += task.contacts_in(plan, rec, plan.scene.arm_index(rec.robot), {s.event: s for s in rec.contacts})
     return tuple(out)
 
 
-def _resting_at(plan, t: float) -> list[np.ndarray | None]:
+def resting_at(plan, t: float) -> list[np.ndarray | None]:
     """Per object, where it rests at time t (None while it is carried)."""
     out = []
     for track in plan.objects:

@@ -1,10 +1,13 @@
-"""The two kinds of work an arm can be given, and the tool poses they ask for.
+"""The kinds of work an arm can be given, each behind one interface: the tool poses it asks
+for (`targets`), its events at those poses, the object it moves (None), where it is on the
+table, and its designed contacts in a plan. Adding a kind is a class here with these.
 
 A task does not know which arm will do it; `ik.solve_task` turns it into joint goals for one arm.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -37,6 +40,31 @@ class Stipple:
     dwell_s: float = 0.0
     """Time the pen stays on the paper [s]."""
 
+    kind: ClassVar[str] = "stipple"
+    label: ClassVar[str] = "dots"
+    """What the app calls a set of these."""
+    events: ClassVar[tuple[str, ...]] = ("touch",)
+    """The event at each task pose, in order (`TaskRecord.events`)."""
+    object: ClassVar[None] = None
+    """The object it moves: none."""
+
+    def table_points(self) -> np.ndarray:
+        """(2, 2) where the task is on the table, where it starts and where it ends (x, y)."""
+        p = np.asarray(self.point, float)[:2]
+        return np.array([p, p])
+
+    def contacts_in(self, plan, rec, arm: int, spans: dict) -> list:
+        """Its designed contacts in a plan (`contacts.designed_contacts`): the pen's touch
+        links on the surfaces under the dot, for the touch span."""
+        from core.model.contacts import DesignedContact, surfaces_under
+
+        if "touch" not in spans:
+            return []
+        s = spans["touch"]
+        links = plan.scene.arms[arm].touch_links
+        return [DesignedContact("pen-on-paper", self.name, arm, links, -1, ("static", k), s.t0, s.t1)
+                for k in surfaces_under(plan.scene, self.point)]
+
     def targets(self) -> list[list[ToolTarget]]:
         """Alternatives, each a list of poses to reach in order (here: one pose)."""
         down = np.diag([1.0, -1.0, -1.0])  # tool z along world -z
@@ -58,6 +86,37 @@ class PickPlace:
     """(3,) object extents [m] (decides where the fingers close)."""
     dwell_s: float = 0.0
     """Time spent at the pick and again at the place (closing / opening the gripper) [s]."""
+
+    kind: ClassVar[str] = "pick_place"
+    label: ClassVar[str] = "objects to move"
+    events: ClassVar[tuple[str, ...]] = ("pick", "place")
+
+    def table_points(self) -> np.ndarray:
+        """(2, 2) where the object is picked and where it is placed (x, y)."""
+        return np.array([np.asarray(self.start, float)[:2, 3], np.asarray(self.goal, float)[:2, 3]])
+
+    def contacts_in(self, plan, rec, arm: int, spans: dict) -> list:
+        """Its designed contacts in a plan (`contacts.designed_contacts`): the hand on the
+        object from the way down to the pick until back up from the place, and the object
+        on what it rests on while it is lifted and while it is set down."""
+        from core.model.contacts import DesignedContact, resting_at, supports_of
+
+        if "pick" not in spans or "place" not in spans:
+            return []
+        scene = plan.scene
+        m = scene.object_index(self.object)
+        pick, place = spans["pick"], spans["place"]
+        links = scene.arms[arm].touch_links
+        out = [DesignedContact("hand-on-object", self.name, arm, links, m, ("object", m), pick.t0, place.t1)]
+        carry = next((c for c in plan.objects[m].carries if c.arm == arm and pick.t0 <= c.t_pick <= pick.t1), None)
+        if carry is None:
+            return out
+        # the others where they rest when it leaves (the pick's start) and arrives (the place's end)
+        for span, pose, t_rest in ((pick, plan.objects[m].resting_pose_at(pick.t0), pick.t0),
+                                   (place, carry.place_pose, place.t1)):
+            out += [DesignedContact("object-on-support", self.name, arm, (), m, target, span.t0, span.t1)
+                    for target in supports_of(scene, m, pose, resting_at(plan, t_rest))]
+        return out
 
     def targets(self) -> list[list[ToolTarget]]:
         """Four grasp alternatives (fingers closing across one pair of faces, two ways each);

@@ -39,10 +39,9 @@ def quickest_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarra
                     lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator, limits: JointLimits,
                     settings: StaticSettings = StaticSettings()) -> np.ndarray | None:
     """A quick path under the joint limits: the quickest of `restarts` RRT-Connect paths
-    (stopping at each waypoint), polished by moving its waypoints. RRT paths wander: over
-    bin-2's 36 static paths (rest to pick, pick to place, place to rest), 43.4 s in all from
-    one run as planned, 37.6 s like this, 37.9 s from one run polished (the paths are
-    cached, so what they cost to find is paid once, what they save every time)."""
+    (stopping at each waypoint), polished by moving its waypoints, since RRT paths wander
+    (the paths are cached, so what they cost to find is paid once, what they save every
+    time)."""
     best, best_s = None, np.inf
     for _ in range(max(settings.restarts, 1)):
         p = plan_static(world, t_frozen, q_start, q_goal, lower, upper, rng, settings)

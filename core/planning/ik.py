@@ -16,6 +16,7 @@ touch what the task touches (`core.model.contacts`).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -24,7 +25,7 @@ from core.collision.checker import NO_EXEMPT, CollisionChecker, WorldBatch
 from core.model.contacts import ZONE_M, approach_height, supports_of, surfaces_under
 from core.model.errors import UnreachableError
 from core.model.scene import Arm, Scene
-from core.model.tasks import PickPlace, Task, ToolTarget
+from core.model.tasks import Task, ToolTarget
 from core.model.transforms import rotation_log
 
 POSITION_TOL_M = 1e-4
@@ -69,6 +70,14 @@ class TaskGoal:
             confs += [a, q, a]
             poses += [False, True, False]
         return tuple(confs), tuple(poses)
+
+    def duration(self, dwell_s: float, move: Callable[[int, np.ndarray, np.ndarray], float]) -> float:
+        """The task's own time through this goal: the moves along `chain()`, move k timed by
+        `move(k, a, b)`, and a dwell at every task pose (the one place this sum is written:
+        the bound, the estimate and the planner's checks all time tasks with it)."""
+        confs, poses = self.chain()
+        t = sum(move(k, confs[k], confs[k + 1]) for k in range(len(confs) - 1))
+        return t + dwell_s * sum(poses)
 
 
 def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
@@ -301,7 +310,7 @@ class TaskSolver:
         B, M = len(Q), len(scene.objects)
         rest = np.broadcast_to(np.stack([o.pose for o in scene.objects]), (B, M, 4, 4)).copy() if M else None
         free = np.full((B, M), -1, np.int64) if M else None
-        if not isinstance(task, PickPlace):
+        if task.object is None:
             exempt = NO_EXEMPT
             if grasped_at is None:
                 links = scene.arms[arm_index].touch_links

@@ -18,9 +18,7 @@
   node, `path_forest_bound`) is valid for any multipliers, and the subgradient steps only
   tighten it; the smallest over k is kept. Without the multipliers this is the plain tree
   bound (a minimum spanning tree shared by R arms), which it never falls below. For dense
-  drawings it is the tight one (128 stippled dots on grid-2: 5.25 s against 4.56 s for the
-  cheapest ways in; on grid-4's 128 dots, four arms each paying its own way from rest:
-  3.08 s -> 3.70 s).
+  drawings it is the tight one (a test checks it on a 40-dot drawing).
 """
 from __future__ import annotations
 

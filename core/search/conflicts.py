@@ -1,18 +1,18 @@
 """Makespan estimates in which the arms wait for each other, to rank neighbours.
 
 `estimate` ignores the other arms, which is exact where they keep apart and says nothing
-where they share the workspace: on bin-2 its rank correlation with planned makespans over
-80 random sequences is 0.01 (Spearman; -0.08 on 80 others). This model times the same
+where they share the workspace (bin-2: it hardly ranks random sequences by their planned
+makespans). This model times the same
 motions (straight, or along the estimate's static path where the straight line hits the
 bins) but lets each one start only when it does not meet the motions of the pairs before
 it in the sequence: both sampled at `samples` points in time, the arms as their covering
 spheres. A motion that would meet one waits in steps of `wait_step_s`, as the planner's
 direct motions do (earlier pairs keep their plans; later ones make way). It ignores escapes,
-the tree search and detours, so it is still optimistic (7.8 s mean against 10.0 s planned on
-bin-2), but it ranks: Spearman 0.32 and 0.40 on the same two sets.
+the tree search and detours, so it is still optimistic, but it ranks
+(`benchmarks/bench_estimate.py` measures both rank correlations).
 
-It costs about 1.5 ms per bin-2 sequence (the conflicts of each pair of motions are
-computed once, when first needed), so the search uses it to pick which of the neighbours it
+It costs milliseconds per sequence (the conflicts of each pair of motions are computed
+once, when first needed), so the search uses it to pick which of the neighbours it
 drew to plan, not to polish starts over thousands of them.
 """
 from __future__ import annotations

@@ -29,11 +29,12 @@ from core.model.budget import Deadline, Stop
 from core.model.errors import CoreError
 from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
+from core.search.moves import MOVES, neighbour, random_round_robin
 from core.search.pools import make_pool
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 from core.search.sweep import Sweep, choose, every_sweep, probed_score
 
-MOVES = ("swap-robot", "swap-two", "reverse-subtour")
+__all__ = ["MOVES", "Progress", "Search", "SearchResult", "SearchSettings", "neighbour", "random_round_robin"]
 
 
 @dataclass(frozen=True)
@@ -64,31 +65,28 @@ class SearchSettings:
     """Neighbours drawn per evaluated one, at most, before the batch goes out smaller."""
     polish_iterations: int = 5000
     """A fresh random round-robin start is first improved by a descent over estimates with
-    the same moves, this many neighbours long (about 0.2 s for 16 tasks; 0: the paper's
-    plain random start). Where the arms keep apart the estimate is the makespan, so this
-    alone often finds a plan better than hours of blind descent would."""
+    the same moves, this many neighbours long (0: the paper's plain random start). Where the
+    arms keep apart the estimate is the makespan, so this alone often finds a plan better
+    than hours of blind descent would."""
     rank_by_conflicts: bool = True
     """Of the neighbours drawn for a batch (`batch` x `screen_tries`, less the screened), plan
     the `batch` that `core.search.conflicts` (the estimate with the arms waiting for each
-    other) ranks best, instead of the first drawn. Where arms share the workspace the plain
-    estimate does not rank at all (bin-2: rank correlation 0.01 with planned makespans, the
-    conflict estimate 0.32-0.40). Only with `screen` (without it a batch draws just `batch`
-    neighbours), two arms or more and up to `rank_max_tasks` tasks (its cost grows with the
-    pairs of motions that meet)."""
+    other) ranks best, instead of the first drawn: where arms share the workspace the plain
+    estimate hardly ranks at all (`benchmarks/bench_estimate.py`). Only with `screen`
+    (without it a batch draws just `batch` neighbours), two arms or more and up to
+    `rank_max_tasks` tasks (its cost grows with the pairs of motions that meet)."""
     rank_max_tasks: int = 40
     sweep_starts: int = 2
     """Structured starts (`core.search.sweep`: each arm sweeps its own region, all the same
     way) planned together with the first start, the best complete one starting the first
-    descent; only those whose arms keep apart by the estimate's timeline (0: none). On 128
-    stippled dots with two arms one such start plans to 7.04 s against greedy's 12.63 s."""
+    descent; only those whose arms keep apart by the estimate's timeline (0: none)."""
     sweep_probes: int = 8
     """From `probe_min_tasks` tasks on, after the first batch and if the budget allows, of
     this many best sweeps by score (crowded ones and the other orders of arms level along
     an axis included) those not planned yet are planned over their first `probe_share` of
     pairs, and the `sweep_starts` best by `sweep.probed_score` planned in full where that
     score beats the first batch: crowding cannot tell which of two arms on one side should
-    take the outer slab (0: no probes). Between grid-4's pens this finds three arms at 8.91 s where two planned 9.41 s
-    (`--free-order`)."""
+    take the outer slab (0: no probes)."""
     probe_min_tasks: int = 40
     probe_share: float = 0.2
 
@@ -138,60 +136,6 @@ class SearchResult:
         return [p.seconds for p in self.log]
 
 
-def random_round_robin(problem: Problem, rng: np.random.Generator) -> tuple[Pair, ...]:
-    """Robots in turn, each taking a random remaining task it can reach whose predecessors
-    (the user's precedence) are already taken."""
-    for _ in range(1000):
-        remaining = set(range(problem.n_tasks))
-        seq: list[Pair] = []
-        r = int(rng.integers(problem.n_robots))
-        idle = 0
-        while remaining:
-            done = set(range(problem.n_tasks)) - remaining
-            options = sorted(t for t in remaining if r in problem.robots_for(t) and problem.ready(t, done))
-            if options:
-                t = int(options[int(rng.integers(len(options)))])
-                seq.append((t, r))
-                remaining.discard(t)
-                idle = 0
-            else:
-                idle += 1
-            r = (r + 1) % problem.n_robots
-            if idle > problem.n_robots:
-                break
-        if not remaining and problem.feasible(tuple(seq)):
-            return tuple(seq)
-    raise CoreError("no feasible round-robin sequence found: the precedence and which robot reaches which task "
-                    "leave no order")
-
-
-def neighbour(problem: Problem, seq: tuple[Pair, ...], rng: np.random.Generator) -> tuple[tuple[Pair, ...], str]:
-    """A feasible neighbour and the move that made it."""
-    n = len(seq)
-    for _ in range(200):
-        move = MOVES[int(rng.integers(3))]
-        s = list(seq)
-        if move == "swap-robot":
-            k = int(rng.integers(n))
-            t, r = s[k]
-            others = [x for x in problem.robots_for(t) if x != r]
-            if not others:
-                continue
-            s[k] = (t, int(others[int(rng.integers(len(others)))]))
-        elif n >= 2:
-            i, j = sorted(int(x) for x in rng.choice(n, 2, replace=False))
-            if move == "swap-two":
-                s[i], s[j] = s[j], s[i]
-            else:
-                s[i : j + 1] = s[i : j + 1][::-1]
-        else:
-            continue
-        cand = tuple(s)
-        if cand != seq and problem.feasible(cand):
-            return cand, move
-    return seq, "none"
-
-
 class Search:
     """Anytime greedy descent; `run()` blocks, `stop()` (from another thread) ends it after
     the evaluation under way, keeping the best plan."""
@@ -205,10 +149,9 @@ class Search:
                 before the random round-robin restarts.
             stop: shared with the caller; setting it is `stop()`.
             rival: a sequence (greedy's) the first descent starts from instead of its
-                polished random start when the estimate says it is the better one: true of
-                drawings of a hundred dots and more (128 stippled dots, 100 s: 11.71 s from
-                greedy against greedy's 12.63 s never beaten from random starts), not of
-                grid-2 (the polished start 3.2 s, greedy 8.3 s).
+                polished random start when the estimate says it is the better one (often
+                so on drawings of a hundred dots and more, where random starts rarely beat
+                greedy).
         """
         self.deadline = Deadline()
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))

@@ -23,11 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.model.tasks import PickPlace
 from core.model.timing import joint_min_duration, min_duration, path_times
 from core.model.transforms import invert
 from core.search.sequence import Pair, Problem
-from core.search.timeline import FinishRule, chain_time
+from core.search.timeline import FinishRule
 
 
 @dataclass(frozen=True)
@@ -135,7 +134,7 @@ def _static_layout(problem: Problem, carry):
 def _carry(problem: Problem, task: int, robot: int, goal) -> tuple[int, np.ndarray] | None:
     """(object, grasp in the TCP frame) a pick-and-place task carries from its pick pose."""
     t = problem.scenario.tasks[task]
-    if not isinstance(t, PickPlace):
+    if t.object is None:
         return None
     arm = problem.scenario.scene.arms[robot]
     return problem.scenario.scene.object_index(t.object), invert(arm.tcp_pose(goal.configurations[0])) @ t.start
@@ -151,11 +150,10 @@ def carrying(goal) -> tuple[bool, ...]:
 
 def _inner(problem: Problem, task: int, r: int, goal, move) -> float:
     """A task's own duration: its chain's moves (carrying where it holds the object) and dwells."""
-    confs, poses = goal.chain()
     carry = _carry(problem, task, r, goal)
     held = carrying(goal)
-    return chain_time(confs, poses, problem.scenario.tasks[task].dwell_s,
-                      lambda k, a, b: float(move(a[None], b[None], carry if held[k] else None)[0]))
+    return goal.duration(problem.scenario.tasks[task].dwell_s,
+                         lambda k, a, b: float(move(a[None], b[None], carry if held[k] else None)[0]))
 
 
 def estimate(table: DurationTable, seq: tuple[Pair, ...]) -> float:

@@ -29,17 +29,16 @@ from functools import cached_property
 import numpy as np
 
 from core.collision.checker import CollisionChecker
-from core.collision.worlds import PlanWorld
 from core.io.scenario import Scenario, precedence_cycle
 from core.model.errors import CoreError
 from core.model.plan import Plan
-from core.model.tasks import PickPlace
-from core.model.timing import joint_min_duration, min_duration
+from core.model.timing import joint_min_duration
 from core.motion.static_paths import StaticPaths
 from core.planning.ik import TaskGoal
+from core.planning.pair_planner import plan_pair, set_off, time_through
 from core.planning.reachability import Reachability, analyse
-from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, certify_escapes, plan_task
-from core.search.timeline import FinishRule, Timeline, chain_time
+from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, certify_escapes
+from core.search.timeline import FinishRule, Timeline
 
 Pair = tuple[int, int]
 """(task index, robot index)."""
@@ -61,10 +60,8 @@ class Problem:
     """Each pair finishes no earlier than the pair before it in the sequence (the paper's
     serialized sequences). False: a pair only finishes after the tasks the user's precedence
     puts before it, and its arm's previous one; the sequence still decides who is planned
-    first (and so who makes way). Measured on random round-robin sequences, planned both
-    ways: grid-2 mean 7.45 -> 7.07 s (better in 15 of 16), bin-2 10.64 -> 10.22 s (better in
-    4 of 12, worse in 1), four arms sweeping a 128-dot drawing 40.4 -> 28.4 s: under the
-    serial rule one arm's wait holds up every pair after it, of every arm."""
+    first (and so who makes way). Under the serial rule one arm's wait holds up every pair
+    after it, of every arm (`benchmarks/bench_order.py` compares the two)."""
     pose_options: int = 1
     """Goals kept per task and arm (`TaskGoal.options`); a pair whose first goal is held
     up by the other arms is planned to each option as well and the earliest finish kept."""
@@ -140,11 +137,8 @@ class Problem:
         """Quickest time from any row of q_from (m, n) through the goal's chain
         (`TaskGoal.chain`), dwells included, each move timed by `timing` (default: the
         quickest any motion can be), and the configuration it ends in."""
-        limits = self.scenario.scene.arms[robot].limits
-        confs, poses = goal.chain()
-        inner = chain_time(confs, poses, self.scenario.tasks[task].dwell_s,
-                           lambda k, a, b: float(timing(b - a, limits)))
-        return float(np.min(timing(confs[0][None] - q_from, limits))) + inner, confs[-1]
+        return time_through(goal, self.scenario.scene.arms[robot].limits, self.scenario.tasks[task].dwell_s, q_from,
+                            timing)
 
     @cached_property
     def rule(self) -> FinishRule:
@@ -239,7 +233,7 @@ def pair_seed(seed: int, prefix: tuple[Pair, ...]) -> np.random.Generator:
 def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[Pair, ...]) -> float:
     """Lower bound on the makespan of `plan` extended by the pairs `rest`: each arm sets off
     when its escape begins, every task as quick as the joint limits allow, no collisions."""
-    t, q = (list(x) for x in zip(*(_set_off(problem, plan, r) for r in range(problem.n_robots))))
+    t, q = (list(x) for x in zip(*(set_off(plan, r) for r in range(problem.n_robots))))
     line = _timeline(problem, plan, t_lb, free=t)
     for task, r in rest:
         dur, q[r] = problem.quickest_time(r, q[r], task)
@@ -281,7 +275,11 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
                               f"optimistic makespan {lb:.2f} s >= {bound:.2f} s", fallbacks, tuple(stats))
         task, r = seq[k]
         try:
-            out = _plan_pair(problem, plan, task, r, _timeline(problem, plan, t_lb).earliest(task), seq[: k + 1])
+            prefix = seq[: k + 1]
+            out = plan_pair(plan, problem.checker, problem.scenario.tasks[task], problem.reach.goals[(task, r)], r,
+                            rng=lambda prefix=prefix: pair_seed(problem.seed, prefix),
+                            t_min=_timeline(problem, plan, t_lb).earliest(task), paths=problem.paths,
+                            settings=problem.settings, serial=problem.serial)
         except PlanningError as exc:
             return Evaluation(seq, "failed", math.inf, None, m, k - m, time.perf_counter() - clock, k, str(exc),
                               fallbacks, tuple(stats))
@@ -304,87 +302,6 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
                           str(exc), fallbacks, tuple(stats))
     return Evaluation(seq, "complete", plan.makespan, plan, m, len(seq) - m, time.perf_counter() - clock, None, "",
                       fallbacks, tuple(stats))
-
-
-def _plan_pair(problem: Problem, plan: Plan, task: int, r: int, t_min: float, prefix: tuple[Pair, ...]):
-    """`plan_task` for one pair, to the goal that finishes first: the task's first goal, and
-    when the other arms hold that one up (`_held_up`), each of its options too.
-
-    Without the serial rule an object may be put down while arms planned before are still
-    at work (they were planned with it where it was); if one of them then meets it, the
-    pair is planned again to finish after everything planned so far (as under the serial
-    rule, where the others are only on their escapes by then)."""
-    goal = problem.reach.goals[(task, r)]
-    out = _plan_goal(problem, plan, task, r, goal, t_min, prefix)
-    if not goal.options:
-        return out
-    start, q = _set_off(problem, plan, r)
-    if _held_up(problem, task, r, goal, start, q, t_min, out.record.finish_s):
-        limits = problem.scenario.scene.arms[r].limits
-        best = out.record.finish_s
-        for option in goal.options:
-            # the arm's other tasks were solved near the first goal's branch: an option is
-            # worth it only if it is sooner by more than the way back to that branch
-            back = float(joint_min_duration(goal.chain()[0][-1] - option.chain()[0][-1], limits))
-            if max(t_min, start + problem._timed(r, task, q[None], option)[0]) + back >= best:
-                continue  # not even its quickest motions would be
-            other = _plan_goal(problem, plan, task, r, option, t_min, prefix)
-            if other.record.finish_s + back < best - 1e-9:
-                out, best = other, other.record.finish_s + back
-    return out
-
-
-def _plan_goal(problem: Problem, plan: Plan, task: int, r: int, goal: TaskGoal, t_min: float,
-               prefix: tuple[Pair, ...]):
-    t = problem.scenario.tasks[task]
-
-    def planned(finish_after: float):
-        return plan_task(plan, problem.checker, t, goal, r, rng=pair_seed(problem.seed, prefix), t_min=finish_after,
-                         paths=problem.paths, settings=problem.settings, defer_escape=True)
-
-    out = planned(t_min)
-    if problem.serial or not isinstance(t, PickPlace) or out.record.finish_s >= plan.makespan:
-        return out
-    if _others_clear(problem, out.plan, r, out.record.finish_s):
-        return out
-    return planned(max(t_min, plan.makespan))
-
-
-HELD_UP_S = 0.1
-"""A pair finishing this much later than its arm alone could (`_held_up`) tries its goal's options."""
-
-
-def _held_up(problem: Problem, task: int, r: int, goal: TaskGoal, start: float, q: np.ndarray, t_min: float,
-             finish: float) -> bool:
-    """Whether the pair finished later than arm r alone, setting off at `start` from q and
-    moving as its direct motions do (`timing.min_duration`), would (and than `t_min`), by
-    more than `HELD_UP_S` and a quarter of that time: the other arms were in the way."""
-    alone = problem._timed(r, task, q[None], goal, timing=min_duration)[0]
-    return finish > max(t_min, start + alone) + HELD_UP_S + 0.25 * alone
-
-
-def _set_off(problem: Problem, plan: Plan, r: int) -> tuple[float, np.ndarray]:
-    """When and where arm r may set off for its next task: where its escape begins (the
-    escape is dropped then), or at rest at time 0."""
-    e = plan.escape_from[r]
-    if e is None:
-        return 0.0, problem.scenario.scene.arms[r].rest
-    return e, plan.trajectories[r].at(e)
-
-
-def _others_clear(problem: Problem, plan: Plan, arm: int, t_place: float, step_s: float = 0.01) -> bool:
-    """Whether every other arm, from `t_place` on, keeps clear of the objects where `plan`
-    has them (the one just put down included), sampled every `step_s` and on the way
-    between samples, up to where it holds still for good."""
-    for b, tr in enumerate(plan.trajectories):
-        if b == arm:
-            continue
-        # after its last knot an arm holds that configuration for good: checked once
-        times = np.append(np.arange(t_place, tr.end_time, step_s), max(tr.end_time, t_place))
-        world = PlanWorld(problem.checker, plan, b, resolution_m=problem.settings.final_resolution_m)
-        if not world.samples_free(times, tr.at(times)).all():
-            return False
-    return True
 
 
 def _static_paths(scenario: Scenario, seed: int, settings: PlannerSettings) -> StaticPaths:

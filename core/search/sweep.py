@@ -2,19 +2,17 @@
 direction, so the arms stay apart for the whole plan.
 
 The estimate (`core.search.estimate`) ignores collisions, so minimizing it alone (a random
-start polished on it, or a min-max routing of the duration table) happily sends two arms
-to neighbouring dots at the same moment: on 128 stippled dots a routing with a 7.0 s
-estimate plans to 28.7 s. What keeps the planner's makespan at its estimate is separation.
-Here the tasks are split into one contiguous region per arm (slabs across an axis of the
-table, or sectors around the tasks' centre, the arms in the order of their bases), the
-split balanced on the estimate, and each arm visits its region in bands that advance the
-same way for every arm: when an arm reaches the border it shares with the next one, that
-one has long moved on (two arms, 128 dots: 7.04 s planned, the estimate exactly, against
-greedy's 12.63 s). Sweeping towards each other or apart plans to 12.9-13.7 s on the same
-split, which is why candidates are ranked by the estimate plus the time two arms spend
-near each other (`crowding`), not by the estimate alone. Teams of fewer arms are tried
-too: four arms around one drawing crowd each other in every split, two of them do not
-(9.41 s against greedy's 37.5 s between grid-4's pens).
+start polished on it, or a min-max routing of the duration table) happily sends two arms to
+neighbouring dots at the same moment, and such a routing plans far above its estimate. What
+keeps the planner's makespan at its estimate is separation. Here the tasks are split into
+one contiguous region per arm (slabs across an axis of the table, or sectors around the
+tasks' centre, the arms in the order of their bases), the split balanced on the estimate,
+and each arm visits its region in bands that advance the same way for every arm: when an arm
+reaches the border it shares with the next one, that one has long moved on, and the plan
+comes out at its estimate. Sweeping towards each other or apart on the same split plans far
+worse, which is why candidates are ranked by the estimate plus the time two arms spend near
+each other (`crowding`), not by the estimate alone. Teams of fewer arms are tried too: four
+arms around one drawing crowd each other in every split, two of them do not.
 """
 from __future__ import annotations
 
@@ -25,7 +23,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from core.model.tasks import PickPlace, Stipple
 from core.search.estimate import DurationTable, estimate
 from core.search.sequence import Pair, Problem
 from core.search.timeline import INDEPENDENT, FinishRule
@@ -109,16 +106,7 @@ def _teams(n_robots: int) -> list[tuple[int, ...]]:
 def task_points(problem: Problem) -> np.ndarray:
     """(N, 2, 2) where each task is on the table, twice: the dot, or the object's pick and
     place positions."""
-    out = []
-    for t in problem.scenario.tasks:
-        if isinstance(t, Stipple):
-            p = np.asarray(t.point, float)[:2]
-            out.append([p, p])
-        elif isinstance(t, PickPlace):
-            out.append([np.asarray(t.start, float)[:2, 3], np.asarray(t.goal, float)[:2, 3]])
-        else:
-            out.append([np.zeros(2), np.zeros(2)])
-    return np.array(out)
+    return np.array([t.table_points() for t in problem.scenario.tasks])
 
 
 def _families(points: np.ndarray, bases: np.ndarray):
@@ -206,8 +194,8 @@ def probed_score(table: DurationTable, sweep: Sweep, prefix_makespan: float, n: 
     """The sweep's estimate, scaled by how much later than estimated its first `n` pairs
     finished when planned (`evaluate(upto=n)`; inf if they could not be). Neither the
     estimate nor `crowding` sees how the arms' links meet: between grid-4's pens three arms
-    whose sweeps score 9.65-10.25 s plan to 8.9-23.4 s (`--free-order`), and their first
-    fifth planned already tells them apart (1.0-2.4 times its estimate)."""
+    whose sweeps score alike can plan to makespans more than twice apart, and their first
+    fifth planned already tells them apart."""
     est = estimate(table, sweep.sequence[:n])
     if not math.isfinite(prefix_makespan) or est <= 0:
         return math.inf

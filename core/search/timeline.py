@@ -8,16 +8,11 @@ motions and dwells. It finishes then, but no earlier than
   sequences: the order is also a finishing order), or
 - the tasks the user's precedence puts before it, otherwise (the order then only says who
   is planned first).
-
-Also here: a task's own duration along its goal's chain (moves and dwells), timed by any
-motion timing, which the optimistic bound and the duration table both use.
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -71,10 +66,3 @@ class Timeline:
     def makespan(self) -> float:
         return max(self.free) if self.free else 0.0
 
-
-def chain_time(confs: Sequence[np.ndarray], poses: Sequence[bool], dwell_s: float,
-               move: Callable[[int, np.ndarray, np.ndarray], float]) -> float:
-    """A task's own duration: the moves along its goal's chain (`TaskGoal.chain`), move k
-    from confs[k] to confs[k + 1] timed by `move(k, a, b)`, and a dwell at every task pose."""
-    t = sum(move(k, confs[k], confs[k + 1]) for k in range(len(confs) - 1))
-    return t + dwell_s * sum(poses)

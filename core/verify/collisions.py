@@ -26,6 +26,7 @@ import numpy as np
 
 from core.model.contacts import ZONE_M, designed_contacts
 from core.verify.report import ClearanceRecord, Violation
+from core.verify.shapes import Shape, World, candidate_pairs, lower_bounds, pair_names, scene_shapes
 
 FCL_SLACK_M = 1e-6
 """Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
@@ -37,211 +38,12 @@ CLASSES = ("self", "arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "
 
 
 @dataclass
-class _Shape:
-    owner: str  # 'robot' | 'static' | 'object'
-    index: int
-    link: int
-    name: str
-    obj: fcl.CollisionObject
-    local: np.ndarray  # (4, 4) in link frame / object frame / world
-    radius: float  # bounding sphere about the local origin's position
-    half: np.ndarray | None = None  # boxes (static, objects): half extents
-    lever: np.ndarray | None = None  # robot shapes: (n,) per joint [m per rad or m]
-
-
-@dataclass
 class CollisionResult:
     violations: list[Violation] = field(default_factory=list)
     clearance: dict[str, ClearanceRecord] = field(default_factory=dict)
     certified: bool = True
     intervals: int = 0
     distance_queries: int = 0
-
-
-def _fcl_geometry(kind, size, vertices, faces):
-    if kind == "box":
-        return fcl.Box(*size)
-    if kind == "cylinder":
-        return fcl.Cylinder(size[0], size[1])
-    if kind == "sphere":
-        return fcl.Sphere(size[0])
-    verts = np.asarray(vertices, float)
-    tris = np.asarray(faces, np.int64)
-    flat = np.concatenate([np.full((len(tris), 1), 3), tris], axis=1).ravel()
-    return fcl.Convex(verts, len(tris), flat)
-
-
-def _radius(kind, size, vertices) -> float:
-    if kind == "box":
-        return float(np.linalg.norm(size) / 2)
-    if kind == "cylinder":
-        return float(np.hypot(size[0], size[1] / 2))
-    if kind == "sphere":
-        return float(size[0])
-    return float(np.linalg.norm(vertices, axis=1).max())
-
-
-def _levers(model, link: int, reach: float) -> np.ndarray:
-    """(n,) how far a point within `reach` of link `link`'s origin moves per unit of each
-    joint, in every configuration: a revolute joint moves it by at most its distance from
-    the joint's origin per radian (the offsets down the chain, plus `reach`), a prismatic
-    one by its travel."""
-    out = np.zeros(len(model.joint_names))
-    down, i = 0.0, link
-    while i > 0:
-        j = int(model.joint_source[i])
-        prismatic = model.joint_type[i] == 2
-        if j >= 0:
-            out[j] += abs(float(model.joint_multiplier[i])) * (1.0 if prismatic else down + reach)
-        down += float(np.linalg.norm(model.joint_origin[i][:3, 3]))
-        if prismatic and j >= 0:
-            down += max(abs(float(model.lower[j])), abs(float(model.upper[j]))) * abs(float(model.joint_multiplier[i]))
-        i = int(model.parent[i])
-    return out
-
-
-def _shapes(scene) -> list[_Shape]:
-    shapes = []
-    for r, arm in enumerate(scene.arms):
-        for s in arm.model.shapes:
-            rad = _radius(s.kind, s.size, s.vertices) + 1e-4
-            reach = float(np.linalg.norm(s.origin[:3, 3])) + rad
-            shapes.append(_Shape("robot", r, s.link, f"{arm.name}:{arm.model.link_names[s.link]}",
-                                 fcl.CollisionObject(_fcl_geometry(s.kind, s.size, s.vertices, s.faces)),
-                                 s.origin, rad, lever=_levers(arm.model, s.link, reach)))
-    for k, b in enumerate(scene.obstacles):
-        size = np.asarray(b.size, float)
-        shapes.append(_Shape("static", k, -1, b.name, fcl.CollisionObject(fcl.Box(*size)), b.pose,
-                             float(np.linalg.norm(size) / 2), half=size / 2))
-    for m, o in enumerate(scene.objects):
-        size = np.asarray(o.size, float)
-        shapes.append(_Shape("object", m, -1, o.name, fcl.CollisionObject(fcl.Box(*size)), np.eye(4),
-                             float(np.linalg.norm(size) / 2), half=size / 2))
-    return shapes
-
-
-def _pairs(scene, shapes):
-    """Candidate shape pairs under the project's world rules: links of one arm unless the
-    model disables the pair, links welded to the table not against the static boxes, and
-    never two boxes that do not move (obstacles; objects only meet while one is held)."""
-    moving = [a.model.moving_links() for a in scene.arms]
-    pairs = []
-    for i, a in enumerate(shapes):
-        for j in range(i + 1, len(shapes)):
-            b = shapes[j]
-            if a.owner == "robot" and b.owner == "robot":
-                if a.index == b.index:
-                    pair = (min(a.link, b.link), max(a.link, b.link))
-                    if a.link == b.link or pair in scene.arms[a.index].model.disabled_pairs:
-                        continue
-                elif not moving[a.index][a.link] and not moving[b.index][b.link]:
-                    continue
-            elif a.owner == "robot" and b.owner == "static":
-                if not moving[a.index][a.link]:
-                    continue
-            elif a.owner == "static" and b.owner == "static":
-                continue
-            pairs.append((i, j))
-    return pairs
-
-
-_NAMES = {  # owners of the two shapes -> (pair class, contact kind)
-    frozenset({"robot", "static"}): ("arm-obstacle", "robot-environment"),
-    frozenset({"robot", "object"}): ("arm-object", "robot-object"),
-    frozenset({"object", "static"}): ("object-obstacle", "object-environment"),
-    frozenset({"object"}): ("object-object", "object-object"),
-}
-
-
-def _names(a: _Shape, b: _Shape) -> tuple[str, str]:
-    """(pair class, contact kind) of two shapes: 'arm-arm' / 'robot-robot', 'self', ..."""
-    if a.owner == b.owner == "robot":
-        return ("self", "self") if a.index == b.index else ("arm-arm", "robot-robot")
-    return _NAMES[frozenset({a.owner, b.owner})]
-
-
-def object_states(plan, times, link_poses):
-    """(T, M, 4, 4) object poses and (T, M) holders, straight from the object tracks."""
-    M = len(plan.objects)
-    poses = np.empty((len(times), M, 4, 4))
-    holder = np.full((len(times), M), -1, np.int64)
-    for m, track in enumerate(plan.objects):
-        poses[:, m] = track.initial_pose
-        for c in sorted(track.carries, key=lambda c: c.t_pick):
-            held = (times >= c.t_pick) & (times < c.t_place)
-            tcp = link_poses[c.arm][held, plan.scene.arms[c.arm].tcp_link]
-            poses[held, m] = tcp @ c.grasp_in_tcp
-            holder[held, m] = c.arm
-            poses[times >= c.t_place, m] = c.place_pose
-    return poses, holder
-
-
-class _World:
-    """Poses of every shape at any instants, and how far each can travel between two."""
-
-    def __init__(self, plan, shapes, positions: Callable, speeds: Callable):
-        self.plan, self.shapes = plan, shapes
-        self.positions, self.speeds = positions, speeds
-        scene = plan.scene
-        self.obj_lever = {}  # (object, arm) -> (n,) while that arm holds it
-        for m, track in enumerate(plan.objects):
-            for c in track.carries:
-                reach = float(np.linalg.norm(c.grasp_in_tcp[:3, 3]) + np.linalg.norm(scene.objects[m].size) / 2)
-                arm = scene.arms[c.arm]
-                self.obj_lever[(m, c.arm)] = _levers(arm.model, arm.tcp_link, reach)
-
-    def poses(self, times: np.ndarray):
-        """(T, S, 4, 4) shape poses and (T, M) holders."""
-        q = self.positions(times)
-        scene = self.plan.scene
-        link_poses = [a.fk(q[r]) for r, a in enumerate(scene.arms)]
-        obj_pose, holder = object_states(self.plan, times, link_poses)
-        P = np.empty((len(times), len(self.shapes), 4, 4))
-        for s, sh in enumerate(self.shapes):
-            if sh.owner == "robot":
-                P[:, s] = link_poses[sh.index][:, sh.link] @ sh.local
-            elif sh.owner == "static":
-                P[:, s] = sh.local
-            else:
-                P[:, s] = obj_pose[:, sh.index]
-        return P, holder, link_poses
-
-    def travel(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
-        """(I, S) how far any point of each shape can move within [t0, t1] [m]."""
-        dt = (t1 - t0)[:, None]
-        v = [sp * dt for sp in self.speeds(t0, t1)]  # per arm (I, n): joint travel bounds
-        out = np.zeros((len(t0), len(self.shapes)))
-        for s, sh in enumerate(self.shapes):
-            if sh.owner == "robot":
-                out[:, s] = v[sh.index] @ sh.lever
-            elif sh.owner == "object":
-                for (m, arm), lev in self.obj_lever.items():
-                    if m == sh.index:
-                        held = self._held_during(m, arm, t0, t1)
-                        out[:, s] = np.maximum(out[:, s], np.where(held, v[arm] @ lev, 0.0))
-        return out
-
-    def _held_during(self, m, arm, t0, t1):
-        held = np.zeros(len(t0), bool)
-        for c in self.plan.objects[m].carries:
-            if c.arm == arm:
-                held |= (t1 > c.t_pick) & (t0 < c.t_place)
-        return held
-
-
-def _box_gap(centres: np.ndarray, box: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(T,) distance from points (T, 3) to a box posed by box (T, 4, 4) with half extents."""
-    local = np.einsum("tij,ti->tj", box[:, :3, :3], centres - box[:, :3, 3])
-    return np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
-
-
-def _lower_bounds(a: _Shape, b: _Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
-    """(T,) lower bounds on the distance of two shapes at T instants (posed Pa, Pb)."""
-    if a.half is not None and b.half is None:
-        a, b, Pa, Pb = b, a, Pb, Pa
-    if b.half is not None and a.half is None:
-        return _box_gap(Pa[:, :3, 3], Pb, b.half) - a.radius
-    return np.linalg.norm(Pa[:, :3, 3] - Pb[:, :3, 3], axis=1) - a.radius - b.radius
 
 
 def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, speeds: Callable, clearance_m: float,
@@ -257,15 +59,15 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
             each interval.
     """
     scene = plan.scene
-    shapes = _shapes(scene)
-    pairs = _pairs(scene, shapes)
+    shapes = scene_shapes(scene)
+    pairs = candidate_pairs(scene, shapes)
     out = CollisionResult(clearance={c: ClearanceRecord(c, clearance_m if c != "self" else 0.0) for c in CLASSES})
     spans = _exemptions(plan, tasks, shapes, positions, out)
     cuts = [t for sp in spans.values() for a, b in sp for t in (a, b)]
     cuts += [t for tr in plan.objects for c in tr.carries for t in (c.t_pick, c.t_place)]
     cuts = np.array([t for t in cuts if times[0] < t < times[-1]])
     T = np.unique(np.concatenate([times, cuts]))
-    world = _World(plan, shapes, positions, speeds)
+    world = World(plan, shapes, positions, speeds)
     P, holder, _ = world.poses(T)
     L = world.travel(T[:-1], T[1:])
     mid = (T[:-1] + T[1:]) / 2
@@ -273,10 +75,10 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
     lows = []  # (class, lower bound, pair, instant) of checked instants nearer than the clearance plus the margin
     for i, j in pairs:
         a, b = shapes[i], shapes[j]
-        cls = _names(a, b)[0]
+        cls = pair_names(a, b)[0]
         need = 0.0 if cls == "self" else clearance_m
         record = out.clearance[cls]
-        lb = _lower_bounds(a, b, P[:, i], P[:, j])
+        lb = lower_bounds(a, b, P[:, i], P[:, j])
         at, iv = _checked(a, b, holder, T, mid, spans.get((i, j), ()))
         out.intervals += int(iv.sum())
         exact: dict[int, float] = {}
@@ -367,7 +169,7 @@ def _split(world, a, b, i, j, work, need, req, out, record) -> list[tuple[float,
     return bad
 
 
-def _fcl_distance(a: _Shape, b: _Shape, Pa: np.ndarray, Pb: np.ndarray, req) -> float:
+def _fcl_distance(a: Shape, b: Shape, Pa: np.ndarray, Pb: np.ndarray, req) -> float:
     a.obj.setTransform(fcl.Transform(Pa[:3, :3], Pa[:3, 3]))
     b.obj.setTransform(fcl.Transform(Pb[:3, :3], Pb[:3, 3]))
     d = fcl.distance(a.obj, b.obj, req, fcl.DistanceResult())
@@ -457,7 +259,7 @@ def _on_axis(plan, rec, span, positions, out, step_s: float = 0.002) -> bool:
 def _violation(scene, a, b, cls, t, d, need) -> Violation:
     robots = tuple(dict.fromkeys(scene.arms[x.index].name for x in (a, b) if x.owner == "robot"))
     if d <= 0:
-        return Violation("collision", t, f"{_names(a, b)[1]}: {a.name} and {b.name}", robots, (a.name, b.name))
+        return Violation("collision", t, f"{pair_names(a, b)[1]}: {a.name} and {b.name}", robots, (a.name, b.name))
     return Violation("clearance", t, f"{cls}: {a.name} and {b.name} {d * 1000:.2f} mm apart, less than the "
                      f"{need * 1000:g} mm clearance", robots, (a.name, b.name))
 

@@ -39,11 +39,11 @@ import yaml
 from IPython.display import HTML, display
 
 from app.views import table_view
+from core import SolveSettings, solve
 from core.io import authoring
 from core.io.animation import animation_html
 from core.io.scenario import from_dict, resolve
 from core.io.stipple import darkness, fit, stipple, word_image
-from core.solve import SolveSettings, solve
 
 pio.renderers.default = "plotly_mimetype+notebook"
 WORD, DOTS, BUDGET_S, RATE_HZ, SEED = "HI", 14, 10, 100.0, 0

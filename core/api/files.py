@@ -1,0 +1,108 @@
+"""The result directory `solve` writes: plan.json, trajectories.csv (checked by the verifier
+as written), tasks.csv, summary.json, the animation and the search's progress."""
+from __future__ import annotations
+
+import json
+import os
+import statistics
+
+from core.api.settings import SolveResult
+from core.io.animation import animation_html
+from core.io.export import (
+    copy_scenario,
+    finite_or_none,
+    makespan_figure,
+    plan_to_dict,
+    scene_description,
+    write_figure,
+    write_progress_csv,
+    write_tasks_csv,
+    write_trajectories_csv,
+)
+from core.model.errors import CoreError
+from core.verify.verifier import verify_csv
+
+
+def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
+    """Write the result directory (`out_dir`, else `result.settings.out_dir`) at the
+    settings' CSV rate and columns; returns the files written and records them, the CSV's
+    verification and the summary on `result`. The trajectories CSV is checked by the
+    independent verifier as written (`verify_csv`): `summary.json` says `verified` only if
+    both the plan and the file pass."""
+    out_dir = out_dir if out_dir is not None else result.settings.out_dir
+    if out_dir is None:
+        raise CoreError("write: no output directory given, and the settings name none")
+    rate_hz, csv_columns, png = result.settings.rate_hz, tuple(result.settings.csv_columns), result.settings.png
+    os.makedirs(out_dir, exist_ok=True)
+    sc = result.scenario
+    ev = result.evaluation
+    secs = [p.seconds for p in result.log if p.status == "complete"] or ([ev.seconds] if ev else [])
+    fig = makespan_figure(result.log, greedy=result.greedy_makespan, single_arm=result.single_arm_makespan,
+                          lower_bound=result.lower_bound, title=f"{sc.name}: {result.method}")
+    late = result.deadline.passed()
+    png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
+                            os.path.join(out_dir, "makespan.png") if png and not late else None)
+    notes = list(result.notes) + ([png_note] if png_note else [])
+    if png and late:
+        notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
+    files = []
+    csv_report = None
+    if result.plan is not None:
+        with open(os.path.join(out_dir, "plan.json"), "w") as f:
+            json.dump(plan_to_dict(result.plan), f)
+        csv_path = os.path.join(out_dir, "trajectories.csv")
+        write_trajectories_csv(csv_path, result.plan, rate_hz, csv_columns)
+        csv_report = verify_csv(csv_path, result.plan, sc.tasks, clearance_m=result.clearance_m)
+        if not csv_report.ok:
+            notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
+        write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
+            f.write(animation_html(result.plan, sc.tasks))
+        files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
+    from_file = os.path.isfile(sc.source)
+    if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
+        notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
+    problem_names = [(t.name) for t in sc.tasks]
+    result.out_dir, result.csv_report = out_dir, csv_report
+    summary = {
+        "scenario": sc.name,
+        "method": result.method,
+        "seed": result.seed,
+        "serial": result.settings.serial,
+        "pose_options": result.settings.pose_options,
+        "makespan": finite_or_none(result.makespan),
+        "lower_bound": finite_or_none(result.lower_bound),
+        "gap": finite_or_none(result.gap),
+        "greedy_makespan": result.greedy_makespan,
+        "single_arm_makespan": result.single_arm_makespan,
+        "sequences_evaluated": result.evaluations if result.method == "descent" else 1,
+        "mean_seconds_per_sequence": finite_or_none(statistics.fmean(secs)) if secs else None,
+        "median_seconds_per_sequence": finite_or_none(statistics.median(secs)) if secs else None,
+        "cache_hit_rate": result.cache_hit_rate,
+        "verified": result.verified,
+        "violations": [str(v) for v in result.report.violations] if result.report is not None else [],
+        "csv": {"file": "trajectories.csv", "rate_hz": rate_hz, "columns": list(csv_columns),
+                "verified": bool(csv_report is not None and csv_report.ok),
+                "certified": bool(csv_report is not None and csv_report.certified),
+                "violations": [str(v) for v in csv_report.violations] if csv_report is not None else [],
+                "clearance": csv_report.clearance_table() if csv_report is not None else {}},
+        "clearance": {"setting_m": result.clearance_m,
+                      "certified": result.certified,
+                      "plan": result.report.clearance_table() if result.report is not None else {}},
+        "sequence": [{"task": problem_names[t], "robot": sc.scene.arms[r].name} for t, r in ev.sequence] if ev else [],
+        "scene": scene_description(sc.scene),
+        "seconds": result.seconds,
+        "stopped_early": bool(result.stopped),
+        "interrupted": result.stopped if result.stopped.startswith("SIG") else None,
+        "smoothing": result.smoothing,
+        "notes": notes,
+    }
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    files.insert(0, "summary.json")
+    if from_file:
+        files.insert(1, os.path.basename(copy_scenario(sc.source, out_dir)))
+    write_progress_csv(os.path.join(out_dir, "progress.csv"), result.log)
+    files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not late and not png_note else [])
+    result.files, result.summary = files, summary
+    return files

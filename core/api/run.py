@@ -1,0 +1,147 @@
+"""The product's main job: find a low-makespan plan for a scenario and write it out.
+
+`solve` computes the baselines and the lower bound alongside the chosen method, keeps the
+best plan that passes the independent verifier (trying the next best ones if needed),
+smooths it where that keeps it verified, and writes the result directory.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from core.api.files import write
+from core.api.settings import SolveResult, SolveSettings
+from core.io.scenario import Scenario
+from core.model.budget import Deadline, Stop
+from core.model.plan import Plan
+from core.planning.task_planner import PlannerSettings
+from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.search.descent import Progress, Search, SearchSettings
+from core.search.sequence import Evaluation, Problem, evaluate
+from core.verify.verifier import VerificationReport, verify
+
+
+def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop: Stop | None = None,
+          callback: Callable[[Progress], None] | None = None) -> SolveResult:
+    """The product's front door: plan `scenario` as `settings` ask, verify the plan, and
+    write the files when `settings.out_dir` is set.
+
+    Args:
+        stop: set from another thread or a signal handler to end the run early: the
+            evaluation under way finishes, nothing new starts, and the best plan found so
+            far is verified and returned (smoothing is skipped then).
+        callback: called with the search's progress after every evaluated sequence.
+    """
+    s = settings
+    stop = stop if stop is not None else Stop()
+    clock = time.perf_counter()
+    deadline = Deadline.after(s.time_limit_s) if s.method == "descent" else Deadline()
+    after_smoothing = 0.0  # seconds smoothing leaves for the verifications and files after it
+    notes: list[str] = []
+    verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
+    clearance = scenario.clearance(s.clearance_m)
+    problem = Problem.build(scenario, seed=s.seed, serial=s.serial, pose_options=s.pose_options,
+                            settings=PlannerSettings(clearance_m=clearance))
+
+    def check(plan: Plan) -> VerificationReport:
+        return verify(plan, scenario.tasks, clearance_m=clearance)
+
+    lb = lower_bound(problem)
+    greedy = single = None
+    greedy_seq = greedy_sequence(problem)
+    if (s.baselines or s.method == "greedy") and not stop.is_set():
+        greedy = evaluate(problem, greedy_seq) if greedy_seq else None
+    if (s.baselines or s.method == "single-arm") and not stop.is_set():
+        evs = []
+        for seq in single_arm_sequences(problem):
+            if stop.is_set():
+                break
+            # a descent keeps at least half its budget for the search: a plan a single arm
+            # would take as long as greedy to plan is skipped past that point
+            est = greedy.seconds if greedy is not None else 0.0
+            if deadline.bounded and time.perf_counter() + est > clock + 0.5 * s.time_limit_s:
+                notes.append("single-arm baseline skipped: it would have used more than half the time budget")
+                break
+            evs.append(evaluate(problem, seq))
+        evs = [e for e in evs if e.ok]
+        single = min(evs, key=lambda e: e.makespan) if evs else None
+    log, evaluations, hit_rate = [], 0, 0.0
+    if s.method == "descent" and stop.is_set():
+        candidates = []
+    elif s.method == "descent":
+        # every descent starts from a random round-robin sequence polished over estimates, or
+        # from the perturbed best (starting from the baselines' sequences stalls in the single
+        # arm's basin); only the first may start from greedy's, when the estimate prefers it
+        candidates, search = [], None
+        search_deadline, after_smoothing = deadline, 1.0
+        if deadline.left() >= max(2.0, 0.2 * s.time_limit_s):
+            search = Search(problem, SearchSettings(workers=s.workers, max_evaluations=s.max_evaluations,
+                                                    ray_address=s.ray_address),
+                            seed=s.seed, callback=callback, stop=stop, rival=greedy_seq)
+            # what the search may take is decided after its estimate table is built (seconds
+            # on bin-2, for the static paths), so the table counts against the budget
+            search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth)
+        if search is None or search_deadline.left() <= 0:
+            notes.append("the baselines used up the time budget: no search")
+        else:
+            res = search.run(search_deadline)
+            log, evaluations = res.log, res.evaluations
+            hit_rate = log[-1].cache_hit_rate if log else 0.0
+            candidates = list(res.complete)
+    elif s.method == "greedy":
+        candidates = [greedy] if greedy else []
+    else:
+        candidates = [single] if single else []
+    if s.method == "descent":  # the baselines are sequences too: never return worse than them
+        candidates += [e for e in (greedy, single) if e is not None and e.ok]
+    candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
+    chosen, report = None, None
+    for ev in candidates:
+        rep = verified.get(id(ev)) or check(ev.plan)
+        if rep.ok:
+            chosen, report = ev, rep
+            break
+        notes.append(f"a plan of makespan {ev.makespan:.2f} s failed verification ({rep.violations[0]}); "
+                     "taking the next best")
+        if report is None:
+            report = rep
+    plan = chosen.plan if chosen is not None else None
+    smoothing = ""
+    if stop.is_set():
+        notes.append("stopped early: the best plan found by then" + (", not smoothed" if s.smooth and plan else ""))
+    elif plan is not None and s.smooth:
+        from core.smooth_plan import smooth_plan
+
+        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, clearance_m=clearance,
+                                 deadline=deadline.earlier(after_smoothing))
+        smoothing = srep.message()
+        if srep.verification is not None:
+            report = srep.verification
+    if chosen is None:
+        notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
+    result = SolveResult(scenario, s, plan, chosen, report, lb, greedy, single, clearance, log=log,
+                         evaluations=evaluations, cache_hit_rate=hit_rate, seconds=time.perf_counter() - clock,
+                         smoothing=smoothing, notes=notes, stopped=stop.reason if stop.is_set() else "",
+                         deadline=deadline)
+    if s.out_dir is not None:
+        write(result, s.out_dir)
+    return result
+
+
+def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verified: dict,
+                     smooth: bool) -> tuple[Deadline, float]:
+    """(the search's deadline, seconds to keep after smoothing) so that everything after the
+    search fits before `deadline`: the verification of the chosen plan, smoothing (a tenth
+    of the budget at most), its verification, the CSV's and the files. A verification is
+    timed on the greedy plan (whose report is kept); the reserve is at most 40% of what is
+    left."""
+    total = max(deadline.left(), 0.0)
+    per_verify = 0.5
+    if greedy is not None and greedy.ok:
+        t = time.perf_counter()
+        verified[id(greedy)] = check(greedy.plan)
+        per_verify = time.perf_counter() - t
+    left = max(deadline.left(), 0.0)
+    after_smoothing = 2 * per_verify + 1.0
+    reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * left)
+    return deadline.earlier(reserve), after_smoothing
