@@ -58,6 +58,14 @@ def random_configs(model, n, rng):
 
 
 @pytest.fixture(scope="session")
+def bin2_problem(bin2):
+    """bin-2 as a search problem, shared: its static-path cache fills once per worker."""
+    from core.search.sequence import Problem
+
+    return Problem.build(bin2, seed=0)
+
+
+@pytest.fixture(scope="session")
 def five_dots(tmp_path_factory):
     """grid-2 with five dots, as a search problem: small enough to evaluate many sequences."""
     import yaml

@@ -4,12 +4,6 @@ import pytest
 from core.search.conflicts import ConflictEstimate
 from core.search.descent import random_round_robin
 from core.search.estimate import DurationTable, estimate
-from core.search.sequence import Problem
-
-
-@pytest.fixture(scope="module")
-def bin2_problem(bin2):
-    return Problem.build(bin2, seed=0)
 
 
 def test_waiting_only_ever_adds_time_and_does_where_the_arms_share_the_bins(bin2_problem):

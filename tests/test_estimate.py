@@ -4,10 +4,9 @@ exact for one arm, optimistic where the arms meet, and routed along the static p
 import numpy as np
 import pytest
 
-from core.io.scenario import load
 from core.search.baselines import single_arm_sequences
 from core.search.descent import random_round_robin
-from core.search.sequence import Problem, evaluate
+from core.search.sequence import evaluate
 
 
 def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
@@ -33,12 +32,12 @@ def test_estimate_is_exact_for_one_arm_and_optimistic_for_two(five_dots):
         assert estimate(table, seq) <= evaluate(pb, seq).makespan + 1e-9
 
 
-def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths():
+def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths(bin2_problem):
     """Straight from one bin to the other runs into the walls: the estimate takes the static
     path the planner's guide would, so a single arm's estimate comes near its plan."""
     from core.search.estimate import DurationTable, estimate
 
-    pb = Problem.build(load("bin-2"), seed=0)
+    pb = bin2_problem
     table = DurationTable.build(pb)
     straight = DurationTable.build(pb, bound=True)
     seq = single_arm_sequences(pb)[0]

@@ -95,7 +95,7 @@ def test_without_the_serial_rule_the_user_precedence_still_holds(five_dots):
     assert done[names[0]] >= done[names[4]] - 1e-9
 
 
-def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
+def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2, bin2_problem):
     """`others_clear`: the object the left arm puts down at t=1 s is where the right arm's
     hand is until t=3 s; once that arm is back at rest nothing is in the way."""
     from core.model.plan import Carry
@@ -103,7 +103,7 @@ def test_an_object_put_down_in_the_way_of_an_arm_still_at_work_is_seen(bin2):
     from core.model.trajectory import Trajectory
     from core.planning.pair_planner import others_clear
 
-    pb = Problem.build(bin2, seed=0)
+    pb = bin2_problem
     scene = bin2.scene
     right = 1
     q = pb.reach.goals[(3, right)].configurations[0]  # the right arm at cube-3's pick pose

@@ -175,14 +175,27 @@ def test_makespan_png_is_written(four_dots, tmp_path):
 @pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_solve_writes_its_best_verified_plan(four_dots, tmp_path, sig, status):
     """Ctrl-C reaches the whole process group (workers included), as a terminal sends it."""
+    import selectors
+
     out = tmp_path / "int"
     p = subprocess.Popen([sys.executable, "-m", "core", "solve", four_dots, "--time-limit", "120", "--workers", "2",
-                          "--out", str(out), "--no-png", "-q"], cwd=ROOT, stdout=subprocess.PIPE,
+                          "--out", str(out), "--no-png"], cwd=ROOT, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        time.sleep(12)  # baselines done, the search under way
+        # piped, the progress is one line per new best: the first says the search is under way
+        seen, sel = [], selectors.DefaultSelector()
+        sel.register(p.stderr, selectors.EVENT_READ)
+        until = time.time() + 120
+        while time.time() < until and not any("sequences, best" in line for line in seen):
+            if sel.select(timeout=1.0):
+                line = p.stderr.readline()
+                if not line:
+                    break
+                seen.append(line)
+        assert any("sequences, best" in line for line in seen), "".join(seen)
         os.killpg(p.pid, sig)
-        stdout, stderr = p.communicate(timeout=120)
+        stdout, rest = p.communicate(timeout=120)
+        stderr = "".join(seen) + rest
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
