@@ -280,3 +280,14 @@ def test_a_scenario_built_in_memory_is_written_without_its_file(tmp_path):
     assert "scenario.yaml" not in r.files and "plan.json" in r.files and r.verified
     summary = json.loads((tmp_path / "m" / "summary.json").read_text())
     assert summary["verified"] and any("not read from a file" in n for n in summary["notes"])
+
+
+def test_a_stop_before_anything_was_planned_still_returns_the_greedy_plan(four_dots):
+    from core import SolveSettings, Stop, solve
+
+    stop = Stop()
+    stop.set("stopped")
+    r = solve(load(four_dots), SolveSettings(seed=0), stop=stop)
+    assert r.stopped == "stopped" and r.evaluations == 0 and r.single_arm is None
+    assert r.plan is not None and r.verified and r.makespan == pytest.approx(r.greedy_makespan)
+    assert any("stopped early" in n for n in r.notes), r.notes

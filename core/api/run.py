@@ -29,7 +29,9 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
     Args:
         stop: set from another thread or a signal handler to end the run early: the
             evaluation under way finishes, nothing new starts, and the best plan found so
-            far is verified and returned (smoothing is skipped then).
+            far is verified and returned (smoothing is skipped then). The greedy plan is
+            made even then (unless the baselines are off): a stop never leaves the user
+            without a plan.
         callback: called with the search's progress after every evaluated sequence.
     """
     s = settings
@@ -49,7 +51,7 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
     lb = lower_bound(problem)
     greedy = single = None
     greedy_seq = greedy_sequence(problem)
-    if (s.baselines or s.method == "greedy") and not stop.is_set():
+    if s.baselines or s.method == "greedy":  # even when stopped: the plan a stop falls back on
         greedy = evaluate(problem, greedy_seq) if greedy_seq else None
     if (s.baselines or s.method == "single-arm") and not stop.is_set():
         evs = []
