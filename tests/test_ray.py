@@ -29,12 +29,18 @@ def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
 
     serial = solve(grid2, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
     assert serial.evaluations == 6
-    port = _free_port()
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
-    temp = os.path.join("/tmp", f"ray-test-{port}")  # short: Ray's socket paths have a length limit
-    subprocess.run([ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
-                    f"--temp-dir={temp}"], check=True, capture_output=True, env=env, timeout=120)
+    for _ in range(2):  # a loaded machine can make the head miss Ray's own start-up timeouts: once more
+        port = _free_port()
+        temp = os.path.join("/tmp", f"ray-test-{port}")  # short: Ray's socket paths have a length limit
+        started = subprocess.run([ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2",
+                                  "--include-dashboard=false", f"--temp-dir={temp}"], capture_output=True, text=True,
+                                 env=env, timeout=180)
+        if started.returncode == 0:
+            break
+        subprocess.run([ray_cli, "stop", "--force"], capture_output=True, env=env, timeout=120)
+    assert started.returncode == 0, started.stdout[-2000:] + started.stderr[-2000:]
     try:
         out = tmp_path / "on-cluster"
         r = subprocess.run([sys.executable, "-m", "core", "solve", "grid-2", "--ray", f"127.0.0.1:{port}",
