@@ -141,6 +141,11 @@ class Problem:
                             timing)
 
     @cached_property
+    def task_index(self) -> dict[str, int]:
+        """Task name -> index."""
+        return {t.name: i for i, t in enumerate(self.scenario.tasks)}
+
+    @cached_property
     def rule(self) -> FinishRule:
         """When a pair of this problem's sequences may finish (`core.search.timeline`)."""
         return FinishRule(self.serial, tuple(self.predecessors(j) for j in range(self.n_tasks)))
@@ -243,8 +248,7 @@ def optimistic_makespan(problem: Problem, plan: Plan, t_lb: float, rest: tuple[P
 
 def _timeline(problem: Problem, plan: Plan, t_lb: float, free=None) -> Timeline:
     """The finish rule's timeline after `plan`, whose last pair finished at `t_lb`."""
-    index = {t.name: i for i, t in enumerate(problem.scenario.tasks)}
-    done = {index[rec.task]: rec.finish_s for rec in plan.tasks}
+    done = {} if problem.serial else {problem.task_index[rec.task]: rec.finish_s for rec in plan.tasks}
     return problem.rule.timeline(problem.n_robots, free=free, done=done, last=t_lb)
 
 

@@ -35,7 +35,8 @@ INDEPENDENT = FinishRule(serial=False)
 
 class Timeline:
     """Pairs finishing one after another under a `FinishRule`: when each arm is free, when
-    each task was done, and the latest finish."""
+    each task was done (free order; the serial rule needs only the latest finish), and the
+    latest finish."""
 
     __slots__ = ("serial", "preds", "free", "done", "last")
 
@@ -54,9 +55,14 @@ class Timeline:
 
     def finish(self, task: int, robot: int, ready: float) -> float:
         """Record the pair (task, robot) ready at `ready`; returns when it finishes, which is
-        also when its arm is free again."""
-        f = ready if ready >= (e := self.earliest(task)) else e
-        self.done[task] = f
+        also when its arm is free again. (A hot path of the search's polish: the serial rule
+        needs only the last finish, so `done` is kept for free order alone.)"""
+        if self.serial:
+            f = ready if ready >= self.last else self.last
+        else:
+            e = self.earliest(task)
+            f = ready if ready >= e else e
+            self.done[task] = f
         self.free[robot] = f
         if f > self.last:
             self.last = f
