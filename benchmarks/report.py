@@ -88,11 +88,11 @@ def main(argv: list[str] | None = None) -> None:
     lines = table(rows)
     how = (f"python -m benchmarks.report --time-limit {args.time_limit:g} --seed {args.seed} "
            f"--workers {args.workers}")
-    section = write_section("report", how, lines, path=args.results)
-    stamp = section.split("\n")[2]  # the line naming the command, commit, time and machine
+    write_section("report", how, lines, path=args.results)
+    # the commit, the date and the machine go to RESULTS.md only: the README names none
     caption = (f"Descent for {args.time_limit:g} s per scenario (seed {args.seed}, {args.workers} workers), "
                "its baselines alongside; *nearest*: the smallest distance between an arm and anything "
-               "else outside the designed contacts. " + stamp)
+               "else outside the designed contacts. `benchmarks/RESULTS.md` names the commit and the machine.")
     write_readme(args.readme, lines, caption)
     print("\n".join(lines))
     for name in args.also:
