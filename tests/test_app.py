@@ -59,14 +59,23 @@ def test_clicks_on_the_top_view_add_delete_and_place():
     assert au.object_rows(moved)[2]["goal_x"] == 0.1 and au.object_rows(moved)[2]["goal_y"] == 0.05
 
 
-def with_an_unreachable_dot() -> tuple[AppTest, dict]:
-    """The app with two dots set up, the second 1.5 m out (no arm reaches it)."""
+def with_dots(points) -> tuple[AppTest, dict]:
+    """The app with the default arms and these dots (N, 2) set up, as the editor sets them."""
     at = fresh()
-    d = au.with_dots(at.session_state["problem"], np.array([[0.0, 0.3], [0.0, 1.5]]))
+    d = au.with_dots(at.session_state["problem"], np.asarray(points, dtype=float))
     at.session_state["problem"] = d
     at.session_state["rev"] += 1
     at.run()
     return at, d
+
+
+FIVE = [[-0.15, 0.15], [0.15, 0.15], [-0.05, 0.35], [0.05, 0.25], [0.15, 0.45]]
+"""Five of grid-2's spots, spread between the arms: a problem the search does not exhaust at once."""
+
+
+def with_an_unreachable_dot() -> tuple[AppTest, dict]:
+    """The app with two dots set up, the second 1.5 m out (no arm reaches it)."""
+    return with_dots([[0.0, 0.3], [0.0, 1.5]])
 
 
 def test_unreachable_dots_are_named_before_the_search():
@@ -103,7 +112,7 @@ def test_bad_uploads_give_a_message_and_lose_nothing():
 
 
 def test_run_a_greedy_search_and_get_the_result():
-    at = fresh()
+    at, _ = with_dots(FIVE)
     at.sidebar.radio(key="method").set_value("greedy")
     at.sidebar.slider(key="time_limit").set_value(5)
     at.sidebar.checkbox(key="free_order").check()
@@ -144,7 +153,7 @@ def test_a_failed_run_says_why_and_keeps_the_problem():
 
 
 def test_stop_ends_the_search_and_keeps_the_best():
-    at = fresh()
+    at, _ = with_dots(FIVE)
     at.sidebar.slider(key="time_limit").set_value(300)
     at.sidebar.button(key="run").click().run()
     job = at.session_state["job"]

@@ -16,6 +16,7 @@ import numpy as np
 from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
 from core.model.fk_kernel import FIXED, PRISMATIC, REVOLUTE, fk_tree
+from core.model.transforms import cross
 
 FilenameHandler = Callable[[str], str]
 
@@ -368,7 +369,7 @@ class RobotModel:
                 col = self.joint_source[i]
                 m = self.joint_multiplier[i]
                 if t == REVOLUTE:
-                    J[:, :3, col] += m * np.cross(w, p_end - link_poses[:, i, :3, 3])
+                    J[:, :3, col] += m * cross(w, p_end - link_poses[:, i, :3, 3])
                     J[:, 3:, col] += m * w
                 else:
                     J[:, :3, col] += m * w

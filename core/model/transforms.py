@@ -70,3 +70,12 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
             axis[i] = a / np.linalg.norm(a)
         out[near_pi] = axis * np.pi
     return out
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of 3-vectors along the last axis, (..., 3) x (..., 3) -> (..., 3), broadcast.
+    The same products as `np.cross`, without its axis handling, which dominates for the small
+    batches of the IK loop."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)

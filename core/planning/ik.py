@@ -26,7 +26,7 @@ from core.model.contacts import ZONE_M, approach_height, supports_of, surfaces_u
 from core.model.errors import UnreachableError
 from core.model.scene import Arm, Scene
 from core.model.tasks import Task, ToolTarget
-from core.model.transforms import rotation_log
+from core.model.transforms import cross, rotation_log
 
 POSITION_TOL_M = 1e-4
 ANGLE_TOL_RAD = 1e-3
@@ -127,7 +127,7 @@ def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: i
 
 def _axis_error(z: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
     """Rotation vector (B, 3) turning axes z (B, 3) onto z_goal (3,), well-defined at 180 deg."""
-    c = np.cross(z, z_goal)
+    c = cross(z, z_goal)
     s = np.linalg.norm(c, axis=1)
     cos = z @ z_goal
     angle = np.arctan2(s, cos)
@@ -137,7 +137,7 @@ def _axis_error(z: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
 
 def _perpendicular(v: np.ndarray) -> np.ndarray:
     a = np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    p = np.cross(v, a)
+    p = cross(v, a)
     return p / np.linalg.norm(p)
 
 

@@ -29,9 +29,10 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 
 from core.search.estimate import DurationTable
 from core.search.sequence import Pair, Problem
+from core.search.tour_kernel import open_tour_times
 
 EXACT_MAX_TASKS = 16
-"""Largest task count for the exact bound (2^16 subsets x 16 tasks per arm: about a second)."""
+"""Largest task count for the exact bound (2^16 subsets x 16^2 steps per arm, compiled)."""
 
 
 def _nearest_order(problem: Problem, robot_order, tasks: set[int]) -> tuple[Pair, ...]:
@@ -87,24 +88,8 @@ def lower_bound(problem: Problem) -> float:
 def _tour_times(table: DurationTable, r: int) -> np.ndarray:
     """(2^N,) for every subset of tasks, the quickest open tour of arm r from rest through
     all of them (inf where the arm cannot reach one)."""
-    first, step = table.first[r], table.step[r]  # step[i, j]: end of task i -> task j done
-    n = len(first)
-    inf = np.inf
-    full = 1 << n
-    end = np.full((full, n), inf)  # end[S, j]: tour through S finishing with task j
-    for j in range(n):
-        end[1 << j, j] = first[j]
-    bits = 1 << np.arange(n)
-    for mask in range(1, full):
-        if mask & (mask - 1) == 0:
-            continue
-        inside = (mask & bits) != 0
-        js = np.flatnonzero(inside)
-        prev = end[mask ^ bits[js]]  # (|S|, n): tours of S without j, ending anywhere
-        end[mask, js] = np.min(prev + step[:, js].T, axis=1)
-    best = end.min(axis=1)
-    best[0] = 0.0
-    return best
+    return open_tour_times(np.ascontiguousarray(table.first[r], dtype=float),
+                           np.ascontiguousarray(table.step[r], dtype=float))
 
 
 def _exact_min_max(problem: Problem, table: DurationTable | None = None) -> float:
