@@ -1,6 +1,9 @@
+import contextlib
+import io
 import os
 import shutil
 import socket
+import subprocess
 import sysconfig
 
 import pytest
@@ -10,6 +13,21 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMIUM_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
 """Debian's chromium, headless under Playwright, WebGL in software (meshcat's canvas)."""
 ERD = os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "share", "example-robot-data", "robots")
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """`python -m core ARGS` run in this process (`core.cli.main`): the exit status and what it
+    printed, as a subprocess would give them, without a fresh interpreter's start-up per call.
+    The tests of what needs a process of its own (signals, the entry point) start one."""
+    from core.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(["python", "-m", "core", *args], code, out.getvalue(), err.getvalue())
 
 
 def free_port() -> int:

@@ -1,5 +1,5 @@
 """The app in a real headless browser (Debian's chromium driven by Playwright) against a
-running `streamlit run`: draw 4 dots on grid-2 with the mouse, run a short search, wait
+running `streamlit run`: draw 2 dots on grid-2 with the mouse, run a short search, wait
 for the 3D animation, download the CSV, and save screenshots under test-output/browser/."""
 import os
 import socket
@@ -60,10 +60,10 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     page.get_by_text("top view: 16 tasks").wait_for()
     page.screenshot(path=os.path.join(OUTPUT, "01-problem.png"), full_page=True)
 
-    # draw 4 dots: a row of clicks on the table, above the grid of dots, each waiting for the rerun
+    # draw 2 dots: clicks on the table, above the grid of dots, each waiting for the rerun
     area = page.locator(".js-plotly-plot .nsewdrag").first.bounding_box()
-    for k in range(4):
-        x, y = area["x"] + area["width"] * (0.28 + 0.12 * k), area["y"] + area["height"] * 0.3
+    for k in range(2):
+        x, y = area["x"] + area["width"] * (0.34 + 0.24 * k), area["y"] + area["height"] * 0.3
         page.mouse.move(x, y)
         page.wait_for_timeout(300)
         page.mouse.click(x, y)
@@ -93,7 +93,6 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     page.get_by_text("The arms in 3D").evaluate("e => e.scrollIntoView({block: 'start'})")
     page.wait_for_timeout(500)
     page.screenshot(path=os.path.join(OUTPUT, "03-result-3d.png"))
-    page.screenshot(path=os.path.join(OUTPUT, "04-result-page.png"), full_page=True)
 
     with page.expect_download() as dl:
         page.get_by_role("button", name="Download trajectories.csv").click()

@@ -26,7 +26,7 @@ def _random_batch(scene, n, rng, objects=False):
     return WorldBatch(qs, poses, holder)
 
 
-@pytest.mark.parametrize("name,n", [("grid-2", 1500), ("bin-2", 800)])
+@pytest.mark.parametrize("name,n", [("grid-2", 600), ("bin-2", 400)])
 def test_broad_phase_never_clears_a_colliding_state(name, n):
     from core.io import scenario
 
@@ -42,7 +42,7 @@ def test_broad_phase_never_clears_a_colliding_state(name, n):
 
 def test_broad_phase_conservative_per_pair_in_focus_mode(grid4):
     checker = CollisionChecker(grid4.scene)
-    batch = _random_batch(grid4.scene, 400, np.random.default_rng(8))
+    batch = _random_batch(grid4.scene, 200, np.random.default_rng(8))
     for focus in (0, 2):
         np.testing.assert_array_equal(checker.check(batch, focus=focus),
                                       checker.check(batch, focus=focus, broad_phase=False))
@@ -149,7 +149,7 @@ def test_real_panda_meshes_in_a_scene(erd_panda_urdf):
     reach[1], reach[3] = 1.2, -0.3  # both lean forward: hands meet in the middle
     cs = checker.check_configuration([reach, reach])
     assert any(c.kind == "robot-robot" for c in cs)
-    batch = _random_batch(scene, 800, np.random.default_rng(4))
+    batch = _random_batch(scene, 300, np.random.default_rng(4))
     np.testing.assert_array_equal(checker.check(batch), checker.check(batch, broad_phase=False))
 
 

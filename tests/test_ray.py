@@ -20,14 +20,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
+def test_search_on_a_ray_cluster_equals_the_serial_search(five_dots, tmp_path):
     """A cluster started the way a user starts one (`ray start --head`, two CPUs), joined by
     address from the command line: every sequence's makespan and the plan as serially."""
     import csv
 
     from core import SolveSettings, solve
 
-    serial = solve(grid2, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
+    scenario = five_dots.scenario
+    serial = solve(scenario, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
     assert serial.evaluations == 6
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
@@ -43,7 +44,7 @@ def test_search_on_a_ray_cluster_equals_the_serial_search(grid2, tmp_path):
     assert started.returncode == 0, started.stdout[-2000:] + started.stderr[-2000:]
     try:
         out = tmp_path / "on-cluster"
-        r = subprocess.run([sys.executable, "-m", "core", "solve", "grid-2", "--ray", f"127.0.0.1:{port}",
+        r = subprocess.run([sys.executable, "-m", "core", "solve", scenario.source, "--ray", f"127.0.0.1:{port}",
                             "--workers", "2", "--max-evaluations", "6", "--time-limit", "600", "--seed", "0",
                             "--no-baselines", "--no-smooth", "--no-png", "-q", "--out", str(out)],
                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)

@@ -1,7 +1,5 @@
 import copy
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -11,7 +9,7 @@ from core.io import scenario
 from core.model.errors import CoreError, ScenarioError
 from core.model.tasks import PickPlace, Stipple
 
-from .conftest import ROOT
+from .conftest import ROOT, cli
 
 BUILTIN = ["bin-2", "grid-2", "grid-4", "logo-large", "logo-small"]
 
@@ -160,19 +158,15 @@ def test_json_and_third_party_urdf(tmp_path, erd_panda_urdf):
     assert sc.scene.arms[0].model.dof == 8 and isinstance(sc.tasks[0], Stipple)
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "core", *args], capture_output=True, text=True, cwd=ROOT, timeout=300)
-
-
 def test_cli_scenarios_lists_counts():
-    r = _cli("scenarios")
+    r = cli("scenarios")
     assert r.returncode == 0
     line = next(l for l in r.stdout.splitlines() if l.startswith("grid-4"))
     assert line.split()[1:3] == ["4", "16"]
 
 
 def test_cli_check_reports_reachability():
-    r = _cli("check", "grid-4")
+    r = cli("check", "grid-4")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "ok: every task reachable" in r.stdout
     row = next(l for l in r.stdout.splitlines() if l.startswith("dot-00"))
@@ -182,7 +176,7 @@ def test_cli_check_reports_reachability():
 @pytest.mark.parametrize("label,mutate,field,reason", BAD[:5], ids=[b[0] for b in BAD[:5]])
 def test_cli_check_bad_file_one_clear_line(tmp_path, label, mutate, field, reason):
     path = _write(tmp_path, _mutate(mutate))
-    r = _cli("check", path)
+    r = cli("check", path)
     assert r.returncode == 2
     lines = [l for l in r.stderr.splitlines() if l.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0], r.stderr
@@ -190,7 +184,7 @@ def test_cli_check_bad_file_one_clear_line(tmp_path, label, mutate, field, reaso
 
 def test_cli_check_unreachable_task_exits_nonzero(tmp_path):
     d = _mutate(lambda d: d["tasks"].append({"type": "stipple", "name": "off-table", "point": [0.0, 1.7]}))
-    r = _cli("check", _write(tmp_path, d))
+    r = cli("check", _write(tmp_path, d))
     assert r.returncode == 1
     assert "task 'off-table' is reachable by no robot" in r.stdout
 
@@ -215,7 +209,7 @@ def test_a_missing_collision_mesh_is_an_error_naming_robot_link_and_file(tmp_pat
     urdf = os.path.join(ROOT, "tests", "data", "missing_mesh_arm.urdf")
     d = _mutate(lambda d: d["robots"][0].update(urdf=urdf))
     for cmd in ("check", "solve"):
-        r = _cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
+        r = cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
         assert r.returncode == 2, r.stdout + r.stderr
         err = r.stderr.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error:")
@@ -226,7 +220,7 @@ def test_a_missing_collision_mesh_is_an_error_naming_robot_link_and_file(tmp_pat
 def test_a_precedence_cycle_is_named(tmp_path):
     d = _mutate(lambda d: d.update(precedence=[["dot-00", "dot-01"], ["dot-01", "dot-00"]]))
     for cmd in ("check", "solve"):
-        r = _cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
+        r = cli(cmd, _write(tmp_path, d), *(["--out", str(tmp_path / "o")] if cmd == "solve" else []))
         assert r.returncode == 2
         assert "precedence" in r.stderr and "dot-00 before dot-01 before dot-00" in r.stderr, r.stderr
     from core.io.scenario import precedence_cycle

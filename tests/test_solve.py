@@ -12,7 +12,7 @@ import yaml
 
 from core.io.scenario import load, resolve
 
-from .conftest import ROOT
+from .conftest import ROOT, cli
 
 KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "gap", "greedy_makespan", "single_arm_makespan",
         "sequences_evaluated", "mean_seconds_per_sequence", "median_seconds_per_sequence", "cache_hit_rate",
@@ -20,6 +20,7 @@ KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "gap", "greedy_
 
 
 def run(*args, timeout=300):
+    """The CLI as a user starts it: its own interpreter (`python -m core`)."""
     return subprocess.run([sys.executable, "-m", "core", *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=timeout)
 
@@ -79,23 +80,23 @@ def test_solve_writes_every_file_with_the_documented_keys(solved):
 
 def test_solve_keeps_the_clearance_asked_for(four_dots, tmp_path):
     out = tmp_path / "wide"
-    r = run("solve", four_dots, "--method", "greedy", "--clearance", "12", "--out", str(out), "--no-png", "-q")
+    r = cli("solve", four_dots, "--method", "greedy", "--clearance", "12", "--out", str(out), "--no-png", "-q")
     assert r.returncode == 0, r.stdout + r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["clearance"]["setting_m"] == pytest.approx(0.012) and s["clearance"]["certified"]
     assert all(v["min_m"] is None or v["min_m"] >= 0.012 - 1e-5 for k, v in s["clearance"]["plan"].items()
                if k != "self")
-    r = run("verify", str(out))
+    r = cli("verify", str(out))
     assert r.returncode == 0 and "clearance 12 mm (as planned)" in r.stdout, r.stdout
-    r = run("verify", str(out), "--clearance", "40")  # asked for more than it was planned with: named
+    r = cli("verify", str(out), "--clearance", "40")  # asked for more than it was planned with: named
     assert r.returncode == 1 and "less than the 40 mm clearance" in r.stdout, r.stdout
-    r = run("solve", four_dots, "--clearance", "80", "--out", str(tmp_path / "x"))
+    r = cli("solve", four_dots, "--clearance", "80", "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "from 0 to 50 mm" in r.stderr
 
 
 def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path):
     out, _ = solved
-    r = run("verify", str(out))
+    r = cli("verify", str(out))
     assert r.returncode == 0 and "verified" in r.stdout, r.stdout + r.stderr
     bad = tmp_path / "bad"
     bad.mkdir()
@@ -108,7 +109,7 @@ def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path)
     tr["velocities"] = [[v * 2 for v in row] for row in tr["velocities"]]
     tr["accelerations"] = [[a * 4 for a in row] for row in tr["accelerations"]]
     (bad / "plan.json").write_text(json.dumps(plan))
-    r = run("verify", str(bad))
+    r = cli("verify", str(bad))
     assert r.returncode == 1 and "velocity-limit" in r.stdout and "acceleration-limit" in r.stdout
     assert "NOT verified: plan.json" in r.stdout, r.stdout
 
@@ -120,14 +121,14 @@ def test_verify_checks_the_csv_a_controller_runs(solved, tmp_path):
     rows = (bad / "trajectories.csv").read_text().splitlines()
     sped = [rows[0]] + [",".join([f"{float(r.split(',')[0]) / 5:.6f}"] + r.split(",")[1:]) for r in rows[1:]]
     (bad / "trajectories.csv").write_text("\n".join(sped) + "\n")
-    r = run("verify", str(bad))
+    r = cli("verify", str(bad))
     assert r.returncode == 1, r.stdout
     assert "plan.json: verified" in r.stdout and "NOT verified: trajectories.csv" in r.stdout
     assert "velocity-limit" in r.stdout
 
 
 def test_csv_at_a_chosen_rate_with_velocity_and_acceleration_columns(four_dots, tmp_path):
-    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "k"), "--no-png", "--rate", "1000",
+    r = cli("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "k"), "--no-png", "--rate", "1000",
             "--csv-columns", "position", "velocity", "acceleration")
     assert r.returncode == 0, r.stdout + r.stderr
     with open(tmp_path / "k" / "trajectories.csv") as f:
@@ -144,13 +145,13 @@ def test_csv_at_a_chosen_rate_with_velocity_and_acceleration_columns(four_dots, 
 
 
 def test_greedy_method_and_bad_input(four_dots, tmp_path):
-    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "g"), "--no-png", "--no-smooth")
+    r = cli("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "g"), "--no-png", "--no-smooth")
     assert r.returncode == 0, r.stderr
     s = json.loads((tmp_path / "g" / "summary.json").read_text())
     assert s["method"] == "greedy" and s["makespan"] == pytest.approx(s["greedy_makespan"])
-    r = run("solve", "no-such-scenario", "--out", str(tmp_path / "x"))
+    r = cli("solve", "no-such-scenario", "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "error:" in r.stderr
-    r = run("verify", str(tmp_path / "nothing-here"))
+    r = cli("verify", str(tmp_path / "nothing-here"))
     assert r.returncode == 2 and "summary.json" in r.stderr
 
 
@@ -166,7 +167,7 @@ def test_reproduce_script_writes_its_table(four_dots, tmp_path):
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="plotly's PNG export needs a Chromium")
 def test_makespan_png_is_written(four_dots, tmp_path):
-    r = run("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "p"), "--no-smooth")
+    r = cli("solve", four_dots, "--method", "greedy", "--out", str(tmp_path / "p"), "--no-smooth")
     assert r.returncode == 0, r.stderr
     png = tmp_path / "p" / "makespan.png"
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
