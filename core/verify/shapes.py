@@ -37,6 +37,8 @@ class Shape:
     radius: float  # bounding sphere about the local origin's position
     half: np.ndarray | None = None  # boxes (static, objects): half extents
     lever: np.ndarray | None = None  # robot shapes: (n,) per joint [m per rad or m]
+    capsule: tuple[np.ndarray, np.ndarray, float] | None = None
+    """A capsule that contains the shape: segment ends (3,) and (3,) in the shape's frame, radius."""
 
 
 def _fcl_geometry(kind, size, vertices, faces):
@@ -60,6 +62,59 @@ def _radius(kind, size, vertices) -> float:
     if kind == "sphere":
         return float(size[0])
     return float(np.linalg.norm(vertices, axis=1).max())
+
+
+def _capsule(kind, size, vertices) -> tuple[np.ndarray, np.ndarray, float]:
+    """A capsule containing the shape (segment along its long axis)."""
+    z = np.zeros(3)
+    if kind == "sphere":
+        return z, z, float(size[0])
+    if kind == "cylinder":
+        h = np.array([0.0, 0.0, size[1] / 2])
+        return -h, h, float(size[0])
+    if kind == "box":
+        size = np.asarray(size, float)
+        a = int(np.argmax(size))
+        h = np.zeros(3)
+        h[a] = size[a] / 2
+        return -h, h, float(np.linalg.norm(np.delete(size, a)) / 2)
+    v = np.asarray(vertices, float)
+    c = v.mean(axis=0)
+    d = np.linalg.svd(v - c, full_matrices=False)[2][0]
+    s = (v - c) @ d
+    p0, p1 = c + s.min() * d, c + s.max() * d
+    return p0, p1, float(segment_point_distance(p0, p1, v).max())
+
+
+def segment_point_distance(p0: np.ndarray, p1: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(N,) distance of points x (N, 3) from the segment p0-p1."""
+    d = p1 - p0
+    L2 = float(d @ d)
+    t = np.clip((x - p0) @ d / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(x))
+    return np.linalg.norm(x - (p0 + t[:, None] * d), axis=1)
+
+
+def segment_distances(p0, p1, q0, q1) -> np.ndarray:
+    """(...,) distance between segments p0-p1 and q0-q1 ((..., 3) each): the closest points
+    with both parameters clamped to [0, 1], the clamped one solved again (exact)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a = np.einsum("...i,...i", d1, d1)
+    e = np.einsum("...i,...i", d2, d2)
+    f = np.einsum("...i,...i", d2, r)
+    c = np.einsum("...i,...i", d1, r)
+    b = np.einsum("...i,...i", d1, d2)
+    den = a * e - b * b
+    tiny = 1e-15
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_alone = np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0)  # q a point
+        s = np.where(den > tiny, np.clip((b * f - c * e) / np.where(den > tiny, den, 1.0), 0.0, 1.0), 0.0)
+        s = np.where(e > tiny, s, s_alone)
+        t = np.where(e > tiny, (b * s + f) / np.where(e > tiny, e, 1.0), 0.0)
+        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0), s)
+        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0), s)
+    t = np.clip(t, 0.0, 1.0)
+    gap = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
+    return np.linalg.norm(gap, axis=-1)
 
 
 def _levers(model, link: int, reach: float) -> np.ndarray:
@@ -89,7 +144,8 @@ def scene_shapes(scene) -> list[Shape]:
             reach = float(np.linalg.norm(s.origin[:3, 3])) + rad
             shapes.append(Shape("robot", r, s.link, f"{arm.name}:{arm.model.link_names[s.link]}",
                                  fcl.CollisionObject(_fcl_geometry(s.kind, s.size, s.vertices, s.faces)),
-                                 s.origin, rad, lever=_levers(arm.model, s.link, reach)))
+                                 s.origin, rad, lever=_levers(arm.model, s.link, reach),
+                                 capsule=_capsule(s.kind, s.size, s.vertices)))
     for k, b in enumerate(scene.obstacles):
         size = np.asarray(b.size, float)
         shapes.append(Shape("static", k, -1, b.name, fcl.CollisionObject(fcl.Box(*size)), b.pose,
@@ -97,7 +153,7 @@ def scene_shapes(scene) -> list[Shape]:
     for m, o in enumerate(scene.objects):
         size = np.asarray(o.size, float)
         shapes.append(Shape("object", m, -1, o.name, fcl.CollisionObject(fcl.Box(*size)), np.eye(4),
-                             float(np.linalg.norm(size) / 2), half=size / 2))
+                             float(np.linalg.norm(size) / 2), half=size / 2, capsule=_capsule("box", size, None)))
     return shapes
 
 
