@@ -53,7 +53,12 @@ def build_schedule(plan: Plan, clearance_m: float, precedence: tuple[tuple[str, 
                 ti, tj = times[i], times[j]
                 lasts = (len(ti) - 2, len(tj) - 2)
                 known = _ordering(times, edges, i, j)
-                for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=lambda k, b: _ordered(k, b, *known)):
+                def orderable(k, b, ti=ti, tj=tj, known=known):
+                    """Ordered already, or by the plan's time: the capsules' bound is enough."""
+                    return _ordered(k, b, *known) or (b < len(tj) - 2 and tj[b + 1] <= ti[k] + TIME_TOL_S) or \
+                        (k < len(ti) - 2 and ti[k + 1] <= tj[b] + TIME_TOL_S)
+
+                for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable):
                     if _ordered(c.k, c.b, *known):
                         continue
                     cell = ((ti[c.k], ti[c.k + 1], c.k == lasts[0]), (tj[c.b], tj[c.b + 1], c.b == lasts[1]))
