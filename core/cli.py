@@ -132,7 +132,8 @@ def _cmd_solve(args) -> int:
         workers=args.workers, ray_address=args.ray, baselines=not args.no_baselines, smooth=not args.no_smooth,
         serial=not args.free_order, pose_options=args.pose_options,
         clearance_m=None if args.clearance is None else args.clearance / 1000.0, out_dir=args.out,
-        rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png)
+        rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png,
+        schedule=not args.no_schedule)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
           f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}", flush=True)
     bar = _Progress(args.time_limit) if args.method == "descent" and not args.quiet else None
@@ -207,9 +208,51 @@ def _cmd_verify(args) -> int:
     else:
         print("trajectories.csv: missing")
         failed.append("trajectories.csv")
+    schedule_path = os.path.join(args.dir, "schedule.json")
+    if os.path.isfile(schedule_path):
+        from core.model.schedule import Schedule
+        from core.verify.schedule import check_schedule
+
+        try:
+            schedule = Schedule.read(schedule_path)
+            bad = check_schedule(plan, schedule)
+        except CoreError as exc:
+            schedule, bad = None, [str(exc)]
+        if bad:
+            print(f"schedule.json: {len(bad)} violation(s):" + "".join(f"\n  {v}" for v in bad[:20]))
+            failed.append("schedule.json")
+        else:
+            print(f"schedule.json: every pair of segments that could meet is ordered ({len(schedule.edges)} edges, "
+                  f"{schedule.n_nodes} nodes): any execution honouring it keeps {schedule.clearance_m * 1000:g} mm")
     print(("verified and certified" if rep.certified else "verified") if not failed
           else f"NOT verified: {', '.join(failed)}")
     return 0 if not failed else 1
+
+
+def _cmd_execute(args) -> int:
+    from core.execution.simulate import run_many
+    from core.io.export import read_result
+    from core.model.schedule import Schedule
+
+    sc, plan, _ = read_result(args.dir)
+    path = os.path.join(args.dir, "schedule.json")
+    schedule = Schedule.read(path) if os.path.isfile(path) else None
+    modes = ("graph", "clock") if args.mode == "both" else (args.mode,)
+    if schedule is None and "graph" in modes:
+        if args.mode == "graph":
+            raise CoreError(f"{path} is missing: solve writes it (unless --no-schedule)")
+        modes = ("clock",)
+        print(f"note: no {path}: by the clock only")
+    summary = run_many(plan, sc.tasks, schedule, modes, runs=args.runs, seed=args.seed, max_delay_s=args.max_delay,
+                       min_speed=args.min_speed, max_pause_s=args.max_pause, out_csv=os.path.join(args.dir,
+                                                                                                 "execution.csv"))
+    print(f"{args.dir}: {sc.name}, planned makespan {plan.makespan:.2f} s; {args.runs} runs per mode, seed "
+          f"{args.seed}: delays 0-{args.max_delay:g} s, speed x{args.min_speed:g}-1, a pause of up to "
+          f"{args.max_pause:g} s per arm")
+    for line in summary:
+        print(line)
+    print("wrote execution.csv")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -254,6 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--csv-columns", nargs="+", default=["position"], choices=["position", "velocity", "acceleration"],
                    help="what trajectories.csv holds per joint (default: position)")
     p.add_argument("--no-png", action="store_true", help="write makespan.html only")
+    p.add_argument("--no-schedule", action="store_true", help="skip schedule.json (the plan graph)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("verify", help="re-run the independent verifier on a directory written by solve")
@@ -262,6 +306,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clearance", type=float, default=None, metavar="MM",
                    help="check for this clearance [mm] (default: the one the plan was made for)")
     p.set_defaults(func=_cmd_verify)
+    p = sub.add_parser("execute", help="replay a result with each arm late, slower and paused: honouring the plan "
+                                       "graph (schedule.json) and by the clock alone, every run checked")
+    p.add_argument("dir")
+    p.add_argument("--runs", type=int, default=20, help="perturbed runs per mode (default 20)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mode", choices=["graph", "clock", "both"], default="both")
+    p.add_argument("--max-delay", type=float, default=1.0, help="start delays are uniform in 0..this [s]")
+    p.add_argument("--min-speed", type=float, default=0.6, help="speed scales are uniform in this..1")
+    p.add_argument("--max-pause", type=float, default=1.0, help="one pause per arm of up to this [s]")
+    p.set_defaults(func=_cmd_execute)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import time
 
 from core.api.settings import SolveResult
+from core.execution.graph import build_schedule
 from core.io.animation import animation_html
 from core.io.export import (
     copy_scenario,
@@ -47,6 +49,7 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
     files = []
     csv_report = None
+    schedule_info: dict = {}
     if result.plan is not None:
         with open(os.path.join(out_dir, "plan.json"), "w") as f:
             json.dump(plan_to_dict(result.plan), f)
@@ -56,9 +59,13 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         if not csv_report.ok:
             notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
         write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        schedule_info = _write_schedule(result, out_dir, notes)
+        if schedule_info.get("file"):
+            files.append("schedule.json")
         with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
             f.write(animation_html(result.plan, sc.tasks))
-        files += ["plan.json", "trajectories.csv", "tasks.csv", "animation.html"]
+        files[:0] = ["plan.json", "trajectories.csv", "tasks.csv"]
+        files.append("animation.html")
     from_file = os.path.isfile(sc.source)
     if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
         notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
@@ -95,6 +102,7 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         "stopped_early": bool(result.stopped),
         "interrupted": result.stopped if result.stopped.startswith("SIG") else None,
         "smoothing": result.smoothing,
+        "schedule": schedule_info,
         "notes": notes,
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
@@ -106,3 +114,23 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
     files += ["progress.csv", "makespan.html"] + (["makespan.png"] if png and not late and not png_note else [])
     result.files, result.summary = files, summary
     return files
+
+
+def _write_schedule(result: SolveResult, out_dir: str, notes: list[str]) -> dict:
+    """schedule.json, the plan graph of a verified plan (what `python -m core execute` runs);
+    its figures for summary.json."""
+    if not result.settings.schedule or not result.verified:
+        return {}
+    sc = result.scenario
+    names = [t.name for t in sc.tasks]
+    clock = time.perf_counter()
+    try:
+        schedule = build_schedule(result.plan, result.clearance_m,
+                                  tuple((names[a], names[b]) for a, b in sc.precedence))
+    except CoreError as exc:
+        notes.append(f"schedule.json not written: {exc}")
+        return {"error": str(exc)}
+    schedule.write(os.path.join(out_dir, "schedule.json"))
+    result.schedule = schedule
+    return {"file": "schedule.json", "nodes": schedule.n_nodes, "edges": int(len(schedule.edges)),
+            "clearance_m": schedule.clearance_m, "seconds": round(time.perf_counter() - clock, 3)}

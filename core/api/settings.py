@@ -10,6 +10,7 @@ from core.io.scenario import Scenario
 from core.model.budget import Deadline
 from core.model.errors import CoreError
 from core.model.plan import Plan
+from core.model.schedule import Schedule
 from core.search.descent import Progress
 from core.search.sequence import Evaluation
 from core.verify.verifier import VerificationReport
@@ -57,6 +58,9 @@ class SolveSettings:
     """What trajectories.csv holds per joint, of `CSV_COLUMNS`."""
     png: bool = True
     """Also write makespan.png (needs a headless chromium)."""
+    schedule: bool = True
+    """Also write schedule.json, the plan graph that keeps the arms apart whatever their
+    timing (`core.execution.graph`)."""
 
     def __post_init__(self):
         def bad(name, why):
@@ -114,6 +118,8 @@ class SolveResult:
     csv_report: VerificationReport | None = None
     """The verifier's report on trajectories.csv as written (None: not written)."""
     summary: dict = field(default_factory=dict)
+    schedule: Schedule | None = None
+    """The plan graph written as schedule.json (None: not made)."""
     """summary.json's content (empty until written)."""
 
     @property

@@ -207,3 +207,40 @@ def check_run(plan: Plan, tasks, run: Execution, clearance_m: float) -> list[Vio
     result = certified_collisions(_on_the_wall(plan, run), [t for t in tasks if t.name in done], run.wall,
                                   positions, speeds, clearance_m)
     return result.violations
+
+
+def run_many(plan: Plan, tasks, schedule: Schedule | None, modes=MODES, *, runs: int = 20, seed: int = 0,
+             max_delay_s: float = 1.0, min_speed: float = 0.6, max_pause_s: float = 1.0,
+             out_csv: str | None = None) -> list[str]:
+    """`runs` perturbed executions per mode, the same perturbations for every mode (drawn
+    from `seed`); one line per mode saying how many collided, the makespan reached against
+    the plan's and the arms' waiting. With `out_csv`, a row per run."""
+    rng = np.random.default_rng(seed)
+    perts = [Perturbation.draw(rng, plan, max_delay_s=max_delay_s, min_speed=min_speed, max_pause_s=max_pause_s)
+             for _ in range(runs)]
+    names = [a.name for a in plan.scene.arms]
+    rows, lines = [], []
+    for mode in modes:
+        runs_ = [execute(plan, tasks, schedule, p, mode) for p in perts]
+        hit = [r for r in runs_ if r.collided]
+        near = [r for r in runs_ if r.violations and not r.collided]
+        ms = np.array([r.makespan_s for r in runs_])
+        wait = np.array([r.waited_s for r in runs_]).mean(axis=0) if runs_ else np.zeros(len(names))
+        first = next((str(v) for r in hit for v in r.violations if v.kind == "collision"), "")
+        lines.append(f"{mode}: {len(hit)}/{len(runs_)} runs collided, {len(near)} more came nearer than "
+                     f"{(schedule.clearance_m if schedule else 0) * 1000:g} mm; makespan reached {ms.mean():.2f} s "
+                     f"on average ({ms.mean() / max(plan.makespan, 1e-9):.2f}x the plan's), mean wait "
+                     + ", ".join(f"{n} {w:.2f} s" for n, w in zip(names, wait)) + (f"; first: {first}" if first else ""))
+        for k, (p, r) in enumerate(zip(perts, runs_)):
+            rows.append([mode, k, int(r.collided), len(r.violations), f"{r.makespan_s:.4f}"]
+                        + [f"{x:.4f}" for x in (*p.delay_s, *p.speed, *p.pause_at_s, *p.pause_s, *r.waited_s)])
+    if out_csv is not None:
+        import csv
+
+        with open(out_csv, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["mode", "run", "collided", "violations", "makespan_s"]
+                       + [f"{n}/{what}" for what in ("delay_s", "speed", "pause_at_s", "pause_s", "waited_s")
+                          for n in names])
+            w.writerows(rows)
+    return lines
