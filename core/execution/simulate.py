@@ -230,7 +230,8 @@ def run_many(plan: Plan, tasks, schedule: Schedule | None, modes=MODES, *, runs:
         lines.append(f"{mode}: {len(hit)}/{len(runs_)} runs collided, {len(near)} more came nearer than "
                      f"{(schedule.clearance_m if schedule else 0) * 1000:g} mm; makespan reached {ms.mean():.2f} s "
                      f"on average ({ms.mean() / max(plan.makespan, 1e-9):.2f}x the plan's), mean wait "
-                     + ", ".join(f"{n} {w:.2f} s" for n, w in zip(names, wait)) + (f"; first: {first}" if first else ""))
+                     + ", ".join(f"{n} {w:.2f} s" for n, w in zip(names, wait))
+                     + (f"; first: {first}" if first else ""))
         for k, (p, r) in enumerate(zip(perts, runs_)):
             rows.append([mode, k, int(r.collided), len(r.violations), f"{r.makespan_s:.4f}"]
                         + [f"{x:.4f}" for x in (*p.delay_s, *p.speed, *p.pause_at_s, *p.pause_s, *r.waited_s)])

@@ -24,7 +24,7 @@ def check_schedule(plan: Plan, schedule: Schedule) -> list[Violation]:
     if schedule.arms != names:
         return [Violation("schedule", None, f"the graph's arms {list(schedule.arms)} are not the plan's {list(names)}")]
     out: list[Violation] = []
-    for r, (arm, tr, t, q) in enumerate(zip(scene.arms, plan.trajectories, schedule.times, schedule.positions)):
+    for arm, tr, t, q in zip(scene.arms, plan.trajectories, schedule.times, schedule.positions):
         if q.shape != (len(t), arm.model.dof):
             out.append(Violation("schedule", None, f"{arm.name}: node positions have shape {q.shape}, "
                                  f"expected ({len(t)}, {arm.model.dof})", (arm.name,)))

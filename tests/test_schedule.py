@@ -1,0 +1,143 @@
+"""The plan graph (schedule.json): built from a verified plan, checked by the verifier, and
+what keeps perturbed executions apart where the clock alone does not."""
+import json
+
+import numpy as np
+import pytest
+
+from core.execution.graph import build_schedule
+from core.execution.simulate import Perturbation, execute
+from core.model.errors import CoreError
+from core.model.schedule import Schedule
+from core.verify.schedule import check_schedule
+
+from .conftest import cli
+
+
+@pytest.fixture(scope="module")
+def crossing(five_dots):
+    """Five dots planned greedily at the scenario's clearance (the arms take turns in the
+    middle), its plan graph and tasks."""
+    from core.planning.task_planner import PlannerSettings
+    from core.search.baselines import greedy_sequence
+    from core.search.sequence import Problem, evaluate
+
+    sc = five_dots.scenario
+    pb = Problem.build(sc, seed=0, settings=PlannerSettings(clearance_m=sc.clearance()))
+    ev = evaluate(pb, greedy_sequence(pb))
+    assert ev.ok
+    return ev.plan, build_schedule(ev.plan, sc.clearance()), sc.tasks
+
+
+def test_a_plan_nearer_than_the_clearance_cannot_be_ordered(five_dots):
+    """Planned without a clearance, the arms pass nearer than 4 mm: no graph, and the error says where."""
+    from core.search.baselines import greedy_sequence
+    from core.search.sequence import evaluate
+
+    plan = evaluate(five_dots, greedy_sequence(five_dots)).plan
+    with pytest.raises(CoreError, match=r"no plan graph: left and right pass within [\d.]+ mm near t="):
+        build_schedule(plan, 0.005)
+
+
+def _without(schedule: Schedule, e: int) -> Schedule:
+    return Schedule(schedule.arms, schedule.joints, schedule.times, schedule.positions,
+                    np.delete(schedule.edges, e, axis=0), schedule.clearance_m, schedule.resolution_s)
+
+
+def test_the_graph_orders_every_meeting_and_its_edges_point_forward(crossing):
+    plan, schedule, _ = crossing
+    assert len(schedule.edges) > 0 and schedule.clearance_m == pytest.approx(0.004)
+    assert check_schedule(plan, schedule) == []
+    for sa, sn, ta, tn in schedule.edges:  # the timed plan is one of its executions: no cycle, no wait
+        assert sa != ta and schedule.times[sa][sn] <= schedule.times[ta][tn] + 1e-9
+    for tr, t, q in zip(plan.trajectories, schedule.times, schedule.positions):
+        assert t[0] == 0 and t[-1] >= tr.end_time - 1e-9 and np.allclose(tr.at(t), q)
+    V, cycle = schedule.knowledge()
+    assert V is not None and cycle == []
+
+
+def test_a_needed_edge_taken_away_is_named(crossing):
+    plan, schedule, _ = crossing
+    # edges between close instants order arms that follow each other closely: likely needed
+    gap = [abs(schedule.times[sa][sn] - schedule.times[ta][tn]) for sa, sn, ta, tn in schedule.edges]
+    named = 0
+    for e in np.argsort(gap)[:8]:
+        bad = check_schedule(plan, _without(schedule, int(e)))
+        if bad:
+            v = bad[0]
+            assert v.kind == "schedule" and set(v.robots) == {"left", "right"} and v.pair is not None
+            assert "nodes" in v.what and "not ordered" in v.what
+            named += 1
+            break
+    assert named == 1
+
+
+def test_a_cycle_and_a_moved_node_are_errors(crossing):
+    plan, schedule, _ = crossing
+    sa, sn, ta, tn = schedule.edges[0]
+    back = np.vstack([schedule.edges, [[ta, tn + 1, sa, max(sn - 1, 0)]]])
+    looped = Schedule(schedule.arms, schedule.joints, schedule.times, schedule.positions, back,
+                      schedule.clearance_m, schedule.resolution_s)
+    assert looped.knowledge()[0] is None
+    assert "cycle" in check_schedule(plan, looped)[0].what
+    moved = [p.copy() for p in schedule.positions]
+    moved[0][3] += 0.01
+    off = Schedule(schedule.arms, schedule.joints, schedule.times, tuple(moved), schedule.edges,
+                   schedule.clearance_m, schedule.resolution_s)
+    assert "node 3 is" in check_schedule(plan, off)[0].what
+
+
+def test_the_file_round_trips_and_bad_files_are_named(crossing, tmp_path):
+    _, schedule, _ = crossing
+    path = tmp_path / "schedule.json"
+    schedule.write(str(path))
+    back = Schedule.read(str(path))
+    assert back.arms == schedule.arms and np.array_equal(back.edges, schedule.edges)
+    assert all(np.array_equal(a, b) for a, b in zip(back.times, schedule.times))
+    data = json.loads(path.read_text())
+    data["edges"][0]["to"]["arm"] = "middle"
+    with pytest.raises(CoreError, match="edge 0 names arm 'middle'"):
+        Schedule.from_dict(data)
+
+
+def test_late_arms_collide_by_the_clock_and_not_through_the_graph(crossing):
+    plan, schedule, tasks = crossing
+    hits = {"graph": 0, "clock": 0}
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        p = Perturbation.draw(rng, plan)
+        for mode in hits:
+            run = execute(plan, tasks, schedule, p, mode)
+            hits[mode] += run.collided
+            if mode == "graph":
+                assert run.violations == () and run.makespan_s >= plan.makespan - 1e-6
+    assert hits["graph"] == 0 and hits["clock"] >= 1, hits
+    # unperturbed, the graph changes little: an arm waits a step at most where an edge joins two
+    # instants (the simulator's arms see each other once per step), and the plan's makespan is kept
+    still = Perturbation(np.zeros(2), np.ones(2), np.full(2, np.inf), np.zeros(2))
+    run = execute(plan, tasks, schedule, still, "graph", check=False)
+    assert np.all(run.waited_s < 0.05) and run.makespan_s == pytest.approx(plan.makespan, abs=0.05)
+
+
+def test_solve_writes_the_graph_and_execute_replays_it(tmp_path):
+    import yaml
+
+    from core.io.scenario import resolve
+
+    with open(resolve("grid-2")) as f:
+        data = yaml.safe_load(f)
+    data["tasks"] = data["tasks"][5:8]
+    scen = tmp_path / "three.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    out = tmp_path / "res"
+    r = cli("solve", str(scen), "--method", "greedy", "--no-png", "--no-smooth", "-q", "--out", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schedule"]["file"] == "schedule.json" and summary["schedule"]["edges"] >= 0
+    r = cli("verify", str(out))
+    assert r.returncode == 0 and "schedule.json: every pair of segments" in r.stdout, r.stdout
+    r = cli("execute", str(out), "--runs", "2", "--mode", "graph")
+    assert r.returncode == 0 and "graph: 0/2 runs collided" in r.stdout, r.stdout
+    assert (out / "execution.csv").read_text().count("\n") == 3
+    r = cli("execute", str(out), "--runs", "2", "--min-speed", "0")
+    assert r.returncode == 2 and "min speed" in r.stderr
