@@ -133,7 +133,7 @@ def _cmd_solve(args) -> int:
         serial=not args.free_order, pose_options=args.pose_options,
         clearance_m=None if args.clearance is None else args.clearance / 1000.0, out_dir=args.out,
         rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png,
-        schedule=not args.no_schedule)
+        schedule=not args.no_schedule, ros2=not args.no_ros2)
     print(f"scenario {sc.name}: {len(sc.scene.arms)} robots, {len(sc.tasks)} tasks; method {args.method}, "
           f"time limit {args.time_limit:g} s, seed {args.seed}, workers {args.workers}", flush=True)
     bar = _Progress(args.time_limit) if args.method == "descent" and not args.quiet else None
@@ -298,6 +298,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="what trajectories.csv holds per joint (default: position)")
     p.add_argument("--no-png", action="store_true", help="write makespan.html only")
     p.add_argument("--no-schedule", action="store_true", help="skip schedule.json (the plan graph)")
+    p.add_argument("--no-ros2", action="store_true", help="skip ros2_bag/ (the plan as ROS 2 messages, MCAP)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("verify", help="re-run the independent verifier on a directory written by solve")

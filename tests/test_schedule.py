@@ -134,6 +134,7 @@ def test_solve_writes_the_graph_and_execute_replays_it(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["schedule"]["file"] == "schedule.json" and summary["schedule"]["edges"] >= 0
+    assert (out / "ros2_bag" / "ros2_bag.mcap").is_file() and (out / "ros2_bag" / "metadata.yaml").is_file()
     r = cli("verify", str(out))
     assert r.returncode == 0 and "schedule.json: every pair of segments" in r.stdout, r.stdout
     r = cli("execute", str(out), "--runs", "2", "--mode", "graph")
@@ -141,3 +142,23 @@ def test_solve_writes_the_graph_and_execute_replays_it(tmp_path):
     assert (out / "execution.csv").read_text().count("\n") == 3
     r = cli("execute", str(out), "--runs", "2", "--min-speed", "0")
     assert r.returncode == 2 and "min speed" in r.stderr
+
+
+def test_the_ros2_bag_reads_back_as_the_plan(crossing, tmp_path):
+    """Every arm's JointTrajectory, read back with rosbags, is plan.json's knots (1e-9)."""
+    from core.io.ros2 import read_trajectories, write_bag
+
+    plan, _, _ = crossing
+    mcap = write_bag(str(tmp_path / "bag"), plan, rate_hz=50)
+    assert mcap.endswith(".mcap")
+    back = read_trajectories(str(tmp_path / "bag"))
+    assert set(back) == {a.name for a in plan.scene.arms}
+    for arm, tr in zip(plan.scene.arms, plan.trajectories):
+        got = back[arm.name]
+        assert got["joint_names"] == list(arm.model.joint_names)
+        np.testing.assert_allclose(got["times"], tr.times, rtol=0, atol=1e-9)
+        for key, want in (("positions", tr.positions), ("velocities", tr.velocities),
+                          ("accelerations", tr.accelerations)):
+            np.testing.assert_allclose(got[key], want, rtol=0, atol=1e-9)
+    with pytest.raises(CoreError, match="cannot read the rosbag2"):
+        read_trajectories(str(tmp_path / "nothing"))

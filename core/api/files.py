@@ -21,6 +21,7 @@ from core.io.export import (
     write_tasks_csv,
     write_trajectories_csv,
 )
+from core.io.ros2 import write_bag
 from core.model.errors import CoreError
 from core.verify.verifier import verify_csv
 
@@ -59,6 +60,9 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         if not csv_report.ok:
             notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
         write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        if result.settings.ros2:
+            write_bag(os.path.join(out_dir, "ros2_bag"), result.plan, rate_hz)
+            files.append("ros2_bag/ros2_bag.mcap")
         schedule_info = _write_schedule(result, out_dir, notes)
         if schedule_info.get("file"):
             files.append("schedule.json")

@@ -58,6 +58,8 @@ class SolveSettings:
     """What trajectories.csv holds per joint, of `CSV_COLUMNS`."""
     png: bool = True
     """Also write makespan.png (needs a headless chromium)."""
+    ros2: bool = True
+    """Also write ros2_bag/, the plan as ROS 2 messages in an MCAP rosbag2 (`core.io.ros2`)."""
     schedule: bool = True
     """Also write schedule.json, the plan graph that keeps the arms apart whatever their
     timing (`core.execution.graph`)."""
