@@ -32,6 +32,9 @@ RESOLUTION_S = 0.05
 SLACK_M = 0.001
 """The graph keeps the plan's clearance less this [m]: what lets the splitting end."""
 MIN_SEGMENT_S = 1e-4
+CELL_ORDER_S = 0.25
+"""Stretches up to this long [s] that the plan's time orders are ordered by one edge, not
+pair by pair."""
 MAX_ROUNDS = 14
 TIME_TOL_S = 1e-9
 
@@ -58,7 +61,9 @@ def build_schedule(plan: Plan, clearance_m: float, precedence: tuple[tuple[str, 
                     return _ordered(k, b, *known) or (b < len(tj) - 2 and tj[b + 1] <= ti[k] + TIME_TOL_S) or \
                         (k < len(ti) - 2 and ti[k + 1] <= tj[b] + TIME_TOL_S)
 
-                for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable):
+                skip = _fully_ordered(ti, tj, *known)
+                settle = _short_and_ordered(ti, tj, i, j, edges)
+                for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable, skip=skip, settle=settle):
                     if _ordered(c.k, c.b, *known):
                         continue
                     cell = ((ti[c.k], ti[c.k + 1], c.k == lasts[0]), (tj[c.b], tj[c.b + 1], c.b == lasts[1]))
@@ -117,6 +122,33 @@ def _ordered(k: int, b: int, need_j: np.ndarray, need_i: np.ndarray) -> bool:
     """Whether segment b of arm j is over before segment k of arm i starts, or the other way
     round (an arm's last segment is never over: it stays there)."""
     return bool((b < len(need_i) - 1 and need_j[k] >= b + 1) or (k < len(need_j) - 1 and need_i[b] >= k + 1))
+
+
+def _fully_ordered(ti, tj, need_j, need_i):
+    """Cells every pair of which the edges so far order (the first segment of a range waits
+    the longest, so the range's first one decides)."""
+    last_i, last_j = len(ti) - 2, len(tj) - 2
+
+    def skip(k0, k1, b0, b1):
+        return ((b1 - 1 < last_j) & (need_j[k0] >= b1)) | ((k1 - 1 < last_i) & (need_i[b0] >= k1))
+    return skip
+
+
+def _short_and_ordered(ti, tj, i, j, edges):
+    """Cells at most `CELL_ORDER_S` long on both sides that the plan's time orders as a whole:
+    one edge orders them all (an arm may wait a little longer than a finer graph would ask)."""
+    last_i, last_j = len(ti) - 2, len(tj) - 2
+
+    def settle(k0, k1, b0, b1):
+        short = (ti[k1] - ti[k0] <= CELL_ORDER_S) & (tj[b1] - tj[b0] <= CELL_ORDER_S)
+        j_first = short & (b1 - 1 < last_j) & (tj[b1] <= ti[k0] + TIME_TOL_S)
+        i_first = short & ~j_first & (k1 - 1 < last_i) & (ti[k1] <= tj[b0] + TIME_TOL_S)
+        for c in np.flatnonzero(j_first):
+            edges.add((j, float(tj[b1[c]]), i, float(ti[k0[c]])))
+        for c in np.flatnonzero(i_first):
+            edges.add((i, float(ti[k1[c]]), j, float(tj[b0[c]])))
+        return j_first | i_first
+    return settle
 
 
 def _refine(sb, i, j, wi, wj, need, edges, extra, conflict, plan, depth: int = 0) -> None:

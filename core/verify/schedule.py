@@ -54,7 +54,11 @@ def check_schedule(plan: Plan, schedule: Schedule) -> list[Violation]:
             def ordered(k, b, i=i, j=j, last_i=last_i, last_j=last_j):
                 return bool((b < last_j and V[i][k][j] >= b + 1) or (k < last_i and V[j][b][i] >= k + 1))
 
-            for c in segment_conflicts(sb, i, j, ti, tj, schedule.clearance_m, ordered):
+            def skip(k0, k1, b0, b1, i=i, j=j, last_i=last_i, last_j=last_j):
+                """Cells every pair of which is ordered (a range's first segment waits the longest)."""
+                return (((b1 - 1 < last_j) & (V[i][k0, j] >= b1)) | ((k1 - 1 < last_i) & (V[j][b0, i] >= k1)))
+
+            for c in segment_conflicts(sb, i, j, ti, tj, schedule.clearance_m, ordered, skip=skip):
                 if ordered(c.k, c.b):
                     continue
                 out.append(Violation(

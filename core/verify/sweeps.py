@@ -27,7 +27,7 @@ import numpy as np
 from core.model.errors import CoreError
 from core.verify.collisions import _fcl_distance
 from core.verify.dynamics import plan_speeds
-from core.verify.shapes import World, candidate_pairs, lower_bounds, scene_shapes, segment_distances
+from core.verify.shapes import World, candidate_pairs, scene_shapes, segment_distances
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,9 @@ class SegmentBounds:
         where = {int(s): (r, g) for r, grp in enumerate(self.group) for g, s in enumerate(grp)}
         pairs = candidate_pairs(scene, self.shapes)
         self.cross: dict[tuple[int, int], np.ndarray] = {}
-        self._boxed: dict[tuple[int, int], list[int]] = {}
+        self.pair_kind: dict[tuple[int, int], np.ndarray] = {}
+        self.pair_half: dict[tuple[int, int], np.ndarray] = {}
+        self.pair_ball: dict[tuple[int, int], np.ndarray] = {}
         self.slot: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._both_objects: dict[tuple[int, int], list[int]] = {}
         for i in range(R):
@@ -80,7 +82,14 @@ class SegmentBounds:
                 self.slot[(i, j)] = (np.array([where[x][1] for x, _ in sel], np.int64),
                                      np.array([where[y][1] for _, y in sel], np.int64))
                 kinds = [(self.shapes[x].owner, self.shapes[y].owner) for x, y in sel]
-                self._boxed[(i, j)] = [p for p, k in enumerate(kinds) if sorted(k) == ["object", "robot"]]
+                # per pair: 0 both capsules, 1 the first is a box (an object) against a link's ball, 2 the second
+                self.pair_kind[(i, j)] = np.array([1 if k == ("object", "robot") else 2 if k == ("robot", "object")
+                                                   else 0 for k in kinds], np.int64)
+                self.pair_half[(i, j)] = np.array([self.shapes[x if k == ("object", "robot") else y].half
+                                                   if sorted(k) == ["object", "robot"] else np.zeros(3)
+                                                   for (x, y), k in zip(sel, kinds)]).reshape(-1, 3)
+                self.pair_ball[(i, j)] = np.array([self.shapes[y if k == ("object", "robot") else x].radius
+                                                   for (x, y), k in zip(sel, kinds)])
                 self._both_objects[(i, j)] = [p for p, k in enumerate(kinds) if k == ("object", "object")]
         self.req = fcl.DistanceRequest()
 
@@ -141,16 +150,22 @@ class SegmentBounds:
         Ri = np.maximum(self._travel(i, a0, s), self._travel(i, s, a1))[:, self.group[i]]
         Rj = np.maximum(self._travel(j, b0, u), self._travel(j, u, b1))[:, self.group[j]]
         gx, gy = self.slot[(i, j)][0][p], self.slot[(i, j)][1][p]
-        ends_i, ends_j = self._capsules(i, Ps), self._capsules(j, Pu)
-        d = segment_distances(ends_i[0][cell, gx], ends_i[1][cell, gx], ends_j[0][cell, gy], ends_j[1][cell, gy])
+        a_i, b_i = self._capsule_ends(i, Ps[cell, gx], gx)
+        a_j, b_j = self._capsule_ends(j, Pu[cell, gy], gy)
+        d = segment_distances(a_i, b_i, a_j, b_j)
         d -= self.cap_r[i][gx] + self.cap_r[j][gy]
         X, Y = pairs[p, 0], pairs[p, 1]
         need = np.full(len(p), need_m)
-        for q in self._boxed[(i, j)]:  # a link against an object: the box itself, where that says more
-            e = np.flatnonzero(p == q)
-            if len(e):
-                box = lower_bounds(self.shapes[X[e[0]]], self.shapes[Y[e[0]]], Ps[cell[e], gx[e]], Pu[cell[e], gy[e]])
-                d[e] = np.maximum(d[e], box)
+        kind = self.pair_kind[(i, j)][p]
+        e = np.flatnonzero(kind != 0)  # a link against an object: the box itself, where that says more
+        if len(e):
+            box_is_x = kind[e] == 1
+            Pbox = np.where(box_is_x[:, None, None], Ps[cell[e], gx[e]], Pu[cell[e], gy[e]])
+            Pball = np.where(box_is_x[:, None, None], Pu[cell[e], gy[e]], Ps[cell[e], gx[e]])
+            half = self.pair_half[(i, j)][p[e]]
+            local = np.einsum("eji,ej->ei", Pbox[:, :3, :3], Pball[:, :3, 3] - Pbox[:, :3, 3])
+            gap = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1) - self.pair_ball[(i, j)][p[e]]
+            d[e] = np.maximum(d[e], gap)
         for q in self._both_objects[(i, j)]:  # resting objects need only not touch
             e = np.flatnonzero(p == q)
             if len(e):
@@ -168,18 +183,23 @@ class SegmentBounds:
         worst = np.argmin(full, axis=1)
         return full[np.arange(C), worst], worst, full < 0
 
-    def _capsules(self, r: int, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World segment ends (C, S_r, 3) twice of the group's capsules posed by P."""
-        R, o = P[..., :3, :3], P[..., :3, 3]
-        return (np.einsum("csij,sj->csi", R, self.cap_a[r]) + o, np.einsum("csij,sj->csi", R, self.cap_b[r]) + o)
+    def _capsule_ends(self, r: int, P: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World segment ends (E, 3) twice of capsules g (E,) of arm r's group posed by P (E, 4, 4)."""
+        R, o = P[:, :3, :3], P[:, :3, 3]
+        return (np.einsum("eij,ej->ei", R, self.cap_a[r][g]) + o, np.einsum("eij,ej->ei", R, self.cap_b[r][g]) + o)
 
     def pair_names(self, i: int, j: int, p: int) -> tuple[str, str]:
         x, y = self.cross[(i, j)][p]
         return self.shapes[x].name, self.shapes[y].name
 
 
+Cells = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(k0, k1, b0, b1) (C,) each: segments k0..k1-1 of arm i against b0..b1-1 of arm j -> (C,) bool."""
+
+
 def segment_conflicts(sb: SegmentBounds, i: int, j: int, ti: np.ndarray, tj: np.ndarray, need_m: float,
-                      ordered: Callable[[int, int], bool] | None = None) -> list[Conflict]:
+                      ordered: Callable[[int, int], bool] | None = None, skip: Cells | None = None,
+                      settle: Cells | None = None) -> list[Conflict]:
     """Segment pairs (segment k of arm i: its motion from node k to node k+1 of its chain at
     times ti (K_i,), the last one up to its last node, where it then stays) that are not proven
     to keep `need_m` apart whatever their timing, found by splitting segment ranges until each
@@ -188,16 +208,28 @@ def segment_conflicts(sb: SegmentBounds, i: int, j: int, ti: np.ndarray, tj: np.
     Args:
         ordered: (k, b) -> whether the pair is ordered anyway; such a pair is returned on
             the capsules' bound alone, the others only when FCL does not prove them apart.
+        skip: cells whose every pair is ordered anyway: not looked at.
+        settle: of the cells not proven apart, those the caller orders as a whole (it
+            records how); they are not split further.
     """
     ei, ej = ti[1:], tj[1:]
     out: list[Conflict] = []
     work = np.array([[0, len(ti) - 1, 0, len(tj) - 1]], np.int64)
     pairs_open = None
     while len(work):
+        if skip is not None:
+            keep = ~skip(*work.T)
+            work = work[keep]
+            pairs_open = pairs_open[keep] if pairs_open is not None else None
+            if not len(work):
+                break
         k0, k1, b0, b1 = work.T
         leaf = (k1 - k0 == 1) & (b1 - b0 == 1)
         margin, worst, still = sb.bounds(i, j, ti[k0], ei[k1 - 1], tj[b0], ej[b1 - 1], need_m, open_pairs=pairs_open)
         open_ = margin < 0
+        if settle is not None and open_.any():
+            c = np.flatnonzero(open_ & ~leaf)
+            open_[c[settle(k0[c], k1[c], b0[c], b1[c])]] = False
         idx = np.flatnonzero(open_ & leaf)
         loose = np.array([ordered is None or not ordered(int(k0[c]), int(b0[c])) for c in idx], bool)
         if loose.any():
