@@ -14,6 +14,7 @@ import streamlit as st
 
 from app import editor
 from app.job import Job
+from app.delays import delay_panel
 from app.views import gantt, joints
 from core import METHODS, SolveResult, SolveSettings
 from core.io.export import makespan_figure
@@ -23,6 +24,7 @@ from core.model.errors import CoreError
 
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state
+DOWNLOADS = ("trajectories.csv", "tasks.csv", "summary.json", "schedule.json", "animation.html")
 METHOD_HELP = {"descent": "greedy descent over task sequences, with restarts (the search)",
                "greedy": "each arm in turn takes the nearest task left",
                "single-arm": "the best single arm does every task"}
@@ -156,8 +158,9 @@ def show_result(job: Job) -> None:
     c2.plotly_chart(joints(res.plan, names.index(arm)), key="joints")
     if res.smoothing:
         st.caption(res.smoothing.replace("\n", "  \n"))
-    cols = st.columns(4)
-    for col, name in zip(cols, ("trajectories.csv", "tasks.csv", "summary.json", "animation.html")):
+    delay_panel(res)
+    cols = st.columns(5)
+    for col, name in zip(cols, [n for n in DOWNLOADS if n in view]):
         col.download_button(f"Download {name}", view[name], file_name=name, key=f"dl-{name}", width="stretch")
     st.caption("trajectories.csv: one row every 10 ms from t = 0, `time` then `<robot>/<joint>` [rad]; the command "
                "line writes other rates and velocity / acceleration columns (`--rate`, `--csv-columns`).")
@@ -182,9 +185,11 @@ def result_view(res: SolveResult) -> dict[str, bytes | str]:
     view = state.get("result_view")
     if view is None or view.get("_for") is not res:
         view = {"_for": res}
-        for name in ("trajectories.csv", "tasks.csv", "summary.json", "animation.html"):
-            with open(os.path.join(res.out_dir, name), "rb") as f:
-                view[name] = f.read()
+        for name in DOWNLOADS:
+            path = os.path.join(res.out_dir, name)
+            if os.path.isfile(path):
+                with open(path, "rb") as f:
+                    view[name] = f.read()
         view["animation.html"] = view["animation.html"].decode("utf-8")
         state["result_view"] = view
     return view

@@ -138,6 +138,14 @@ def test_run_a_greedy_search_and_get_the_result():
     frames = at.get("iframe")  # the animation is embedded as one self-contained page
     assert len(frames) == 1 and frames[0].proto.srcdoc == html
     assert at.dataframe[-1].value.iloc[0]["method"] == "greedy"  # the runs-of-this-session table
+    # the result run with delays: through the plan graph nobody collides (by the clock they may)
+    assert "Download schedule.json" in labels
+    at.number_input(key="delay_seed").set_value(3)
+    at.button(key="delay_go").click().run()
+    assert not at.exception
+    assert any(s.value == "By the plan graph: no collision" for s in at.success), [s.value for s in at.success]
+    assert any(m.label == "makespan reached" for m in at.metric)
+    assert len([c for c in at.get("plotly_chart")]) >= 4
 
 
 def test_a_failed_run_says_why_and_keeps_the_problem():

@@ -170,7 +170,7 @@ def _makespan(plan: Plan, wall, tau) -> float:
     return max(done, default=0.0)
 
 
-def _on_the_wall(plan: Plan, run: Execution) -> Plan:
+def on_the_wall(plan: Plan, run: Execution) -> Plan:
     """The plan with its task records and carries at the run's wall-clock instants."""
     index = {a.name: r for r, a in enumerate(plan.scene.arms)}
 
@@ -204,7 +204,7 @@ def check_run(plan: Plan, tasks, run: Execution, clearance_m: float) -> list[Vio
                      / dt for r, tr in enumerate(trajs))
 
     done = {rec.task for rec in plan.tasks}
-    result = certified_collisions(_on_the_wall(plan, run), [t for t in tasks if t.name in done], run.wall,
+    result = certified_collisions(on_the_wall(plan, run), [t for t in tasks if t.name in done], run.wall,
                                   positions, speeds, clearance_m)
     return result.violations
 
