@@ -13,8 +13,8 @@ import os
 import streamlit as st
 
 from app import editor
-from app.job import Job
 from app.delays import delay_panel
+from app.job import Job
 from app.views import gantt, joints
 from core import METHODS, SolveResult, SolveSettings
 from core.io.export import makespan_figure
