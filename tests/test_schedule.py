@@ -162,3 +162,22 @@ def test_the_ros2_bag_reads_back_as_the_plan(crossing, tmp_path):
             np.testing.assert_allclose(got[key], want, rtol=0, atol=1e-9)
     with pytest.raises(CoreError, match="cannot read the rosbag2"):
         read_trajectories(str(tmp_path / "nothing"))
+
+
+def test_an_arm_that_never_moves_has_one_segment_and_holds_nobody_up(five_dots):
+    """A single-arm plan: the idle arm's chain is one segment where it stays, and a perturbed
+    run through the graph finishes (no arm waits for an arm that never goes anywhere)."""
+    from core.planning.task_planner import PlannerSettings
+    from core.search.baselines import single_arm_sequences
+    from core.search.sequence import Problem, evaluate
+
+    sc = five_dots.scenario
+    pb = Problem.build(sc, seed=0, settings=PlannerSettings(clearance_m=sc.clearance()))
+    plan = evaluate(pb, single_arm_sequences(pb)[0]).plan
+    idle = [r for r, tr in enumerate(plan.trajectories) if tr.end_time == 0]
+    assert idle
+    schedule = build_schedule(plan, sc.clearance())
+    assert all(len(schedule.times[r]) == 2 for r in idle)
+    p = Perturbation(np.array([0.5, 0.3]), np.array([0.7, 0.8]), np.array([0.0, 1.0]), np.array([0.5, 0.5]))
+    run = execute(plan, sc.tasks, schedule, p, "graph")
+    assert run.violations == () and np.isfinite(run.makespan_s)

@@ -88,7 +88,7 @@ def _nodes(plan: Plan, r: int, resolution_s: float) -> np.ndarray:
     """Node times of arm r: a grid over its trajectory (at least one segment) and every
     instant its tasks begin, end, pick or place."""
     tr = plan.trajectories[r]
-    end = max(tr.end_time, plan.end_time, MIN_SEGMENT_S) if tr.end_time <= 0 else tr.end_time
+    end = max(tr.end_time, 2 * MIN_SEGMENT_S)  # an arm that never moves: one segment, where it stays
     n = max(int(np.ceil(end / resolution_s - 1e-9)), 1)
     name = plan.scene.arms[r].name
     marks = [x for rec in plan.tasks if rec.robot == name for x in (rec.start_s, rec.finish_s)]

@@ -96,6 +96,8 @@ def execute(plan: Plan, tasks, schedule: Schedule | None, perturbation: Perturba
 def _simulate(plan, schedule, pert, step_s):
     R = len(plan.trajectories)
     ends = np.array([tr.end_time for tr in plan.trajectories])
+    if schedule is not None:  # an arm is done at the end of its chain (the graph may wait for that)
+        ends = np.maximum(ends, [t[-1] for t in schedule.times])
     gates = _gates(schedule) if schedule is not None else [[] for _ in range(R)]
     ptr = [0] * R
     tau = np.zeros(R)
