@@ -99,9 +99,7 @@ def test_verify_accepts_the_result_and_catches_a_tampered_plan(solved, tmp_path)
     r = cli("verify", str(out))
     assert r.returncode == 0 and "verified" in r.stdout, r.stdout + r.stderr
     bad = tmp_path / "bad"
-    bad.mkdir()
-    for name in os.listdir(out):
-        (bad / name).write_bytes((out / name).read_bytes())
+    shutil.copytree(out, bad)
     plan = json.loads((bad / "plan.json").read_text())
     tr = plan["trajectories"][0]
     # the same motion twice as fast: velocities x2, accelerations x4, jerks x8
