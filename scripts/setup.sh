@@ -15,10 +15,12 @@ case "${1:-}" in
   *) reqs=(-r requirements.txt) ;;
 esac
 # uv installs the same pinned requirements as pip would, downloading in parallel: a fresh
-# set-up in a fraction of the time. Where uv cannot be had or fails, pip does it.
+# set-up in a fraction of the time. Where uv cannot be had or fails, pip does it. Both leave
+# the packages compiled to bytecode, as pip does by default: with PYTHONDONTWRITEBYTECODE set,
+# every new process (a CLI run, a worker, a notebook kernel) would otherwise compile them again.
 if [ -n "${PIP_CERT:-}" ]; then export SSL_CERT_FILE="$PIP_CERT" UV_NATIVE_TLS=1; fi
 if .venv/bin/python -m pip install --quiet uv==0.13.15 && [ -x .venv/bin/uv ] \
-    && .venv/bin/uv pip install --quiet --python .venv/bin/python "${reqs[@]}"; then
+    && .venv/bin/uv pip install --quiet --compile-bytecode --python .venv/bin/python "${reqs[@]}"; then
   :
 else
   echo "note: uv was not available; installing with pip" >&2
@@ -38,3 +40,6 @@ if ! .venv/bin/python -m pip install --quiet --no-deps -e . >"$log" 2>&1; then
   cat "$log"; exit 1
 fi
 rm -f "$log"
+# and the project's own modules, for the same reason (quietly; a file that does not compile
+# fails at its import with the real error)
+.venv/bin/python -m compileall -q -j 0 core app >/dev/null 2>&1 || true
