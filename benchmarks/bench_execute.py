@@ -23,47 +23,54 @@ from core.execution.graph import build_schedule
 from core.execution.simulate import Perturbation, execute
 
 
+def one(name: str, seed: int, runs: int, time_limit: float) -> tuple[str, int, int, int]:
+    """One scenario and seed: (its table row, graph collisions, clock collisions, runs)."""
+    sc = load(name)
+    res = solve(sc, SolveSettings(time_limit_s=time_limit, seed=seed, png=False, schedule=False, ros2=False))
+    if not res.verified:
+        return f"| {name} | {seed} | not verified: {res.why_not_verified()} | | | | | | |", 0, 0, 0
+    t = time.perf_counter()
+    schedule = build_schedule(res.plan, res.clearance_m,
+                              tuple((sc.tasks[a].name, sc.tasks[b].name) for a, b in sc.precedence))
+    built = time.perf_counter() - t
+    rng = np.random.default_rng(seed)
+    perts = [Perturbation.draw(rng, res.plan) for _ in range(runs)]
+    out = {mode: [execute(res.plan, sc.tasks, schedule, p, mode) for p in perts] for mode in ("graph", "clock")}
+    hit = {m: sum(r.collided for r in out[m]) for m in out}
+    near = sum(bool(r.violations) and not r.collided for r in out["clock"])
+    span = {m: np.mean([r.makespan_s for r in out[m]]) / res.plan.makespan for m in out}
+    wait = np.mean([r.waited_s for r in out["graph"]], axis=0)
+    row = (f"| {name} | {seed} | {res.plan.makespan:.2f} s | {schedule.n_nodes} / {len(schedule.edges)} / "
+           f"{built:.1f} | {hit['graph']}/{runs} | {hit['clock']}/{runs} | {near}/{runs} | "
+           f"{span['graph']:.2f} / {span['clock']:.2f} | " + ", ".join(f"{w:.2f} s" for w in wait) + " |")
+    return row, hit["graph"], hit["clock"], runs
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenarios", nargs="+", default=["grid-2", "bin-2", "logo-large", "logo-small", "grid-4"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--time-limit", type=float, default=30.0)
+    ap.add_argument("--jobs", type=int, default=1, help="scenario-seed pairs run side by side (processes)")
     args = ap.parse_args(argv)
     print(f"runs per scenario and seed: {args.runs}; perturbations: delay 0-1 s, speed x0.6-1.0, one pause of up to "
-          f"1 s per arm; plans: descent, {args.time_limit:g} s")
+          f"1 s per arm; plans: descent, {args.time_limit:g} s, 1 worker; {args.jobs} pair(s) at a time")
     print("| scenario | seed | makespan | graph: nodes / edges / build s | graph: collided | clock: collided "
           "| clock: nearer than the clearance | makespan reached, graph / clock (x plan) | mean wait per arm |")
     print("|---|---|---|---|---|---|---|---|---|")
-    totals = {"graph": 0, "clock": 0, "runs": 0}
-    for name in args.scenarios:
-        sc = load(name)
-        for seed in args.seeds:
-            res = solve(sc, SolveSettings(time_limit_s=args.time_limit, seed=seed, png=False, schedule=False))
-            if not res.verified:
-                print(f"| {name} | {seed} | not verified: {res.why_not_verified()} | | | | | | |")
-                continue
-            t = time.perf_counter()
-            schedule = build_schedule(res.plan, res.clearance_m,
-                                      tuple((sc.tasks[a].name, sc.tasks[b].name) for a, b in sc.precedence))
-            built = time.perf_counter() - t
-            rng = np.random.default_rng(seed)
-            perts = [Perturbation.draw(rng, res.plan) for _ in range(args.runs)]
-            out = {}
-            for mode in ("graph", "clock"):
-                out[mode] = [execute(res.plan, sc.tasks, schedule, p, mode) for p in perts]
-            hit = {m: sum(r.collided for r in out[m]) for m in out}
-            near = sum(bool(r.violations) and not r.collided for r in out["clock"])
-            span = {m: np.mean([r.makespan_s for r in out[m]]) / res.plan.makespan for m in out}
-            wait = np.mean([r.waited_s for r in out["graph"]], axis=0)
-            totals["graph"] += hit["graph"]
-            totals["clock"] += hit["clock"]
-            totals["runs"] += args.runs
-            print(f"| {name} | {seed} | {res.plan.makespan:.2f} s | {schedule.n_nodes} / {len(schedule.edges)} / "
-                  f"{built:.1f} | {hit['graph']}/{args.runs} | {hit['clock']}/{args.runs} | {near}/{args.runs} | "
-                  f"{span['graph']:.2f} / {span['clock']:.2f} | " + ", ".join(f"{w:.2f} s" for w in wait) + " |")
-    print(f"\nin all: {totals['graph']} of {totals['runs']} runs collided honouring the graph, "
-          f"{totals['clock']} by the clock alone")
+    todo = [(name, seed, args.runs, args.time_limit) for name in args.scenarios for seed in args.seeds]
+    if args.jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(args.jobs) as pool:
+            rows = list(pool.map(one, *zip(*todo)))
+    else:
+        rows = [one(*job) for job in todo]
+    for row, *_ in rows:
+        print(row)
+    graph, clock, runs = (sum(r[k] for r in rows) for k in (1, 2, 3))
+    print(f"\nin all: {graph} of {runs} runs collided honouring the graph, {clock} by the clock alone")
 
 
 if __name__ == "__main__":
