@@ -57,10 +57,11 @@ def test_exact_lower_bound_is_the_best_split_and_order(five_dots):
 
 
 @pytest.mark.parametrize("name,count", [("five", 16), ("grid-2", 2), ("bin-2", 1), ("grid-4", 1), ("logo-small", 1)])
-def test_lower_bound_holds_for_every_planned_sequence(five_dots, bin2_problem, name, count):
+def test_lower_bound_holds_for_every_planned_sequence(request, name, count):
     """Every motion of every plan respects the joint limits and stops at each task pose, so no
     planned makespan, of random sequences or of a short search's best, is below the bound."""
-    pb = {"five": five_dots, "bin-2": bin2_problem}.get(name) or Problem.build(load(name), seed=0)
+    shared = {"five": "five_dots", "bin-2": "bin2_problem"}  # built once per worker, only where asked for
+    pb = request.getfixturevalue(shared[name]) if name in shared else Problem.build(load(name), seed=0)
     lb = lower_bound(pb)
     rng = np.random.default_rng(11)
     makespans = []
