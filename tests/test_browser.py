@@ -80,7 +80,10 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     page.wait_for_timeout(500)
     page.get_by_role("button", name="Run").click()
     page.get_by_text("searching grid-2").wait_for()
-    page.locator(".js-plotly-plot").nth(1).wait_for()  # the live makespan plot
+    # the live makespan plot, once a sequence is planned (on a loaded machine the baselines can
+    # use the short budget up, and the result comes first)
+    page.locator(".js-plotly-plot").nth(1).or_(page.get_by_text("verified: collision-free")).first.wait_for(
+        timeout=240_000)
     page.screenshot(path=os.path.join(OUTPUT, "02-searching.png"), full_page=True)
 
     # the result: verified, and the meshcat animation has drawn its WebGL canvas
