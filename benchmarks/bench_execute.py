@@ -60,15 +60,18 @@ def main(argv=None) -> None:
           "| clock: nearer than the clearance | makespan reached, graph / clock (x plan) | mean wait per arm |")
     print("|---|---|---|---|---|---|---|---|---|")
     todo = [(name, seed, args.runs, args.time_limit) for name in args.scenarios for seed in args.seeds]
+    rows = []
     if args.jobs > 1:
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(args.jobs) as pool:
-            rows = list(pool.map(one, *zip(*todo)))
+            for r in pool.map(one, *zip(*todo)):  # in order, each as soon as it and those before it are done
+                rows.append(r)
+                print(r[0], flush=True)
     else:
-        rows = [one(*job) for job in todo]
-    for row, *_ in rows:
-        print(row)
+        for job in todo:
+            rows.append(one(*job))
+            print(rows[-1][0], flush=True)
     graph, clock, runs = (sum(r[k] for r in rows) for k in (1, 2, 3))
     print(f"\nin all: {graph} of {runs} runs collided honouring the graph, {clock} by the clock alone")
 
