@@ -9,6 +9,7 @@ import streamlit as st
 
 from app.views import gantt
 from core import SolveResult
+from core.execution.graph import SLACK_M
 from core.execution.simulate import Perturbation, execute, on_the_wall
 
 state = st.session_state
@@ -36,7 +37,7 @@ def delay_panel(res: SolveResult) -> None:
             with st.spinner("running and checking both executions"):
                 for mode in ("graph", "clock") if res.schedule is not None else ("clock",):
                     runs[mode] = execute(res.plan, res.scenario.tasks, res.schedule, pert, mode,
-                                         clearance_m=res.clearance_m - 0.001 if mode == "clock" else None)
+                                         clearance_m=max(res.clearance_m - SLACK_M, 0.0))
             state["delay_runs"] = {"_for": res, "perturbation": pert, "runs": runs}
         shown = state.get("delay_runs")
         if shown is None or shown["_for"] is not res:

@@ -15,12 +15,10 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from benchmarks.results import recorded
 from core import SolveSettings, load, solve
 from core.execution.graph import build_schedule
-from core.execution.simulate import Perturbation, execute
+from core.execution.simulate import run_many
 
 
 def one(name: str, seed: int, runs: int, time_limit: float) -> tuple[str, int, int, int]:
@@ -30,20 +28,14 @@ def one(name: str, seed: int, runs: int, time_limit: float) -> tuple[str, int, i
     if not res.verified:
         return f"| {name} | {seed} | not verified: {res.why_not_verified()} | | | | | | |", 0, 0, 0
     t = time.perf_counter()
-    schedule = build_schedule(res.plan, res.clearance_m,
-                              tuple((sc.tasks[a].name, sc.tasks[b].name) for a, b in sc.precedence))
+    schedule = build_schedule(res.plan, res.clearance_m, sc.named_precedence())
     built = time.perf_counter() - t
-    rng = np.random.default_rng(seed)
-    perts = [Perturbation.draw(rng, res.plan) for _ in range(runs)]
-    out = {mode: [execute(res.plan, sc.tasks, schedule, p, mode) for p in perts] for mode in ("graph", "clock")}
-    hit = {m: sum(r.collided for r in out[m]) for m in out}
-    near = sum(bool(r.violations) and not r.collided for r in out["clock"])
-    span = {m: np.mean([r.makespan_s for r in out[m]]) / res.plan.makespan for m in out}
-    wait = np.mean([r.waited_s for r in out["graph"]], axis=0)
+    graph, clock = run_many(res.plan, sc.tasks, schedule, ("graph", "clock"), runs=runs, seed=seed)
     row = (f"| {name} | {seed} | {res.plan.makespan:.2f} s | {schedule.n_nodes} / {len(schedule.edges)} / "
-           f"{built:.1f} | {hit['graph']}/{runs} | {hit['clock']}/{runs} | {near}/{runs} | "
-           f"{span['graph']:.2f} / {span['clock']:.2f} | " + ", ".join(f"{w:.2f} s" for w in wait) + " |")
-    return row, hit["graph"], hit["clock"], runs
+           f"{built:.1f} | {graph.collided}/{runs} | {clock.collided}/{runs} | {clock.near}/{runs} | "
+           f"{graph.makespan_ratio:.2f} / {clock.makespan_ratio:.2f} | "
+           + ", ".join(f"{w:.2f} s" for w in graph.mean_wait_s) + " |")
+    return row, graph.collided, clock.collided, runs
 
 
 def main(argv=None) -> None:

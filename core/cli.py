@@ -249,8 +249,8 @@ def _cmd_execute(args) -> int:
     print(f"{args.dir}: {sc.name}, planned makespan {plan.makespan:.2f} s; {args.runs} runs per mode, seed "
           f"{args.seed}: delays 0-{args.max_delay:g} s, speed x{args.min_speed:g}-1, a pause of up to "
           f"{args.max_pause:g} s per arm")
-    for line in summary:
-        print(line)
+    for mode in summary:
+        print(mode.line())
     print("wrote execution.csv")
     return 0
 

@@ -60,6 +60,7 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         if not csv_report.ok:
             notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
         write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+        files += ["plan.json", "trajectories.csv", "tasks.csv"]
         if result.settings.ros2:
             write_bag(os.path.join(out_dir, "ros2_bag"), result.plan, rate_hz)
             files.append("ros2_bag/ros2_bag.mcap")
@@ -68,7 +69,6 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
             files.append("schedule.json")
         with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
             f.write(animation_html(result.plan, sc.tasks))
-        files[:0] = ["plan.json", "trajectories.csv", "tasks.csv"]
         files.append("animation.html")
     from_file = os.path.isfile(sc.source)
     if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
@@ -125,12 +125,9 @@ def _write_schedule(result: SolveResult, out_dir: str, notes: list[str]) -> dict
     its figures for summary.json."""
     if not result.settings.schedule or not result.verified:
         return {}
-    sc = result.scenario
-    names = [t.name for t in sc.tasks]
     clock = time.perf_counter()
     try:
-        schedule = build_schedule(result.plan, result.clearance_m,
-                                  tuple((names[a], names[b]) for a, b in sc.precedence))
+        schedule = build_schedule(result.plan, result.clearance_m, result.scenario.named_precedence())
     except CoreError as exc:
         notes.append(f"schedule.json not written: {exc}")
         return {"error": str(exc)}

@@ -20,11 +20,13 @@ node), so the graph has no cycle and the timed plan is one of its executions.
 """
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from core.model.errors import CoreError
 from core.model.plan import Plan
-from core.model.schedule import Schedule
+from core.model.schedule import Schedule, segments_ordered
 from core.verify.sweeps import SegmentBounds, segment_conflicts
 
 RESOLUTION_S = 0.05
@@ -58,10 +60,9 @@ def build_schedule(plan: Plan, clearance_m: float, precedence: tuple[tuple[str, 
                 known = _ordering(times, edges, i, j)
                 def orderable(k, b, ti=ti, tj=tj, known=known):
                     """Ordered already, or by the plan's time: the capsules' bound is enough."""
-                    return _ordered(k, b, *known) or (b < len(tj) - 2 and tj[b + 1] <= ti[k] + TIME_TOL_S) or \
-                        (k < len(ti) - 2 and ti[k + 1] <= tj[b] + TIME_TOL_S)
+                    return _ordered(k, b, *known) or any(_in_time_order(ti, tj, k, k + 1, b, b + 1))
 
-                skip = _fully_ordered(ti, tj, *known)
+                skip = partial(segments_ordered, *known)
                 settle = _short_and_ordered(ti, tj, i, j, edges)
                 for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable, skip=skip, settle=settle):
                     if _ordered(c.k, c.b, *known):
@@ -119,30 +120,26 @@ def _ordering(times, edges, i: int, j: int):
 
 
 def _ordered(k: int, b: int, need_j: np.ndarray, need_i: np.ndarray) -> bool:
-    """Whether segment b of arm j is over before segment k of arm i starts, or the other way
-    round (an arm's last segment is never over: it stays there)."""
-    return bool((b < len(need_i) - 1 and need_j[k] >= b + 1) or (k < len(need_j) - 1 and need_i[b] >= k + 1))
+    """Whether segments k of arm i and b of arm j are ordered by the edges so far."""
+    return bool(segments_ordered(need_j, need_i, k, k + 1, b, b + 1))
 
 
-def _fully_ordered(ti, tj, need_j, need_i):
-    """Cells every pair of which the edges so far order (the first segment of a range waits
-    the longest, so the range's first one decides)."""
-    last_i, last_j = len(ti) - 2, len(tj) - 2
-
-    def skip(k0, k1, b0, b1):
-        return ((b1 - 1 < last_j) & (need_j[k0] >= b1)) | ((k1 - 1 < last_i) & (need_i[b0] >= k1))
-    return skip
+def _in_time_order(ti, tj, k0, k1, b0, b1):
+    """(arm j's segments b0..b1-1 all over before arm i's k0.. start, arm i's k0..k1-1 all over
+    before arm j's b0.. start) in the plan's own time; an arm's last segment is never over.
+    Scalars or arrays of cells alike."""
+    j_first = (b1 - 1 < len(tj) - 2) & (tj[b1] <= ti[k0] + TIME_TOL_S)
+    i_first = (k1 - 1 < len(ti) - 2) & (ti[k1] <= tj[b0] + TIME_TOL_S)
+    return j_first, i_first
 
 
 def _short_and_ordered(ti, tj, i, j, edges):
     """Cells at most `CELL_ORDER_S` long on both sides that the plan's time orders as a whole:
     one edge orders them all (an arm may wait a little longer than a finer graph would ask)."""
-    last_i, last_j = len(ti) - 2, len(tj) - 2
-
     def settle(k0, k1, b0, b1):
         short = (ti[k1] - ti[k0] <= CELL_ORDER_S) & (tj[b1] - tj[b0] <= CELL_ORDER_S)
-        j_first = short & (b1 - 1 < last_j) & (tj[b1] <= ti[k0] + TIME_TOL_S)
-        i_first = short & ~j_first & (k1 - 1 < last_i) & (ti[k1] <= tj[b0] + TIME_TOL_S)
+        j_first, i_first = _in_time_order(ti, tj, k0, k1, b0, b1)
+        j_first, i_first = short & j_first, short & ~j_first & i_first
         for c in np.flatnonzero(j_first):
             edges.add((j, float(tj[b1[c]]), i, float(ti[k0[c]])))
         for c in np.flatnonzero(i_first):
@@ -212,15 +209,15 @@ def reduced(schedule: Schedule) -> Schedule:
     incoming: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for sa, sn, ta, tn in schedule.edges.tolist():
         incoming.setdefault((ta, tn), []).append((sa, sn))
+    def known(j, m):
+        """What arm j having reached node m implies: its own m, and all it knew on leaving m - 1."""
+        v = V[j][m - 1].copy() if m > 0 else np.full(R, -1, np.int64)
+        v[j] = max(v[j], m)
+        return v
+
     keep = []
     for (i, k), sources in incoming.items():
         base = V[i][k - 1].copy() if k > 0 else np.full(R, -1, np.int64)
-
-        def known(j, m):
-            v = V[j][m - 1].copy() if m > 0 else np.full(R, -1, np.int64)
-            v[j] = max(v[j], m)
-            return v
-
         mine = {s: known(*s) for s in set(sources)}
         left = sorted(mine, key=lambda s: s[1])
         for s in list(left):

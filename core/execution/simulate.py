@@ -211,32 +211,56 @@ def check_run(plan: Plan, tasks, run: Execution, clearance_m: float) -> list[Vio
     return result.violations
 
 
+@dataclass(frozen=True)
+class ModeSummary:
+    """The runs of one mode under the same perturbations, and what they came to."""
+
+    mode: str
+    runs: tuple[Execution, ...]
+    plan_makespan_s: float
+    clearance_m: float
+    names: tuple[str, ...]
+
+    @property
+    def collided(self) -> int:
+        return sum(r.collided for r in self.runs)
+
+    @property
+    def near(self) -> int:
+        """Runs that came nearer than the clearance without touching."""
+        return sum(bool(r.violations) and not r.collided for r in self.runs)
+
+    @property
+    def makespan_ratio(self) -> float:
+        """The mean makespan reached over the plan's."""
+        return float(np.mean([r.makespan_s for r in self.runs])) / max(self.plan_makespan_s, 1e-9)
+
+    @property
+    def mean_wait_s(self) -> np.ndarray:
+        return np.mean([r.waited_s for r in self.runs], axis=0) if self.runs else np.zeros(len(self.names))
+
+    def line(self) -> str:
+        first = next((str(v) for r in self.runs if r.collided for v in r.violations if v.kind == "collision"), "")
+        n = len(self.runs)
+        return (f"{self.mode}: {self.collided}/{n} runs collided, {self.near} more came nearer than "
+                f"{self.clearance_m * 1000:g} mm; makespan reached "
+                f"{self.makespan_ratio * self.plan_makespan_s:.2f} s on average ({self.makespan_ratio:.2f}x the "
+                "plan's), mean wait " + ", ".join(f"{m} {w:.2f} s" for m, w in zip(self.names, self.mean_wait_s))
+                + (f"; first: {first}" if first else ""))
+
+
 def run_many(plan: Plan, tasks, schedule: Schedule | None, modes=MODES, *, runs: int = 20, seed: int = 0,
              max_delay_s: float = 1.0, min_speed: float = 0.6, max_pause_s: float = 1.0,
-             out_csv: str | None = None) -> list[str]:
+             out_csv: str | None = None) -> list[ModeSummary]:
     """`runs` perturbed executions per mode, the same perturbations for every mode (drawn
-    from `seed`); one line per mode saying how many collided, the makespan reached against
-    the plan's and the arms' waiting. With `out_csv`, a row per run."""
+    from `seed`), each mode's runs summed up. With `out_csv`, a row per run."""
     rng = np.random.default_rng(seed)
     perts = [Perturbation.draw(rng, plan, max_delay_s=max_delay_s, min_speed=min_speed, max_pause_s=max_pause_s)
              for _ in range(runs)]
-    names = [a.name for a in plan.scene.arms]
-    rows, lines = [], []
-    for mode in modes:
-        runs_ = [execute(plan, tasks, schedule, p, mode) for p in perts]
-        hit = [r for r in runs_ if r.collided]
-        near = [r for r in runs_ if r.violations and not r.collided]
-        ms = np.array([r.makespan_s for r in runs_])
-        wait = np.array([r.waited_s for r in runs_]).mean(axis=0) if runs_ else np.zeros(len(names))
-        first = next((str(v) for r in hit for v in r.violations if v.kind == "collision"), "")
-        lines.append(f"{mode}: {len(hit)}/{len(runs_)} runs collided, {len(near)} more came nearer than "
-                     f"{(schedule.clearance_m if schedule else 0) * 1000:g} mm; makespan reached {ms.mean():.2f} s "
-                     f"on average ({ms.mean() / max(plan.makespan, 1e-9):.2f}x the plan's), mean wait "
-                     + ", ".join(f"{n} {w:.2f} s" for n, w in zip(names, wait))
-                     + (f"; first: {first}" if first else ""))
-        for k, (p, r) in enumerate(zip(perts, runs_)):
-            rows.append([mode, k, int(r.collided), len(r.violations), f"{r.makespan_s:.4f}"]
-                        + [f"{x:.4f}" for x in (*p.delay_s, *p.speed, *p.pause_at_s, *p.pause_s, *r.waited_s)])
+    names = tuple(a.name for a in plan.scene.arms)
+    clearance = schedule.clearance_m if schedule is not None else 0.0
+    out = [ModeSummary(mode, tuple(execute(plan, tasks, schedule, p, mode) for p in perts), plan.makespan, clearance,
+                       names) for mode in modes]
     if out_csv is not None:
         import csv
 
@@ -245,5 +269,9 @@ def run_many(plan: Plan, tasks, schedule: Schedule | None, modes=MODES, *, runs:
             w.writerow(["mode", "run", "collided", "violations", "makespan_s"]
                        + [f"{n}/{what}" for what in ("delay_s", "speed", "pause_at_s", "pause_s", "waited_s")
                           for n in names])
-            w.writerows(rows)
-    return lines
+            for summary in out:
+                for k, (p, r) in enumerate(zip(perts, summary.runs)):
+                    w.writerow([summary.mode, k, int(r.collided), len(r.violations), f"{r.makespan_s:.4f}"]
+                               + [f"{x:.4f}" for x in (*p.delay_s, *p.speed, *p.pause_at_s, *p.pause_s,
+                                                       *r.waited_s)])
+    return out

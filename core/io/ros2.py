@@ -37,14 +37,10 @@ def _typestore():
     return get_typestore(Stores(STORE))
 
 
-def _duration(ts, t: float):
+def _seconds(ts, kind: str, t: float):
+    """A builtin_interfaces `kind` ('Time' or 'Duration') of t seconds, to the nanosecond."""
     ns = int(round(t * 1e9))
-    return ts.types["builtin_interfaces/msg/Duration"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def _stamp(ts, t: float):
-    ns = int(round(t * 1e9))
-    return ts.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return ts.types[f"builtin_interfaces/msg/{kind}"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def write_bag(path: str, plan: Plan, rate_hz: float = 100.0) -> str:
@@ -62,15 +58,16 @@ def write_bag(path: str, plan: Plan, rate_hz: float = 100.0) -> str:
             points = [T["trajectory_msgs/msg/JointTrajectoryPoint"](
                 positions=tr.positions[k].astype(float), velocities=tr.velocities[k].astype(float),
                 accelerations=tr.accelerations[k].astype(float), effort=np.zeros(0),
-                time_from_start=_duration(ts, float(tr.times[k]))) for k in range(len(tr.times))]
-            msg = T[TRAJECTORY](header=header(stamp=_stamp(ts, 0.0), frame_id=""), joint_names=names, points=points)
+                time_from_start=_seconds(ts, "Duration", float(tr.times[k]))) for k in range(len(tr.times))]
+            msg = T[TRAJECTORY](header=header(stamp=_seconds(ts, "Time", 0.0), frame_id=""), joint_names=names,
+                                points=points)
             conn = bag.add_connection(f"/{arm.name}/joint_trajectory", TRAJECTORY, typestore=ts)
             bag.write(conn, 0, ts.serialize_cdr(msg, TRAJECTORY))
             conn = bag.add_connection(f"/{arm.name}/joint_states", STATES, typestore=ts)
             times = np.arange(0.0, plan.end_time + 0.5 / rate_hz, 1.0 / rate_hz)
             q, v = tr.at(times), tr.velocity_at(times)
             for t, qk, vk in zip(times, q, v):
-                state = T[STATES](header=header(stamp=_stamp(ts, float(t)), frame_id=""), name=names,
+                state = T[STATES](header=header(stamp=_seconds(ts, "Time", float(t)), frame_id=""), name=names,
                                   position=qk.astype(float), velocity=vk.astype(float), effort=np.zeros(0))
                 bag.write(conn, int(round(t * 1e9)), ts.serialize_cdr(state, STATES))
     found = [f for f in os.listdir(path) if f.endswith(".mcap")]

@@ -56,6 +56,10 @@ class Scenario:
             return float(override_m)
         return self.clearance_m if self.clearance_m is not None else DEFAULT_CLEARANCE_M
 
+    def named_precedence(self) -> tuple[tuple[str, str], ...]:
+        """`precedence` by task name."""
+        return tuple((self.tasks[a].name, self.tasks[b].name) for a, b in self.precedence)
+
     def task_index(self, name: str) -> int:
         for i, t in enumerate(self.tasks):
             if t.name == name:

@@ -156,6 +156,17 @@ class Schedule:
         return Schedule.from_dict(data, path)
 
 
+def segments_ordered(after_j: np.ndarray, after_i: np.ndarray, k0, k1, b0, b1):
+    """Whether every pair of segments k0..k1-1 of arm i and b0..b1-1 of arm j is ordered, given
+    per segment of each arm the latest node of the other arm known to be reached when it starts
+    (`after_j` (K_i - 1,) and `after_i` (K_j - 1,); -1: none). Arm j's segment b is over before
+    arm i's segment k starts when j has reached node b + 1 by then, and the other way round; an
+    arm's last segment is never over (it stays there). The first segment of a range waits the
+    longest, so it decides for the range. Scalars or arrays (C,) of cells alike."""
+    last_i, last_j = len(after_j) - 1, len(after_i) - 1
+    return ((b1 - 1 < last_j) & (after_j[k0] >= b1)) | ((k1 - 1 < last_i) & (after_i[b0] >= k1))
+
+
 def _a_cycle(stuck: list[tuple[int, int]], deps) -> list[tuple[int, int]]:
     """Leave events on one cycle among `stuck` (every one of them waits for another)."""
     left = set(stuck)

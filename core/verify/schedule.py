@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from core.model.plan import Plan
-from core.model.schedule import Schedule
+from core.model.schedule import Schedule, segments_ordered
 from core.verify.report import Violation
 from core.verify.sweeps import SegmentBounds, segment_conflicts
 
@@ -49,14 +49,13 @@ def check_schedule(plan: Plan, schedule: Schedule) -> list[Violation]:
         for j in range(i + 1, len(names)):
             ti, tj = schedule.times[i], schedule.times[j]
 
-            last_i, last_j = len(ti) - 2, len(tj) - 2  # an arm never leaves its last segment
+            after_j, after_i = V[i][:-1, j], V[j][:-1, i]
 
-            def ordered(k, b, i=i, j=j, last_i=last_i, last_j=last_j):
-                return bool((b < last_j and V[i][k][j] >= b + 1) or (k < last_i and V[j][b][i] >= k + 1))
+            def ordered(k, b, after_j=after_j, after_i=after_i):
+                return bool(segments_ordered(after_j, after_i, k, k + 1, b, b + 1))
 
-            def skip(k0, k1, b0, b1, i=i, j=j, last_i=last_i, last_j=last_j):
-                """Cells every pair of which is ordered (a range's first segment waits the longest)."""
-                return (((b1 - 1 < last_j) & (V[i][k0, j] >= b1)) | ((k1 - 1 < last_i) & (V[j][b0, i] >= k1)))
+            def skip(k0, k1, b0, b1, after_j=after_j, after_i=after_i):
+                return segments_ordered(after_j, after_i, k0, k1, b0, b1)
 
             for c in segment_conflicts(sb, i, j, ti, tj, schedule.clearance_m, ordered, skip=skip):
                 if ordered(c.k, c.b):

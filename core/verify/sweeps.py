@@ -56,12 +56,13 @@ class SegmentBounds:
             if len(arms) > 1:
                 raise CoreError(f"object {scene.objects[m].name} is carried by more than one arm: a plan graph "
                                 "orders arms, not objects handed between them")
+        self.carrier = {m: next(iter(arms)) for m, arms in enumerate(carriers) if arms}
         self.owner = {}  # shape -> arm whose group it is in
         for s, sh in enumerate(self.shapes):
             if sh.owner == "robot":
                 self.owner[s] = sh.index
-            elif sh.owner == "object" and carriers[sh.index]:
-                self.owner[s] = next(iter(carriers[sh.index]))
+            elif sh.owner == "object" and sh.index in self.carrier:
+                self.owner[s] = self.carrier[sh.index]
         self.group = [np.array(sorted(s for s, r in self.owner.items() if r == a), np.int64) for a in range(R)]
         self.cap_a = [np.array([self.shapes[s].capsule[0] for s in g]).reshape(-1, 3) for g in self.group]
         self.cap_b = [np.array([self.shapes[s].capsule[1] for s in g]).reshape(-1, 3) for g in self.group]
@@ -109,10 +110,8 @@ class SegmentBounds:
         return out
 
     def _held(self, m: int, t0, t1) -> np.ndarray:
-        held = np.zeros(len(t0), bool)
-        for c in self.plan.objects[m].carries:
-            held |= (t1 > c.t_pick) & (t0 < c.t_place)
-        return held
+        """(C,) whether object m (carried by one arm only) is held at some time within [t0, t1]."""
+        return self.world._held_during(m, self.carrier[m], t0, t1)
 
     def _group_poses(self, r: int, t: np.ndarray) -> np.ndarray:
         """(C, S_r, 4, 4) poses of arm r's group (`group[r]` order) at instants t (C,) of its clock."""
