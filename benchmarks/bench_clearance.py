@@ -13,16 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
 
+from benchmarks.base_revision import checkout, run_in
 from benchmarks.bench_budget import word_scenario
 from benchmarks.results import write_section
 from core.io.scenario import load
@@ -32,7 +30,6 @@ from core.search.descent import random_round_robin
 from core.search.sequence import Problem, evaluate
 from core.verify.verifier import verify
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = ("grid-2", "bin-2", "word-128")
 
 _BASE_SCRIPT = r"""
@@ -73,19 +70,7 @@ def plan_here(sc, seqs, clearance: float) -> list[tuple[float, float | None, boo
 
 
 def plan_base(tree: str, name: str, seqs) -> list[tuple[float, float | None]]:
-    env = dict(os.environ, PYTHONPATH=tree)
-    r = subprocess.run([sys.executable, "-c", _BASE_SCRIPT, name, json.dumps([list(map(list, s)) for s in seqs])],
-                       cwd=tree, env=env, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise SystemExit(f"the base revision failed on {name}:\n{r.stderr[-2000:]}")
-    return [tuple(x) for x in json.loads(r.stdout.strip().splitlines()[-1])]
-
-
-def checkout(rev: str) -> str:
-    tree = tempfile.mkdtemp(prefix="base-")
-    archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True).stdout
-    subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
-    return tree
+    return [tuple(x) for x in run_in(tree, _BASE_SCRIPT, name, json.dumps([list(map(list, s)) for s in seqs]))]
 
 
 def mean(xs):

@@ -9,15 +9,22 @@ some tasks (to the approach pose) is solved again by the tree search alone and b
 in a SpaceTimeStateSpace, on the same frozen queries. Writes the tables to RESULTS.md.
 
     .venv/bin/python -m benchmarks.bench_planner [--seeds 20] [--scenarios grid-2 grid-4 bin-2 logo-small logo-large]
+        [--base REV [--side-seeds 5]]
+
+With `--base`, first a side-by-side table: the greedy sequence and `--side-seeds` random
+round-robin sequences of each scenario, each planned from a cold static-path cache, by
+revision REV and by this code, one after the other in subprocesses of this run.
 """
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 
 import numpy as np
 
+from benchmarks.base_revision import ROOT, checkout, run_in
 from benchmarks.results import write_section
 from core.collision.worlds import PlanWorld
 from core.io.scenario import builtin_names, load
@@ -52,6 +59,50 @@ def run_sequence(problem: Problem, seq):
     return rows, rep, ev, queries
 
 
+_SIDE_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+from core.io.scenario import load
+from core.planning.task_planner import PlannerSettings
+from core.search.baselines import greedy_sequence
+from core.search.descent import random_round_robin
+from core.search.sequence import Problem, evaluate
+name, seeds = sys.argv[1], int(sys.argv[2])
+sc = load(name)
+pb = Problem.build(sc, seed=0, settings=PlannerSettings(clearance_m=sc.clearance()))
+seqs = [greedy_sequence(pb)] + [random_round_robin(pb, np.random.default_rng(s)) for s in range(seeds)]
+out = []
+for seq in seqs:
+    t = time.perf_counter()
+    ev = evaluate(pb.with_fresh_paths(), seq)
+    out.append([time.perf_counter() - t, ev.makespan if ev.ok else None, [x.seconds for x in ev.task_stats]])
+print(json.dumps(out))
+"""
+
+
+def side_by_side(base: str, scenarios, seeds: int) -> list[str]:
+    """Table rows: per scenario, revision `base` then this code on the same cold sequences."""
+    tree = checkout(base)
+    lines = [f"Side by side, cold static paths: the greedy sequence and {seeds} random round-robin sequences per "
+             f"scenario, revision {base} against this code, one after the other in this run.", "",
+             "| scenario | code | greedy [s] | greedy makespan [s] | per task median [s] | p90 | "
+             "per sequence mean [s] | mean makespan [s] |", "|---|---|---|---|---|---|---|---|"]
+    try:
+        for name in scenarios:
+            for label, where in ((base, tree), ("this", ROOT)):
+                runs = run_in(where, _SIDE_SCRIPT, name, str(seeds))
+                tasks = np.array([x for r in runs[1:] for x in r[2]])
+                ms = [r[1] for r in runs[1:] if r[1] is not None]
+                row = (f"| {name} | {label} | {runs[0][0]:.2f} | {runs[0][1] or float('nan'):.2f} | "
+                       f"{np.median(tasks):.3f} | {pct(tasks, 90):.3f} | {np.mean([r[0] for r in runs[1:]]):.2f} | "
+                       f"{np.mean(ms):.2f} |")
+                print(row, flush=True)
+                lines.append(row)
+    finally:
+        shutil.rmtree(tree, ignore_errors=True)
+    return lines + [""]
+
+
 def pct(x, p):
     return float(np.percentile(x, p)) if len(x) else float("nan")
 
@@ -61,7 +112,15 @@ def main():
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--scenarios", nargs="+", default=builtin_names())
     ap.add_argument("--compare", type=int, default=12, help="queries per scenario for the OMPL comparison")
+    ap.add_argument("--base", help="a revision to plan beside this code first (side-by-side table)")
+    ap.add_argument("--side-seeds", type=int, default=5, help="random sequences per scenario in the side-by-side")
+    ap.add_argument("--side-only", action="store_true", help="only the side-by-side table")
     args = ap.parse_args()
+    side = side_by_side(args.base, args.scenarios, args.side_seeds) if args.base else []
+    if args.side_only:
+        how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
+        write_section("bench_planner side by side", how.strip(), side)
+        return
     lines = ["| scenario | cache | tasks | per task median [s] | p90 | p99 | max | success | fallback | direct | "
              "plans verified | failing seeds | refined motions | mean makespan [s] |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -109,7 +168,7 @@ def main():
         if line:
             notes.append(f"- {line}")
     how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
-    write_section("bench_planner", how.strip(), lines + [""] + notes)
+    write_section("bench_planner", how.strip(), side + lines + [""] + notes)
 
 
 def compare(name, sc, chk, queries):

@@ -7,12 +7,12 @@ import pytest
 from core.collision.certify import certify
 from core.collision.checker import CollisionChecker, WorldBatch
 from core.collision.worlds import PlanWorld
+from core.model.inverse_kinematics import solve_target
 from core.model.plan import Plan
 from core.model.scene import Box, Scene
 from core.model.tasks import ToolTarget
 from core.model.timing import rest_to_rest
 from core.model.transforms import rot_z
-from core.planning.ik import solve_target
 from core.verify import verifier
 from core.verify.verifier import verify
 

@@ -225,8 +225,8 @@ def test_distances_bound_fcl_from_below_and_prove_only_real_contacts(name):
 def test_a_clearance_makes_near_states_not_free_and_exemptions_lift_it(grid2):
     """With a clearance, a state whose pen is 3 mm above the paper is not free; exempting
     the pen-on-paper pair makes it free again, and a 0 mm check never flagged it."""
+    from core.model.inverse_kinematics import solve_target
     from core.model.tasks import ToolTarget
-    from core.planning.ik import solve_target
 
     arm = grid2.scene.arms[0]
     q = solve_target(arm, ToolTarget(np.array([-0.1, 0.3, 0.003]), np.diag([1.0, -1.0, -1.0]), free_yaw=True),

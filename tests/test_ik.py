@@ -4,9 +4,10 @@ import pytest
 from core.collision.checker import CollisionChecker
 from core.model.contacts import ZONE_M, approach_height
 from core.model.errors import UnreachableError
+from core.model.inverse_kinematics import POSITION_TOL_M
 from core.model.scene import Scene
 from core.model.tasks import PickPlace, Stipple
-from core.planning.ik import POSITION_TOL_M, TaskSolver, reach_bound
+from core.planning.ik import TaskSolver, reach_bound
 
 
 def test_stipple_goal_touches_the_dot_with_the_pen_vertical(grid2):

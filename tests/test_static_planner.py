@@ -137,3 +137,37 @@ def test_paths_shared_between_processes_are_taken_not_planned_again(bin2):
     three.share(store)
     np.testing.assert_array_equal(three.path(0, a.rest, goal), mine)
     assert three.planned == 1 and three.shared is None
+
+
+def test_over_a_bin_wall_the_lifted_guides_answer_without_a_tree_search(bin2, monkeypatch):
+    """From a cube in one bin to its place in the other, the straight move runs into the
+    walls; lifting both ends straight up gives a free way over them, so no RRT is grown,
+    and the path (polished from the guide) is free at the final step and no slower than
+    the guide it started from."""
+    from core.motion import static_planner
+    from core.motion.static_paths import LIFT_HEIGHTS_M
+    from core.planning.ik import TaskSolver
+
+    a = bin2.scene.arms[0]
+    goal = TaskSolver(bin2.scene, seed=0).solve(bin2.tasks[0], 0, 0)
+    pick, place = goal.approaches
+    paths = StaticPaths(bin2.scene, seed=0, clearance_m=0.005)
+    world = paths.world(0)
+    assert not world.motions_free(pick[None], None, place[None], None)[0]
+    lifted = paths.lifted(0, pick)
+    assert len(lifted) == len(LIFT_HEIGHTS_M) and all(q is not None for q in lifted)
+    z = a.tcp_pose(np.vstack([pick, *lifted]))[:, 2, 3]
+    np.testing.assert_allclose(z[1:] - z[0], LIFT_HEIGHTS_M, atol=1e-3)
+    guides = paths.guides(0, pick, place)
+    assert guides and all(np.array_equal(g[0], pick) and np.array_equal(g[-1], place) for g in guides)
+
+    def no_tree(*args, **kwargs):
+        raise AssertionError("a tree search was started")
+
+    monkeypatch.setattr(static_planner, "plan_static", no_tree)
+    p = paths.path(0, pick, place)
+    assert p is not None and len(p) >= 3
+    fine = paths.world(0, resolution_m=paths.final_resolution_m)
+    assert fine.motions_free(p[:-1], None, p[1:], None).all()
+    free = [g for g in guides if world.motions_free(g[:-1], None, g[1:], None).all()]
+    assert path_times(p, a.limits)[-1] <= min(path_times(g, a.limits)[-1] for g in free) + 1e-9

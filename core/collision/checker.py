@@ -275,12 +275,16 @@ class CollisionChecker(SphereLevels):
         return geo.origin
 
     def _posed(self, ga, gb, b, link_poses, obj_pose):
-        oa, ob = self.model.geoms[ga].fcl_object, self.model.geoms[gb].fcl_object
-        Ta = self._pose_of(ga, b, link_poses, obj_pose)
-        Tb = self._pose_of(gb, b, link_poses, obj_pose)
-        oa.setTransform(fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
-        ob.setTransform(fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
-        return oa, ob
+        """The FCL objects of geometries ga and gb, posed as in state b (static boxes are
+        posed once, when the model is built)."""
+        out = []
+        for g in (ga, gb):
+            geo = self.model.geoms[g]
+            if geo.owner != "static":
+                T = self._pose_of(g, b, link_poses, obj_pose)
+                geo.fcl_object.setTransform(fcl.Transform(T[:3, :3], T[:3, 3]))
+            out.append(geo.fcl_object)
+        return out
 
     def _narrow(self, ga, gb, b, link_poses, obj_pose) -> bool:
         oa, ob = self._posed(ga, gb, b, link_poses, obj_pose)

@@ -174,8 +174,9 @@ class CollisionModel:
                 gb_radius.append(br)
         n_robot_geoms = len(geoms)
         for k, box in enumerate(scene.obstacles):
-            geoms.append(Geometry("static", k, -1, box.pose, box.name,
-                                  _fcl_box(np.asarray(box.size, float)), np.asarray(box.size, float) / 2))
+            fixed = _fcl_box(np.asarray(box.size, float))
+            fixed.setTransform(fcl.Transform(box.pose[:3, :3], box.pose[:3, 3]))  # posed once: it never moves
+            geoms.append(Geometry("static", k, -1, box.pose, box.name, fixed, np.asarray(box.size, float) / 2))
         for m, obj in enumerate(scene.objects):
             size = np.asarray(obj.size, float)
             geoms.append(Geometry("object", m, -1, np.eye(4), obj.name, _fcl_box(size), size / 2))

@@ -240,19 +240,26 @@ class SoloWorld:
 
     def __init__(self, scene: Scene, arm: int, carry: tuple[int, np.ndarray] | None = None,
                  layout: tuple[np.ndarray | None, ...] | None = None, resolution_m: float = DEFAULT_RESOLUTION_M,
-                 clearance_m: float = 0.0):
+                 clearance_m: float = 0.0, checkers: dict | None = None):
         """
         Args:
             carry: (object index, (4, 4) object pose in the TCP frame).
             layout: per scene object its resting (4, 4) world pose, or None when it is not
                 resting anywhere (carried by another arm); None: no objects at all.
             clearance_m: as `CollisionChecker`.
+            checkers: a cache of checkers shared by worlds of the same scene: the checker
+                depends only on the arm, which objects are there and the clearance (the
+                objects' poses come with every batch).
         """
         keep = [m for m in range(len(scene.objects))
                 if (carry is not None and m == carry[0]) or (layout is not None and layout[m] is not None)]
         self.arm = scene.arms[arm]
-        self.checker = CollisionChecker(Scene((self.arm,), scene.obstacles, tuple(scene.objects[m] for m in keep)),
-                                        clearance_m=clearance_m)
+        checkers = {} if checkers is None else checkers
+        key = (arm, tuple(keep), clearance_m)
+        if key not in checkers:
+            checkers[key] = CollisionChecker(Scene((self.arm,), scene.obstacles,
+                                                   tuple(scene.objects[m] for m in keep)), clearance_m=clearance_m)
+        self.checker = checkers[key]
         self.carried = keep.index(carry[0]) if carry is not None else -1
         self.grasp = carry[1] if carry is not None else None
         self.poses = (

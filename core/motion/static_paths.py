@@ -7,6 +7,11 @@ a seed derived from the user's seed and the query itself (the result does not de
 the order of the calls), and the space-time planner tries it first, as quickly as the joint
 limits allow after the shortest wait that works (stopping at each waypoint; then passing
 them without stopping where that is free, `core.motion.nonstop`).
+
+Most blocked motions in such scenes are blocked by something low (a bin's wall, an object
+on the table), and the way round is up and over: before any tree search, each query tries
+guides through the configurations that lift its start and its goal straight up
+(`LIFT_HEIGHTS_M`), and the quickest free one is polished like a tree's path.
 """
 from __future__ import annotations
 
@@ -17,13 +22,20 @@ from dataclasses import replace
 import numpy as np
 
 from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, SoloWorld
+from core.model.inverse_kinematics import solve_target
 from core.model.scene import Scene
+from core.model.tasks import ToolTarget
 from core.motion.static_planner import StaticSettings, quickest_static
 
 GUIDE_MARGIN_M = 0.001
 """Guide paths keep this much more than the clearance from the static scene, so that the
 timed motions along them pass their certified check (which instants alone cannot promise)
 without being planned again; a millimetre costs them next to nothing."""
+
+
+LIFT_HEIGHTS_M = (0.06, 0.12, 0.20)
+"""How far the guides lift the tool straight up from a query's start and goal [m]: over a
+bin's wall or a cube from a pose inside or beside it."""
 
 
 class StaticPaths:
@@ -50,6 +62,8 @@ class StaticPaths:
         self.resolution_m = resolution_m
         self._worlds: dict = {}
         self._cache: dict = {}
+        self._lifts: dict = {}
+        self._checkers: dict = {}
         self.shared: MutableMapping | None = None
         """A store other processes write to as well (`share`)."""
         self.planned = 0
@@ -69,7 +83,8 @@ class StaticPaths:
         res = self.resolution_m if resolution_m is None else resolution_m
         key = (arm, _obj_key(carry), _layout_key(layout), res)
         if key not in self._worlds:
-            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res, self.clearance_m + GUIDE_MARGIN_M)
+            self._worlds[key] = SoloWorld(self.scene, arm, carry, layout, res, self.clearance_m + GUIDE_MARGIN_M,
+                                           checkers=self._checkers)
         return self._worlds[key]
 
     def path(self, arm: int, qa: np.ndarray, qb: np.ndarray, carry: tuple[int, np.ndarray] | None = None,
@@ -121,14 +136,41 @@ class StaticPaths:
             # a path for one layout is asked for again less often: less effort on it
             st = (self.one_off_settings if one_off else self.estimate_settings if estimate
                   else self.settings if layout is None else self.layout_settings)
-            p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
+            guides = self.guides(arm, qa, qb)
+            p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
             if p is not None and not self._fine_ok(arm, carry, layout, p):
                 # planned at the coarse step; a guide that grazes at the final step is planned again there
                 fine = self.world(arm, carry, layout, self.final_resolution_m)
-                p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st)
+                p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
         self._cache[key] = p
         self._shared_put(key, p)
         return p
+
+    def guides(self, arm: int, qa: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Candidate paths qa -> qb up and over: per lift height, through both lifted
+        configurations, through the start's alone and through the goal's alone (those that
+        the arm can reach)."""
+        out = []
+        for la, lb in zip(self.lifted(arm, qa), self.lifted(arm, qb)):
+            for way in ((la, lb), (la,), (lb,)):
+                if all(q is not None for q in way):
+                    out.append(np.vstack([qa, *way, qb]))
+        return tuple(out)
+
+    def lifted(self, arm: int, q: np.ndarray) -> tuple[np.ndarray | None, ...]:
+        """Per `LIFT_HEIGHTS_M`, the configuration next to q whose tool is that much higher,
+        same orientation (None where the arm cannot reach it)."""
+        key = (arm, _digest(q))
+        if key not in self._lifts:
+            a = self.scene.arms[arm]
+            tcp = a.tcp_pose(np.asarray(q, float)[None])[0]
+            out = []
+            for h in LIFT_HEIGHTS_M:
+                up = ToolTarget(tcp[:3, 3] + np.array([0.0, 0.0, h]), tcp[:3, :3])
+                got = solve_target(a, up, np.asarray(q, float)[None], max_iter=100, enough=1)
+                out.append(got[0] if len(got) else None)
+            self._lifts[key] = tuple(out)
+        return self._lifts[key]
 
     def _shared_get(self, key):
         if self.shared is None:

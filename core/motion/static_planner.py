@@ -37,22 +37,49 @@ class StaticSettings:
 
 def quickest_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q_goal: np.ndarray,
                     lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator, limits: JointLimits,
-                    settings: StaticSettings = StaticSettings()) -> np.ndarray | None:
-    """A quick path under the joint limits: the quickest of `restarts` RRT-Connect paths
-    (stopping at each waypoint), polished by moving its waypoints, since RRT paths wander
-    (the paths are cached, so what they cost to find is paid once, what they save every
-    time)."""
+                    settings: StaticSettings = StaticSettings(),
+                    guides: tuple[np.ndarray, ...] = ()) -> np.ndarray | None:
+    """A quick path under the joint limits, polished by moving its waypoints (the paths are
+    cached, so what they cost to find is paid once, what they save every time).
+
+    The straight motion when it is free; else the quickest free one of `guides`, candidate
+    (K, n) paths from q_start to q_goal through a few waypoints (up and over, say); only
+    when none is free, the quickest of `restarts` RRT-Connect paths, which wander."""
+    qs, qg = np.asarray(q_start, float), np.asarray(q_goal, float)
+    T = np.array([t_frozen])
+    if not (world.states_free(qs[None], T)[0] and world.states_free(qg[None], T)[0]):
+        return None  # a start or goal in collision: no path at all
+    if world.motions_free(qs[None], T, qg[None], T)[0]:
+        return np.vstack([qs, qg])
+    guide = _quickest_free(world, t_frozen, guides, limits)
+    if guide is not None:
+        return _polish(guide, world, t_frozen, lower, upper, rng, limits, settings)
     best, best_s = None, np.inf
     for _ in range(max(settings.restarts, 1)):
         p = plan_static(world, t_frozen, q_start, q_goal, lower, upper, rng, settings)
         if p is None:
-            return None  # a goal or start in collision, or too hard: more runs will not help
+            return None  # too hard: more runs will not help
         d = float(path_times(p, limits)[-1])
         if d < best_s:
             best, best_s = p, d
-        if len(p) == 2:
-            break  # straight: nothing is quicker
     return _polish(best, world, t_frozen, lower, upper, rng, limits, settings)
+
+
+def _quickest_free(world: SpaceTimeChecker, t_frozen: float, paths: tuple[np.ndarray, ...],
+                   limits: JointLimits) -> np.ndarray | None:
+    """The quickest of `paths` whose every edge is free (all edges in one batched check), or None."""
+    if not paths:
+        return None
+    a = np.vstack([p[:-1] for p in paths])
+    b = np.vstack([p[1:] for p in paths])
+    owner = np.repeat(np.arange(len(paths)), [len(p) - 1 for p in paths])
+    t = np.full(len(a), t_frozen)
+    free = np.ones(len(paths), bool)
+    np.logical_and.at(free, owner, world.motions_free(a, t, b, t))
+    if not free.any():
+        return None
+    times = [float(path_times(p, limits)[-1]) if ok else np.inf for p, ok in zip(paths, free)]
+    return paths[int(np.argmin(times))]
 
 
 def _polish(path, world, t_frozen, lower, upper, rng, limits, settings):
