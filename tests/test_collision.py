@@ -26,18 +26,51 @@ def _random_batch(scene, n, rng, objects=False):
     return WorldBatch(qs, poses, holder)
 
 
-@pytest.mark.parametrize("name,n", [("grid-2", 600), ("bin-2", 400)])
-def test_broad_phase_never_clears_a_colliding_state(name, n):
+@pytest.mark.parametrize("name,n,clearance", [("grid-2", 600, 0.0), ("bin-2", 400, 0.0), ("bin-2", 150, 0.005)])
+def test_broad_phase_never_clears_a_colliding_state(name, n, clearance):
     from core.io import scenario
 
     sc = scenario.load(name)
-    checker = CollisionChecker(sc.scene)
+    checker = CollisionChecker(sc.scene, clearance_m=clearance)
     batch = _random_batch(sc.scene, n, np.random.default_rng(7), objects=True)
     fast = checker.check(batch)
     exact = checker.check(batch, broad_phase=False)
     assert 0.05 < exact.mean() < 0.95  # the sample holds both cases
     assert not np.any(exact & ~fast), "broad phase said free where FCL found a collision"
     np.testing.assert_array_equal(fast, exact)
+
+
+def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
+    """The separating-axis gap of two oriented boxes never exceeds FCL's distance, and is
+    that distance when the boxes are apart along a face normal."""
+    import fcl
+
+    from core.collision.sphere_levels import box_gap
+    from core.model.transforms import rot_z
+
+    rng = np.random.default_rng(5)
+    N = 300
+    q = rng.normal(size=(N, 2, 4))
+    q /= np.linalg.norm(q, axis=2, keepdims=True)
+    w, x, y, z = np.moveaxis(q, 2, 0)
+    R = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                  2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                  2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1).reshape(N, 2, 3, 3)
+    c = rng.uniform(-0.3, 0.3, (N, 2, 3))
+    h = rng.uniform(0.01, 0.1, (N, 2, 3))
+    gap = box_gap(R[:, 0], c[:, 0], h[:, 0], R[:, 1], c[:, 1], h[:, 1])
+    req = fcl.DistanceRequest()
+    for k in range(N):
+        oa, ob = (fcl.CollisionObject(fcl.Box(*(2 * h[k, i])), fcl.Transform(R[k, i], c[k, i])) for i in range(2))
+        d = fcl.distance(oa, ob, req, fcl.DistanceResult())
+        assert gap[k] <= max(d, 0.0) + 1e-9
+    assert (gap > 0).sum() > N // 4  # most apart pairs are told apart
+    # a cube 3 cm above a slab, turned about the vertical: the gap is the distance
+    slab, cube = np.array([0.2, 0.2, 0.01]), np.array([0.02, 0.02, 0.02])
+    for turn in (0.0, 0.3, 1.0):
+        g = box_gap(np.eye(3)[None], np.zeros((1, 3)), slab[None], rot_z(turn)[:3, :3][None],
+                    np.array([[0.05, 0.0, 0.01 + 0.03 + 0.02]]), cube[None])
+        np.testing.assert_allclose(g, 0.03, atol=1e-12)
 
 
 def test_broad_phase_conservative_per_pair_in_focus_mode(grid4):

@@ -24,7 +24,7 @@ import numpy as np
 
 from core.collision.batch import CHUNK_STATES, NO_EXEMPT, Contact, Exempt, NearPairs, WorldBatch, _chunks
 from core.collision.model import KIND, KINDS, CollisionModel, PairTable
-from core.collision.sphere_levels import SphereLevels, sphere_box_d2
+from core.collision.sphere_levels import SphereLevels, box_gap, sphere_box_d2
 from core.model.scene import Scene
 
 __all__ = ["CHUNK_STATES", "KINDS", "NO_EXEMPT", "CollisionChecker", "CollisionModel", "Contact", "Exempt", "NearPairs",
@@ -201,11 +201,14 @@ class CollisionChecker(SphereLevels):
         if name in ("object-static", "object-object"):
             ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
             none = np.zeros(len(b_idx), bool)
+            Ra, oa, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
+            Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
             if name == "object-static":
-                R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-                return np.sqrt(sphere_box_d2(ca, R, c, h)) - ra, none
-            cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
-            return np.linalg.norm(ca - cb, axis=1) - ra - rb, none
+                sphere = np.sqrt(sphere_box_d2(ca, Rb, cb, hb)) - ra
+            else:
+                rb = self.model.object_radius[self.model.geom_index[t.b[p_idx]]]
+                sphere = np.linalg.norm(ca - cb, axis=1) - ra - rb
+            return np.maximum(sphere, box_gap(Ra, oa, ha, Rb, cb, hb)), none
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         if name == "arm-arm":
             sb = t.sphere_b[offs]

@@ -128,6 +128,12 @@ class CollisionModel:
     """(all geometries,) arm, obstacle or object index of each."""
     geom_touch: np.ndarray
     """(G,) whether the geometry's link may touch an object its arm holds (hand, fingers)."""
+    robot_box: np.ndarray
+    """(G,) whether the robot geometry is a box."""
+    geom_origin: np.ndarray
+    """(G, 4, 4) each robot geometry's pose in its link frame."""
+    geom_half: np.ndarray
+    """(G, 3) half extents of the robot boxes (0 for other shapes)."""
     object_radius: np.ndarray
     """(M,) bounding radius of each object box."""
     moving: tuple
@@ -200,6 +206,10 @@ class CollisionModel:
             bound_radius=np.array(gb_radius, float), geom_arm=geom_arm, geom_link=geom_link,
             geom_index=np.array([g.index for g in geoms], np.int64),
             geom_touch=np.array([g.link in touch[g.index] for g in geoms[:n_robot_geoms]], bool),
+            robot_box=np.array([g.half is not None for g in geoms[:n_robot_geoms]], bool),
+            geom_origin=np.array([g.origin for g in geoms[:n_robot_geoms]], float).reshape(-1, 4, 4),
+            geom_half=np.array([g.half if g.half is not None else np.zeros(3) for g in geoms[:n_robot_geoms]],
+                               float).reshape(-1, 3),
             object_radius=object_radius, moving=moving, geoms_by_link=_group_by_link(geom_arm, geom_link),
             spheres_by_link=_group_by_link(sphere_arm, sphere_link), pairs=pairs)
 

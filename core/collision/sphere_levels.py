@@ -109,6 +109,9 @@ class SphereLevels:
             if len(b_idx) and broad_phase and name in ("arm-arm", "arm-static", "arm-object"):
                 b_idx, p_idx, certain = self._level2(name, t, b_idx, p_idx, link_poses, obj_pose, sphere_cache,
                                                      margin)
+            if len(b_idx) and broad_phase and name in ("arm-static", "arm-object"):
+                keep = certain | self._boxes_near(t, b_idx, p_idx, link_poses, obj_pose, margin)
+                b_idx, p_idx, certain = b_idx[keep], p_idx[keep], certain[keep]
             if len(b_idx):
                 candidates.append((t, b_idx, p_idx, certain))
         return link_poses, obj_pose, candidates
@@ -236,17 +239,30 @@ class SphereLevels:
             # pairs of resting objects are never checked: drop them before any geometry
             keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
             b_idx, p_idx = b_idx[keep], p_idx[keep]
-            if name == "object-static":
-                R, c, h = self._box_frames(t.b[p_idx], b_idx, obj_pose)
-                oc, orad = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-                near = _sphere_box(oc, orad + margin, R, c, h)
-            else:
-                ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-                cb, rb = self._object_spheres(t.b[p_idx], b_idx, obj_pose)
-                d = ca - cb
-                near = np.einsum("ij,ij->i", d, d) < (ra + rb + margin) ** 2
+            # both are boxes: their gap along either's face normals bounds their distance
+            Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
+            Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
+            near = box_gap(Ra, ca, ha, Rb, cb, hb) < margin + GAP_TOL_M
             out[name] = (b_idx[near], p_idx[near])
         return out
+
+    def _boxes_near(self, t, b_idx, p_idx, link_poses, obj_pose, margin) -> np.ndarray:
+        """(C,) False for the candidates (arm geometry against a box) whose arm geometry is a
+        box too and whose box gap (`box_gap`) clears them at `margin`; True for the rest."""
+        box = self.model.robot_box[t.a[p_idx]]
+        near = np.ones(len(b_idx), bool)
+        if not box.any():
+            return near
+        sel = np.flatnonzero(box)
+        ga, bs = t.a[p_idx[sel]], b_idx[sel]
+        Pa = np.empty((len(sel), 4, 4))
+        for r in np.unique(self.model.geom_arm[ga]):
+            of = self.model.geom_arm[ga] == r
+            Pa[of] = link_poses[r][bs[of], self.model.geom_link[ga[of]]] @ self.model.geom_origin[ga[of]]
+        Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], bs, obj_pose)
+        pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
+        near[sel] = box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.geom_half[ga], Rb, cb, hb) < pad + GAP_TOL_M
+        return near
 
     def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
         """Which (state, pair) candidates apply, given who holds which object in that state:
@@ -335,6 +351,23 @@ class SphereLevels:
         return obj_pose[b_idx, m, :3, 3], self.model.object_radius[m]
 
 
+GAP_TOL_M = 1e-6
+"""Added to the margin a box gap must reach to clear a pair: the pairs it clears are those
+FCL's distance (less its tolerance, `checker.FCL_TOL_M`) would clear too."""
+
+
+def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
+    """(N,) a lower bound on the distance between oriented boxes a and b (rotation (N, 3, 3),
+    centre (N, 3), half extents (N, 3) each; <= 0 where they may touch): the largest gap
+    between their projections onto the six face normals (the gap along any unit axis is at
+    most the distance; separating-axis test)."""
+    d = cb - ca
+    M = np.abs(np.einsum("nji,njk->nik", Ra, Rb))  # |Ra_i . Rb_k|
+    along_a = np.abs(np.einsum("nji,nj->ni", Ra, d)) - ha - np.einsum("nik,nk->ni", M, hb)
+    along_b = np.abs(np.einsum("njk,nj->nk", Rb, d)) - hb - np.einsum("nik,ni->nk", M, ha)
+    return np.maximum(along_a.max(axis=1), along_b.max(axis=1))
+
+
 def _cat(parts):
     if not parts:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -353,8 +386,3 @@ def sphere_box_d2(centres, R, c, h) -> np.ndarray:
     local = np.einsum("nij,ni->nj", R, centres - c)
     excess = np.maximum(np.abs(local) - h, 0.0)
     return np.einsum("ij,ij->i", excess, excess)
-
-
-def _sphere_box(centres, radii, R, c, h) -> np.ndarray:
-    """(N,) bool: spheres (N, 3), (N,) overlap the oriented boxes."""
-    return sphere_box_d2(centres, R, c, h) < radii * radii
