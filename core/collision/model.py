@@ -132,8 +132,14 @@ class CollisionModel:
     """(G,) whether the robot geometry is a box."""
     geom_origin: np.ndarray
     """(G, 4, 4) each robot geometry's pose in its link frame."""
-    geom_half: np.ndarray
-    """(G, 3) half extents of the robot boxes (0 for other shapes)."""
+    box_half: np.ndarray
+    """(all geometries, 3) half extents of every box (0 for other shapes)."""
+    geom_owner_object: np.ndarray
+    """(all geometries,) whether the geometry is an object (posed per state)."""
+    box_rotation: np.ndarray
+    """(all geometries, 3, 3) rotation of every static box in the world (identity for the rest)."""
+    box_centre: np.ndarray
+    """(all geometries, 3) centre of every static box in the world (0 for the rest)."""
     object_radius: np.ndarray
     """(M,) bounding radius of each object box."""
     moving: tuple
@@ -207,9 +213,13 @@ class CollisionModel:
             geom_index=np.array([g.index for g in geoms], np.int64),
             geom_touch=np.array([g.link in touch[g.index] for g in geoms[:n_robot_geoms]], bool),
             robot_box=np.array([g.half is not None for g in geoms[:n_robot_geoms]], bool),
+            box_half=np.array([g.half if g.half is not None else np.zeros(3) for g in geoms], float).reshape(-1, 3),
+            geom_owner_object=np.array([g.owner == "object" for g in geoms], bool),
+            box_rotation=np.array([g.origin[:3, :3] if g.owner == "static" else np.eye(3) for g in geoms],
+                                  float).reshape(-1, 3, 3),
+            box_centre=np.array([g.origin[:3, 3] if g.owner == "static" else np.zeros(3) for g in geoms],
+                                float).reshape(-1, 3),
             geom_origin=np.array([g.origin for g in geoms[:n_robot_geoms]], float).reshape(-1, 4, 4),
-            geom_half=np.array([g.half if g.half is not None else np.zeros(3) for g in geoms[:n_robot_geoms]],
-                               float).reshape(-1, 3),
             object_radius=object_radius, moving=moving, geoms_by_link=_group_by_link(geom_arm, geom_link),
             spheres_by_link=_group_by_link(sphere_arm, sphere_link), pairs=pairs)
 

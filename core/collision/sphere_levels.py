@@ -261,7 +261,7 @@ class SphereLevels:
             Pa[of] = link_poses[r][bs[of], self.model.geom_link[ga[of]]] @ self.model.geom_origin[ga[of]]
         Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], bs, obj_pose)
         pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
-        near[sel] = box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.geom_half[ga], Rb, cb, hb) < pad + GAP_TOL_M
+        near[sel] = box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga], Rb, cb, hb) < pad + GAP_TOL_M
         return near
 
     def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
@@ -329,21 +329,14 @@ class SphereLevels:
 
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
-        N = len(geom_ids)
-        R = np.empty((N, 3, 3))
-        c = np.empty((N, 3))
-        h = np.empty((N, 3))
-        for g in np.unique(geom_ids):
-            sel = geom_ids == g
-            geo = self.model.geoms[g]
-            h[sel] = geo.half
-            if geo.owner == "static":
-                R[sel] = geo.origin[:3, :3]
-                c[sel] = geo.origin[:3, 3]
-            else:
-                P = obj_pose[b_idx[sel], geo.index]
-                R[sel] = P[:, :3, :3]
-                c[sel] = P[:, :3, 3]
+        m = self.model
+        R, c = m.box_rotation[geom_ids], m.box_centre[geom_ids]  # copies: static boxes as they stand
+        h = m.box_half[geom_ids]
+        moving = m.geom_owner_object[geom_ids]
+        if moving.any():
+            P = obj_pose[b_idx[moving], m.geom_index[geom_ids[moving]]]
+            R[moving] = P[:, :3, :3]
+            c[moving] = P[:, :3, 3]
         return R, c, h
 
     def _object_spheres(self, geom_ids, b_idx, obj_pose):
