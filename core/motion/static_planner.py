@@ -18,6 +18,8 @@ from core.motion.space_time import SpaceTimeChecker
 
 SIGHT_BATCH = 8
 """`_simplify`: candidate shortcuts per batched check."""
+POLISH_BATCH = 8
+"""`_polish`: candidate moves of a waypoint per round (checked in one batch)."""
 
 
 @dataclass(frozen=True)
@@ -83,28 +85,36 @@ def _quickest_free(world: SpaceTimeChecker, t_frozen: float, paths: tuple[np.nda
 
 
 def _polish(path, world, t_frozen, lower, upper, rng, limits, settings):
-    """Random moves of one interior waypoint at a time, each kept when the path gets
-    quicker and the waypoint's two edges are free (checked only then), the moves shrinking
-    from `polish_step_rad` to a tenth of it; then the waypoints that became redundant are
-    dropped."""
+    """Random moves of one interior waypoint at a time, `POLISH_BATCH` candidates per round:
+    the quickest of those that make the path quicker and whose two edges are free (checked
+    in one batch, and only for those) is kept; the moves shrink from `polish_step_rad` to a
+    tenth of it. Then the waypoints that became redundant are dropped."""
     def free_edges(A, B):
         return world.motions_free(A, np.full(len(A), t_frozen), B, np.full(len(A), t_frozen))
 
     n_it = settings.polish_iterations
     steps = rng.normal(0.0, 1.0, (n_it, path.shape[1]))
     seg = segment_durations(path, limits)  # (K-1,), kept up to date as waypoints move
-    for it in range(n_it):
+    rounds = -(-n_it // POLISH_BATCH)
+    for it in range(rounds):
         if len(path) < 3:
             break
         k = 1 + it % (len(path) - 2)
-        sigma = settings.polish_step_rad * (1.0 - 0.9 * it / n_it)
-        c = np.clip(path[k] + sigma * steps[it], lower, upper)
-        new = min_duration(np.vstack([c - path[k - 1], path[k + 1] - c]), limits)
-        if new.sum() < seg[k - 1] + seg[k] - 1e-4 and \
-                free_edges(np.vstack([path[k - 1], c]), np.vstack([c, path[k + 1]])).all():
+        sigma = settings.polish_step_rad * (1.0 - 0.9 * it / rounds)
+        c = np.clip(path[k] + sigma * steps[it * POLISH_BATCH:(it + 1) * POLISH_BATCH], lower, upper)  # (C, n)
+        before, after = min_duration(c - path[k - 1], limits), min_duration(path[k + 1] - c, limits)
+        better = np.flatnonzero(before + after < seg[k - 1] + seg[k] - 1e-4)
+        if not len(better):
+            continue
+        m = len(better)
+        free = free_edges(np.vstack([np.broadcast_to(path[k - 1], (m, path.shape[1])), c[better]]),
+                          np.vstack([c[better], np.broadcast_to(path[k + 1], (m, path.shape[1]))]))
+        ok = better[free[:m] & free[m:]]
+        if len(ok):
+            best = ok[int(np.argmin((before + after)[ok]))]
             path = path.copy()
-            path[k] = c
-            seg[k - 1:k + 1] = new
+            path[k] = c[best]
+            seg[k - 1:k + 1] = before[best], after[best]
     return _simplify(path, free_edges, rng, 0)
 
 
