@@ -82,8 +82,10 @@ class SphereLevels:
         B, M = batch.size, len(self.scene.objects)
         if not M:
             return None, None
+        if batch.object_poses is None and "resting" not in self._cache:
+            self._cache["resting"] = np.stack([o.pose for o in self.scene.objects])
         obj_pose = batch.object_poses if batch.object_poses is not None else np.broadcast_to(
-            np.stack([o.pose for o in self.scene.objects]), (B, M, 4, 4))
+            self._cache["resting"], (B, M, 4, 4))
         holder = batch.holder if batch.holder is not None else np.full((B, M), -1, np.int64)
         return obj_pose, holder
 
@@ -239,6 +241,8 @@ class SphereLevels:
             # pairs of resting objects are never checked: drop them before any geometry
             keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
             b_idx, p_idx = b_idx[keep], p_idx[keep]
+            if not len(b_idx):
+                continue
             # both are boxes: their gap along either's face normals bounds their distance
             Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
             Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
@@ -354,10 +358,11 @@ def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     centre (N, 3), half extents (N, 3) each; <= 0 where they may touch): the largest gap
     between their projections onto the six face normals (the gap along any unit axis is at
     most the distance; separating-axis test)."""
-    d = cb - ca
-    M = np.abs(np.einsum("nji,njk->nik", Ra, Rb))  # |Ra_i . Rb_k|
-    along_a = np.abs(np.einsum("nji,nj->ni", Ra, d)) - ha - np.einsum("nik,nk->ni", M, hb)
-    along_b = np.abs(np.einsum("njk,nj->nk", Rb, d)) - hb - np.einsum("nik,ni->nk", M, ha)
+    d = (cb - ca)[:, :, None]
+    At = np.swapaxes(Ra, 1, 2)
+    M = np.abs(At @ Rb)  # M[n, i, k] = |Ra_i . Rb_k|
+    along_a = np.abs(At @ d)[..., 0] - ha - (M @ hb[:, :, None])[..., 0]
+    along_b = np.abs(np.swapaxes(Rb, 1, 2) @ d)[..., 0] - hb - (np.swapaxes(M, 1, 2) @ ha[:, :, None])[..., 0]
     return np.maximum(along_a.max(axis=1), along_b.max(axis=1))
 
 
