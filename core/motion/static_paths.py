@@ -136,7 +136,7 @@ class StaticPaths:
             # a path for one layout is asked for again less often: less effort on it
             st = (self.one_off_settings if one_off else self.estimate_settings if estimate
                   else self.settings if layout is None else self.layout_settings)
-            guides = self.guides(arm, qa, qb)
+            guides = lambda: self.guides(arm, qa, qb)  # asked for only when the straight way is blocked
             p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
             if p is not None and not self._fine_ok(arm, carry, layout, p):
                 # planned at the coarse step; a guide that grazes at the final step is planned again there

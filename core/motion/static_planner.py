@@ -8,6 +8,7 @@ seed. `benchmarks/bench_planner.py` compares it with OMPL's RRTConnect on the sa
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,20 +41,21 @@ class StaticSettings:
 def quickest_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q_goal: np.ndarray,
                     lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator, limits: JointLimits,
                     settings: StaticSettings = StaticSettings(),
-                    guides: tuple[np.ndarray, ...] = ()) -> np.ndarray | None:
+                    guides: Callable[[], tuple[np.ndarray, ...]] | None = None) -> np.ndarray | None:
     """A quick path under the joint limits, polished by moving its waypoints (the paths are
     cached, so what they cost to find is paid once, what they save every time).
 
-    The straight motion when it is free; else the quickest free one of `guides`, candidate
-    (K, n) paths from q_start to q_goal through a few waypoints (up and over, say); only
-    when none is free, the quickest of `restarts` RRT-Connect paths, which wander."""
+    The straight motion when it is free; else the quickest free one of `guides()`, candidate
+    (K, n) paths from q_start to q_goal through a few waypoints (up and over, say; asked for
+    only here, as they cost IK); only when none is free, the quickest of `restarts`
+    RRT-Connect paths, which wander."""
     qs, qg = np.asarray(q_start, float), np.asarray(q_goal, float)
     T = np.array([t_frozen])
     if not (world.states_free(qs[None], T)[0] and world.states_free(qg[None], T)[0]):
         return None  # a start or goal in collision: no path at all
     if world.motions_free(qs[None], T, qg[None], T)[0]:
         return np.vstack([qs, qg])
-    guide = _quickest_free(world, t_frozen, guides, limits)
+    guide = _quickest_free(world, t_frozen, guides() if guides is not None else (), limits)
     if guide is not None:
         return _polish(guide, world, t_frozen, lower, upper, rng, limits, settings)
     best, best_s = None, np.inf
