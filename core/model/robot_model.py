@@ -358,23 +358,38 @@ class RobotModel:
         Returns:
             (B, 6, n): rows are linear velocity (3) then angular velocity (3), same frame as poses.
         """
+        idx, cols, mult, revolute, axes = self._jacobian_chain(link)
         B = link_poses.shape[0]
-        J = np.zeros((B, 6, self.dof))
         p_end = link_poses[:, link, :3, 3]
-        i = link
-        while i > 0:
-            t = self.joint_type[i]
-            if t != FIXED:
-                w = link_poses[:, i, :3, :3] @ self.joint_axis[i]
-                col = self.joint_source[i]
-                m = self.joint_multiplier[i]
-                if t == REVOLUTE:
-                    J[:, :3, col] += m * cross(w, p_end - link_poses[:, i, :3, 3])
-                    J[:, 3:, col] += m * w
-                else:
-                    J[:, :3, col] += m * w
-            i = self.parent[i]
-        return J
+        chain = link_poses[:, idx]  # (B, K, 4, 4)
+        w = (chain[:, :, :3, :3] @ axes[:, :, None])[..., 0]  # (B, K, 3) joint axes in the world
+        lin = np.where(revolute[:, None], cross(w, p_end[:, None] - chain[:, :, :3, 3]), w)
+        parts = np.concatenate([lin, w * revolute[:, None]], axis=2) * mult[:, None]  # (B, K, 6)
+        J = np.zeros((self.dof, B, 6))
+        np.add.at(J, cols, np.swapaxes(parts, 0, 1))  # in chain order, from the end link up
+        return np.ascontiguousarray(np.moveaxis(J, 0, 2))
+
+    @cached_property
+    def _chains(self) -> dict:
+        return {}
+
+    def _jacobian_chain(self, link: int):
+        """The moving joints from `link` up to the root, in that order: their links (K,),
+        columns, multipliers, whether revolute, and axes (K, 3); built once per link."""
+        cache = self._chains
+        if link not in cache:
+            idx = []
+            i = link
+            while i > 0:
+                if self.joint_type[i] != FIXED:
+                    idx.append(i)
+                i = self.parent[i]
+            idx = np.array(idx, np.int64)
+            cache[link] = (idx, np.array([self.joint_source[i] for i in idx], np.int64),
+                           np.array([self.joint_multiplier[i] for i in idx], float),
+                           np.array([self.joint_type[i] == REVOLUTE for i in idx], bool),
+                           np.array([self.joint_axis[i] for i in idx], float).reshape(-1, 3))
+        return cache[link]
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         return np.clip(q, self.lower, self.upper)

@@ -30,13 +30,22 @@ HELD_UP_S = 0.1
 
 
 def time_through(goal: TaskGoal, limits: JointLimits, dwell_s: float, q_from: np.ndarray,
-                 timing=joint_min_duration) -> tuple[float, np.ndarray]:
+                 timing=joint_min_duration, inner: float | None = None) -> tuple[float, np.ndarray]:
     """Time from the nearest row of q_from (m, n) through the goal's chain, dwells included,
     each move timed by `timing` (default: the quickest any motion can be), and the
-    configuration it ends in."""
+    configuration it ends in.
+
+    Args:
+        inner: the chain's own time (`chain_time`), when the caller keeps it."""
     confs, _ = goal.chain()
-    inner = goal.duration(dwell_s, lambda k, a, b: float(timing(b - a, limits)))
+    if inner is None:
+        inner = chain_time(goal, limits, dwell_s, timing)
     return float(np.min(timing(confs[0][None] - q_from, limits))) + inner, confs[-1]
+
+
+def chain_time(goal: TaskGoal, limits: JointLimits, dwell_s: float, timing=joint_min_duration) -> float:
+    """The time of the goal's chain itself, from its first configuration, dwells included."""
+    return goal.duration(dwell_s, lambda k, a, b: float(timing(b - a, limits)))
 
 
 def set_off(plan: Plan, arm: int) -> tuple[float, np.ndarray]:

@@ -32,10 +32,8 @@ from core.collision.checker import CollisionChecker
 from core.io.scenario import Scenario, precedence_cycle
 from core.model.errors import CoreError
 from core.model.plan import Plan
-from core.model.timing import joint_min_duration
 from core.motion.static_paths import StaticPaths
-from core.planning.ik import TaskGoal
-from core.planning.pair_planner import plan_pair, set_off, time_through
+from core.planning.pair_planner import chain_time, plan_pair, set_off, time_through
 from core.planning.reachability import Reachability, analyse
 from core.planning.task_planner import PlannerSettings, PlanningError, TaskStats, certify_escapes
 from core.search.timeline import FinishRule, Timeline
@@ -65,6 +63,8 @@ class Problem:
     pose_options: int = 1
     """Goals kept per task and arm (`TaskGoal.options`); a pair whose first goal is held
     up by the other arms is planned to each option as well and the earliest finish kept."""
+    _chain_s: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    """(robot, task, goal choice) -> the chain's own quickest time (`_timed`)."""
 
     @staticmethod
     def build(scenario: Scenario, *, seed: int = 0, settings: PlannerSettings | None = None,
@@ -122,23 +122,27 @@ class Problem:
         """Optimistic duration of `task` from rest at configuration q_from (the quickest
         motions between rest states the joint limits allow, plus dwells) by its first goal,
         and the configuration it ends in."""
-        return self._timed(robot, task, np.atleast_2d(q_from), self.reach.goals[(task, robot)])
+        return self._timed(robot, task, np.atleast_2d(q_from), 0)
 
     def quickest_time(self, robot: int, q_from: np.ndarray, task: int) -> tuple[float, np.ndarray]:
         """As `motion_time`, from the nearest of the configurations q_from (m, n) by the
         quickest of the task's goals (`TaskGoal.choices`): a lower bound whichever goal the
         planner takes, and every configuration the task may end in, (k, n)."""
         q_from = np.atleast_2d(q_from)
-        timed = [self._timed(robot, task, q_from, g) for g in self.reach.goals[(task, robot)].choices()]
+        timed = [self._timed(robot, task, q_from, k) for k in range(len(self.reach.goals[(task, robot)].choices()))]
         return min(t for t, _ in timed), np.stack([q for _, q in timed])
 
-    def _timed(self, robot: int, task: int, q_from: np.ndarray, goal: TaskGoal, timing=joint_min_duration
-               ) -> tuple[float, np.ndarray]:
-        """Quickest time from any row of q_from (m, n) through the goal's chain
-        (`TaskGoal.chain`), dwells included, each move timed by `timing` (default: the
-        quickest any motion can be), and the configuration it ends in."""
-        return time_through(goal, self.scenario.scene.arms[robot].limits, self.scenario.tasks[task].dwell_s, q_from,
-                            timing)
+    def _timed(self, robot: int, task: int, q_from: np.ndarray, choice: int) -> tuple[float, np.ndarray]:
+        """Quickest time from any row of q_from (m, n) through the chain (`TaskGoal.chain`)
+        of goal `choice` of the pair, dwells included, each move as quick as any motion can
+        be, and the configuration it ends in. The chain's own time is computed once per
+        pair and goal (the bound asks for it after every pair of every sequence)."""
+        goal = self.reach.goals[(task, robot)].choices()[choice]
+        limits, dwell = self.scenario.scene.arms[robot].limits, self.scenario.tasks[task].dwell_s
+        key = (robot, task, choice)
+        if key not in self._chain_s:
+            self._chain_s[key] = chain_time(goal, limits, dwell)
+        return time_through(goal, limits, dwell, q_from, inner=self._chain_s[key])
 
     @cached_property
     def task_index(self) -> dict[str, int]:
