@@ -1,4 +1,4 @@
-"""Smoothing of planned trajectories (CasADi + Ipopt), kept only where it stays executable.
+"""Smoothing of planned trajectories (a QP per stretch, CasADi's DAQP), kept only where it stays executable.
 
 The planner's motions are executable as planned: straight moves from rest to rest on
 jerk-limited profiles, stopping at every waypoint of a tree-search or guide path. Between
@@ -181,40 +181,65 @@ def _exact(tau, acc, ref, limits: JointLimits) -> Trajectory | None:
 
 
 def _qp(ref, h, limits: JointLimits, lower, upper, tube, s: SmoothingSettings):
-    """Knot accelerations (N+1, n) of the smoothed stretch, or None if the QP has no solution."""
+    """Knot accelerations (N+1, n) of the smoothed stretch, or None if the QP has no solution.
+
+    The QP separates by joint (its objective is a sum over joints, every constraint is one
+    joint's), and each joint's positions, velocities and accelerations are linear in its
+    jerks from rest at the first anchor (`_jerk_maps`): per joint a dense QP in the N jerks,
+    solved by an active-set method (DAQP through CasADi), exact where an interior-point
+    solver stops at a tolerance, and quick at this size."""
     N1, n = ref.shape
     N = N1 - 1
-    if N < 3:  # (3N + 6) n equalities on (4N + 3) n unknowns: nothing left to choose (Ipopt: "overconstrained")
+    if N < 3:  # 3 end conditions per joint on N jerks: nothing left to choose
         return None
     m = _LIMIT_MARGIN
-    opti = ca.Opti()
-    Q = opti.variable(N1, n)
-    V = opti.variable(N1, n)
-    A = opti.variable(N1, n)
-    J = opti.variable(N, n)
-    opti.minimize(ca.sumsqr(A) * h + s.jerk_weight * ca.sumsqr(J) * h + s.deviation_weight * ca.sumsqr(Q - ref))
-    opti.subject_to(Q[1:, :] == Q[:-1, :] + h * V[:-1, :] + h**2 / 2 * A[:-1, :] + h**3 / 6 * J)
-    opti.subject_to(V[1:, :] == V[:-1, :] + h * A[:-1, :] + h**2 / 2 * J)
-    opti.subject_to(A[1:, :] == A[:-1, :] + h * J)
-    vm = np.tile(limits.velocity * m, (N1, 1))
-    opti.subject_to(opti.bounded(-vm, V, vm))
-    mid = V[:-1, :] + h / 2 * A[:-1, :] + h**2 / 8 * J
-    opti.subject_to(opti.bounded(-vm[:-1], mid, vm[:-1]))
-    am = np.tile(limits.acceleration * m, (N1, 1))
-    opti.subject_to(opti.bounded(-am, A, am))
-    jm = np.tile(limits.jerk * m, (N, 1))
-    opti.subject_to(opti.bounded(-jm, J, jm))
-    tube = np.asarray(tube, float).reshape(-1, 1)
-    opti.subject_to(opti.bounded(np.maximum(ref - tube, lower), Q, np.minimum(ref + tube, upper)))
-    opti.subject_to(Q[0, :] == ref[0:1, :])
-    opti.subject_to(Q[-1, :] == ref[-1:, :])
-    for X in (V, A):
-        opti.subject_to(X[0, :] == 0)
-        opti.subject_to(X[-1, :] == 0)
-    opti.set_initial(Q, ref)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-10})
-    try:
-        sol = opti.solve()
-    except RuntimeError:
-        return None
-    return np.asarray(sol.value(A)).reshape(N1, n)
+    Sq, Sv, Sa = _jerk_maps(N, h)
+    mid = Sv[:-1] + h / 2 * Sa[:-1] + h * h / 8 * np.eye(N)  # velocity at interval midpoints
+    H = 2 * (h * Sa.T @ Sa + s.jerk_weight * h * np.eye(N) + s.deviation_weight * Sq.T @ Sq)
+    rows = np.vstack([Sv, mid, Sa, Sq])
+    solver = _solver(N, len(rows))
+    tube = np.asarray(tube, float).reshape(-1)
+    out = np.zeros((N1, n))
+    for j in range(n):
+        q0 = ref[0, j]
+        vm, am, jm = limits.velocity[j] * m, limits.acceleration[j] * m, limits.jerk[j] * m
+        lo = np.concatenate([np.full(N1, -vm), np.full(N, -vm), np.full(N1, -am),
+                             np.maximum(ref[:, j] - tube, lower[j]) - q0])
+        hi = np.concatenate([np.full(N1, vm), np.full(N, vm), np.full(N1, am),
+                             np.minimum(ref[:, j] + tube, upper[j]) - q0])
+        for row, value in ((N, 0.0), (N1 + N + N, 0.0), (len(rows) - 1, ref[-1, j] - q0)):  # at rest, at the anchor
+            lo[row] = hi[row] = value
+        g = 2 * s.deviation_weight * Sq.T @ (q0 - ref[:, j])
+        sol = solver(h=H, g=g, a=rows, lba=lo, uba=hi, lbx=-jm, ubx=jm)
+        if not solver.stats()["success"]:
+            return None
+        out[:, j] = Sa @ np.asarray(sol["x"]).ravel()
+    return out
+
+
+def _jerk_maps(N: int, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N+1, N) matrices taking the N interval jerks of one joint to its knot positions
+    (relative to the first), velocities and accelerations, from rest (exact integration of
+    constant jerk)."""
+    Sq, Sv, Sa = np.zeros((N + 1, N)), np.zeros((N + 1, N)), np.zeros((N + 1, N))
+    for k in range(N):
+        Sq[k + 1] = Sq[k] + h * Sv[k] + h * h / 2 * Sa[k]
+        Sv[k + 1] = Sv[k] + h * Sa[k]
+        Sa[k + 1] = Sa[k]
+        Sq[k + 1, k] += h ** 3 / 6
+        Sv[k + 1, k] += h * h / 2
+        Sa[k + 1, k] += h
+    return Sq, Sv, Sa
+
+
+_SOLVERS: dict = {}
+
+
+def _solver(n_vars: int, n_rows: int):
+    """The dense QP solver for one size, made once per process."""
+    key = (n_vars, n_rows)
+    if key not in _SOLVERS:
+        _SOLVERS[key] = ca.conic("smoothing", "daqp", {"h": ca.Sparsity.dense(n_vars, n_vars),
+                                                        "a": ca.Sparsity.dense(n_rows, n_vars)},
+                                 {"error_on_fail": False, "print_time": False})
+    return _SOLVERS[key]
