@@ -2,9 +2,11 @@
 search, verification, smoothing, every file) against T, on the built-in scenarios and on
 the 128-dot stippled word of issue 13 (the size where the baselines alone take seconds).
 
-    .venv/bin/python -m benchmarks.bench_budget [--limits 20 60] [--scenarios grid-2 bin-2 word-128]
+    .venv/bin/python -m benchmarks.bench_budget [--limits 20 60] [--scenarios grid-2 bin-2 word-128] [--seeds 0]
 
-The target is T + 5% + 5 s (the last verification and the files may run past T).
+The target is T + 5% + 5 s (the last verification and the files may run past T). Each row
+also gives the makespan against the better of the two baselines (greedy, single arm) that
+the run planned, and how many sequences the search evaluated.
 """
 from __future__ import annotations
 
@@ -36,20 +38,24 @@ def main() -> None:
     ap.add_argument("--limits", type=float, nargs="+", default=[20.0, 60.0])
     ap.add_argument("--scenarios", nargs="+", default=["grid-2", "bin-2", "word-128"])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     args = ap.parse_args()
-    print(f"{'scenario':10s} {'T [s]':>6s} {'wall [s]':>9s} {'target [s]':>10s} {'ratio':>6s} "
-          f"{'sequences':>9s}  notes")
+    print(f"{'scenario':10s} {'seed':>4s} {'T [s]':>6s} {'wall [s]':>9s} {'target [s]':>10s} {'ratio':>6s} "
+          f"{'sequences':>9s} {'makespan':>9s} {'vs baseline':>11s}  notes")
     for name in args.scenarios:
         sc = word_scenario(int(name.split("-")[1])) if name.startswith("word-") else load(name)
         for T in args.limits:
-            t0 = time.perf_counter()
-            with tempfile.TemporaryDirectory() as d:
-                r = solve(sc, SolveSettings(time_limit_s=T, seed=0, workers=args.workers, out_dir=d))
-            wall = time.perf_counter() - t0
-            target = T * 1.05 + 5.0
-            notes = "; ".join(r.notes) or "-"
-            print(f"{name:10s} {T:6.0f} {wall:9.1f} {target:10.1f} {wall / target:6.2f} {r.evaluations:9d}  {notes}",
-                  flush=True)
+            for seed in args.seeds:
+                t0 = time.perf_counter()
+                with tempfile.TemporaryDirectory() as d:
+                    r = solve(sc, SolveSettings(time_limit_s=T, seed=seed, workers=args.workers, out_dir=d))
+                wall = time.perf_counter() - t0
+                target = T * 1.05 + 5.0
+                notes = "; ".join(r.notes) or "-"
+                base = min((x for x in (r.greedy_makespan, r.single_arm_makespan) if x is not None), default=None)
+                gain = f"{100 * (r.makespan / base - 1):+.0f}%" if base else "n/a"
+                print(f"{name:10s} {seed:4d} {T:6.0f} {wall:9.1f} {target:10.1f} {wall / target:6.2f} "
+                      f"{r.evaluations:9d} {r.makespan:9.2f} {gain:>11s}  {notes}", flush=True)
 
 
 if __name__ == "__main__":
