@@ -75,3 +75,14 @@ def test_the_first_descent_starts_from_the_rival_only_when_it_estimates_better(f
     monkeypatch.setattr(Search, "_polished", lambda self, seq, rng: good)
     kept = Search(pb, SearchSettings(max_evaluations=1), seed=0, rival=bad).run()
     assert kept.complete[0].sequence == good
+
+
+def test_no_first_sequence_starts_that_would_end_after_the_deadline(five_dots):
+    """Before any sequence is timed, the expected cost of one (the greedy baseline's planning
+    time, in `solve`) decides: a budget shorter than that starts none, a longer one does."""
+    from core.model.budget import Deadline
+
+    short = Search(five_dots, SearchSettings(), seed=0, expected_s=60.0).run(Deadline.after(5.0))
+    assert short.evaluations == 0 and short.stopped == "time limit"
+    long = Search(five_dots, SearchSettings(), seed=0, expected_s=0.1).run(Deadline.after(5.0))
+    assert long.evaluations > 0

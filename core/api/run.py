@@ -79,7 +79,8 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
         if deadline.left() >= max(2.0, 0.2 * s.time_limit_s):
             search = Search(problem, SearchSettings(workers=s.workers, max_evaluations=s.max_evaluations,
                                                     ray_address=s.ray_address),
-                            seed=s.seed, callback=callback, stop=stop, rival=greedy_seq)
+                            seed=s.seed, callback=callback, stop=stop, rival=greedy_seq,
+                            expected_s=greedy.seconds if greedy is not None else 0.0)
             # what the search may take is decided after its estimate table is built (seconds
             # on bin-2, for the static paths), so the table counts against the budget
             search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth,

@@ -142,7 +142,8 @@ class Search:
 
     def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
                  callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
-                 stop: Stop | threading.Event | None = None, rival: tuple[Pair, ...] = ()):
+                 stop: Stop | threading.Event | None = None, rival: tuple[Pair, ...] = (),
+                 expected_s: float = 0.0):
         """
         Args:
             starts: sequences the first descents start from (for instance the greedy one)
@@ -152,7 +153,11 @@ class Search:
                 polished random start when the estimate says it is the better one (often
                 so on drawings of a hundred dots and more, where random starts rarely beat
                 greedy).
+            expected_s: what one sequence is expected to take before any has been timed
+                here (the greedy baseline's planning time): no sequence starts that would
+                probably end after the deadline, the first ones included.
         """
+        self.expected_s = float(expected_s)
         self.deadline = Deadline()
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
         self.rival = tuple(rival) if rival and problem.feasible(tuple(rival)) else ()
@@ -300,7 +305,7 @@ class Search:
         left = self.deadline.left()
         recent = [p.seconds for p in result.log[-8:]]
         rounds = -(-upcoming // max(s.workers, 1))
-        expected = max(recent) * rounds if recent else 0.0
+        expected = (max(recent) if recent else self.expected_s) * rounds
         if left <= 0 or (s.max_evaluations is None and expected > left):
             return "time limit"
         return ""
