@@ -25,7 +25,7 @@ from core.collision.worlds import DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M, Solo
 from core.model.inverse_kinematics import solve_target
 from core.model.scene import Scene
 from core.model.tasks import ToolTarget
-from core.motion.static_planner import StaticSettings, quickest_static
+from core.motion.static_planner import StaticSettings, quickest_route
 
 GUIDE_MARGIN_M = 0.001
 """Guide paths keep this much more than the clearance from the static scene, so that the
@@ -104,17 +104,25 @@ class StaticPaths:
             one_off: a path whose polish would not pay (from a point along an escape, which
                 rarely comes back): planned for the layout at once, with `one_off_settings`.
             estimate: for the estimate's timing: `estimate_settings`. Each effort is cached
-                apart (so no answer depends on which was asked first).
+                apart (so no answer depends on which was asked first), except the paths found
+                straight or along a guide: those depend on the effort only through its
+                polish, so the efforts that polish alike (the planner's and the estimate's)
+                share them, and the planner takes the estimate's paths ready-made.
         """
         key = (arm, _digest(qa), _digest(qb), _obj_key(carry), _layout_key(layout), (one_off, estimate))
-        if key in self._cache:
-            self.hits += 1
-            return self._cache[key]
-        got = self._shared_get(key)
-        if got is not None:
-            self.shared_hits += 1
-            self._cache[key] = got[0]
-            return got[0]
+        # a path found straight or along a guide depends on the effort only through its polish
+        st = (self.one_off_settings if one_off else self.estimate_settings if estimate
+              else self.settings if layout is None else self.layout_settings)
+        guided = key[:-1] + (("guided", st.polish_iterations, st.polish_step_rad),)
+        for k in (key, guided):
+            if k in self._cache:
+                self.hits += 1
+                return self._cache[k]
+            got = self._shared_get(k)
+            if got is not None:
+                self.shared_hits += 1
+                self._cache[k] = got[0]
+                return got[0]
         a = self.scene.arms[arm]
         p = None
         if layout is not None and any(x is not None for x in layout) and not (one_off or estimate):
@@ -133,15 +141,16 @@ class StaticPaths:
             rng = np.random.default_rng(  # the query's seed, whatever the effort
                 [self.seed, int.from_bytes(hashlib.sha1(repr(key[:-1]).encode()).digest()[:8], "little")]
             )
-            # a path for one layout is asked for again less often: less effort on it
-            st = (self.one_off_settings if one_off else self.estimate_settings if estimate
-                  else self.settings if layout is None else self.layout_settings)
             guides = lambda: self.guides(arm, qa, qb)  # asked for only when the straight way is blocked
-            p = quickest_static(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
+            p, route = quickest_route(world, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
             if p is not None and not self._fine_ok(arm, carry, layout, p):
                 # planned at the coarse step; a guide that grazes at the final step is planned again there
+                # (a guide blocked at the coarse step is at the final one too: the route stays what it was)
                 fine = self.world(arm, carry, layout, self.final_resolution_m)
-                p = quickest_static(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
+                p, route = quickest_route(fine, 0.0, qa, qb, a.model.lower, a.model.upper, rng, a.limits, st, guides)
+            if route in ("straight", "guide"):
+                self._cache[guided] = p
+                self._shared_put(guided, p)
         self._cache[key] = p
         self._shared_put(key, p)
         return p
@@ -214,7 +223,10 @@ def _only(layout, m):
 
 
 def _layout_key(layout):
-    return None if layout is None else tuple(None if p is None else _digest(p) for p in layout)
+    """None for no resting objects at all (no layout, or every object carried or away)."""
+    if layout is None or all(p is None for p in layout):
+        return None
+    return tuple(None if p is None else _digest(p) for p in layout)
 
 
 def _obj_key(obj):

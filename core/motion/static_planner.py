@@ -43,7 +43,18 @@ def quickest_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarra
                     settings: StaticSettings = StaticSettings(),
                     guides: Callable[[], tuple[np.ndarray, ...]] | None = None) -> np.ndarray | None:
     """A quick path under the joint limits, polished by moving its waypoints (the paths are
-    cached, so what they cost to find is paid once, what they save every time).
+    cached, so what they cost to find is paid once, what they save every time): see
+    `quickest_route`."""
+    return quickest_route(world, t_frozen, q_start, q_goal, lower, upper, rng, limits, settings, guides)[0]
+
+
+def quickest_route(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray, q_goal: np.ndarray,
+                   lower: np.ndarray, upper: np.ndarray, rng: np.random.Generator, limits: JointLimits,
+                   settings: StaticSettings = StaticSettings(),
+                   guides: Callable[[], tuple[np.ndarray, ...]] | None = None) -> tuple[np.ndarray | None, str]:
+    """The path of `quickest_static` and how it was found: 'straight', 'guide' or 'tree'
+    ('' for none). A straight or guided path depends on `settings` only through the polish
+    (`polish_iterations`, `polish_step_rad`), not on `restarts`.
 
     The straight motion when it is free; else the quickest free one of `guides()`, candidate
     (K, n) paths from q_start to q_goal through a few waypoints (up and over, say; asked for
@@ -52,21 +63,21 @@ def quickest_static(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarra
     qs, qg = np.asarray(q_start, float), np.asarray(q_goal, float)
     T = np.array([t_frozen])
     if not (world.states_free(qs[None], T)[0] and world.states_free(qg[None], T)[0]):
-        return None  # a start or goal in collision: no path at all
+        return None, ""  # a start or goal in collision: no path at all
     if world.motions_free(qs[None], T, qg[None], T)[0]:
-        return np.vstack([qs, qg])
+        return np.vstack([qs, qg]), "straight"
     guide = _quickest_free(world, t_frozen, guides() if guides is not None else (), limits)
     if guide is not None:
-        return _polish(guide, world, t_frozen, lower, upper, rng, limits, settings)
+        return _polish(guide, world, t_frozen, lower, upper, rng, limits, settings), "guide"
     best, best_s = None, np.inf
     for _ in range(max(settings.restarts, 1)):
         p = plan_static(world, t_frozen, q_start, q_goal, lower, upper, rng, settings)
         if p is None:
-            return None  # too hard: more runs will not help
+            return None, ""  # too hard: more runs will not help
         d = float(path_times(p, limits)[-1])
         if d < best_s:
             best, best_s = p, d
-    return _polish(best, world, t_frozen, lower, upper, rng, limits, settings)
+    return _polish(best, world, t_frozen, lower, upper, rng, limits, settings), "tree"
 
 
 def _quickest_free(world: SpaceTimeChecker, t_frozen: float, paths: tuple[np.ndarray, ...],
