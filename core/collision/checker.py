@@ -195,20 +195,19 @@ class CollisionChecker(SphereLevels):
 
     def _gaps(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache) -> tuple[np.ndarray, np.ndarray]:
         """(C,) lower bounds on the distances of candidates (state b_idx, pair p_idx of table
-        t): the smallest gap between the pair's covering spheres, or between an object's
-        bounding sphere and a box; and (C,) whether spheres inside both shapes overlap (a
-        proven contact)."""
+        t): the smallest gap between the pair's covering spheres, or for two boxes (objects,
+        static boxes) the larger of their box gap and the gap of the object's bounding
+        sphere; and (C,) whether spheres inside both shapes overlap (a proven contact)."""
         if name in ("object-static", "object-object"):
-            ca, ra = self._object_spheres(t.a[p_idx], b_idx, obj_pose)
-            none = np.zeros(len(b_idx), bool)
-            Ra, oa, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
+            Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)  # an object's box centre is its sphere's
             Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
+            radius = self.model.object_radius[self.model.geom_index[t.a[p_idx]]]
             if name == "object-static":
-                sphere = np.sqrt(sphere_box_d2(ca, Rb, cb, hb)) - ra
+                sphere = np.sqrt(sphere_box_d2(ca, Rb, cb, hb)) - radius
             else:
-                rb = self.model.object_radius[self.model.geom_index[t.b[p_idx]]]
-                sphere = np.linalg.norm(ca - cb, axis=1) - ra - rb
-            return np.maximum(sphere, box_gap(Ra, oa, ha, Rb, cb, hb)), none
+                sphere = np.linalg.norm(ca - cb, axis=1) - radius - self.model.object_radius[
+                    self.model.geom_index[t.b[p_idx]]]
+            return np.maximum(sphere, box_gap(Ra, ca, ha, Rb, cb, hb)), np.zeros(len(b_idx), bool)
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         if name == "arm-arm":
             sb = t.sphere_b[offs]

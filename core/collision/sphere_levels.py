@@ -343,10 +343,6 @@ class SphereLevels:
             c[moving] = P[:, :3, 3]
         return R, c, h
 
-    def _object_spheres(self, geom_ids, b_idx, obj_pose):
-        m = self.model.geom_index[geom_ids]
-        return obj_pose[b_idx, m, :3, 3], self.model.object_radius[m]
-
 
 GAP_TOL_M = 1e-6
 """Added to the margin a box gap must reach to clear a pair: the pairs it clears are those
