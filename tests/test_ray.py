@@ -2,6 +2,7 @@
 starts one (`ray start --head`)."""
 import json
 import os
+import secrets
 import socket
 import subprocess
 import sys
@@ -30,7 +31,8 @@ def test_search_on_a_ray_cluster_equals_the_serial_search(five_dots, tmp_path):
     scenario = five_dots.scenario
     serial = solve(scenario, SolveSettings(seed=0, max_evaluations=6, time_limit_s=600, baselines=False, smooth=False))
     assert serial.evaluations == 6
-    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    # Ray's default is token authentication: every node and client of one cluster shares a token
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_TOKEN=secrets.token_hex(32))
     ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
     for _ in range(2):  # a loaded machine can make the head miss Ray's own start-up timeouts: once more
         port = _free_port()
