@@ -16,6 +16,7 @@ import numpy as np
 from core.model.collision_shapes import CollisionShape, bounding_radius, shape_from_urdf, srdf_disabled_pairs
 from core.model.errors import URDFError
 from core.model.fk_kernel import FIXED, PRISMATIC, REVOLUTE, fk_tree
+from core.model.lever_bounds import lever_column, sampled_lever_arms
 from core.model.transforms import cross
 
 FilenameHandler = Callable[[str], str]
@@ -269,70 +270,15 @@ class RobotModel:
 
     @cached_property
     def lever_arms(self) -> np.ndarray:
-        """(n,) per joint, an upper bound on how far [m] any collision geometry moves per unit
-        of that joint: ||dx|| <= sum_j lever_arms[j] |dq_j|. Motion checks step by this
-        Cartesian bound, so a thin wall cannot slip between two checked instants."""
-        n = self.dof
-        rng = np.random.default_rng(0)
-        Q = np.vstack([np.zeros(n), (self.lower + self.upper) / 2, rng.uniform(self.lower, self.upper, (512, n))])
-        P = self.fk(Q)  # (S, L, 4, 4)
-        L = len(self.link_names)
-        reach = np.zeros(n)
-        centres, radii, links = [], [], []
-        for sh in self.shapes:
-            centres.append(sh.origin[:3, 3])
-            radii.append(bounding_radius(sh))
-            links.append(sh.link)
-        if not links:
-            return np.ones(n)
-        C = np.array(centres)
-        PL = P[:, links]  # (S, G, 4, 4)
-        pts = (PL[..., :3, :3] @ C[None, :, :, None])[..., 0] + PL[..., :3, 3]  # (S, G, 3)
-        descends = np.zeros((L, L), bool)  # descends[a, b]: link b is a or below a
-        for b in range(L):
-            a = b
-            while a >= 0:
-                descends[a, b] = True
-                a = self.parent[a]
-        for l in range(1, L):
-            j = self.joint_source[l]
-            if j < 0:
-                continue
-            mult = abs(self.joint_multiplier[l])
-            below = np.array([descends[l, g] for g in links])
-            if not below.any():
-                continue
-            if self.joint_type[l] == PRISMATIC:
-                reach[j] += mult
-                continue
-            d = np.linalg.norm(pts[:, below] - P[:, l][:, None, :3, 3], axis=2) + np.array(radii)[below]
-            reach[j] += mult * float(d.max())
-        return reach * 1.05
+        """(n,) per joint, a sampled bound [m] on how far any collision geometry moves per
+        unit of that joint (`core.model.lever_bounds.sampled_lever_arms`)."""
+        return sampled_lever_arms(self)
 
     def lever_column(self, link: int, radius: float) -> np.ndarray:
         """(n,) per joint, a bound [m] valid in every configuration on how far any point
-        within `radius` of link `link`'s origin moves per unit of that joint.
-
-        A revolute joint moves a point at most its distance from the joint's axis per radian,
-        and that distance is at most the point's distance from the joint's origin, which the
-        triangle inequality bounds by the joint offsets between the two links (prismatic
-        joints in between counted at their farthest travel) plus `radius`; a prismatic joint
-        moves every point below it by at most its own travel. Summed over mimic joints. The
-        certified motion checks (`core.collision.certify`) rely on this holding everywhere,
-        so it is computed, not sampled."""
-        out = np.zeros(self.dof)
-        below = 0.0  # offsets from the current joint's origin down to `link`
-        i = link
-        while i > 0:
-            j = self.joint_source[i]
-            if j >= 0:
-                mult = abs(float(self.joint_multiplier[i]))
-                out[j] += mult * (1.0 if self.joint_type[i] == PRISMATIC else below + radius)
-            below += float(np.linalg.norm(self.joint_origin[i][:3, 3]))
-            if self.joint_type[i] == PRISMATIC:
-                below += float(max(abs(self.lower[j]), abs(self.upper[j]))) * abs(float(self.joint_multiplier[i]))
-            i = int(self.parent[i])
-        return out
+        within `radius` of link `link`'s origin moves per unit of that joint
+        (`core.model.lever_bounds.lever_column`)."""
+        return lever_column(self, link, radius)
 
     @cached_property
     def link_levers(self) -> np.ndarray:
