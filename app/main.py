@@ -156,8 +156,9 @@ def show_result(job: Job) -> None:
     names = [a.name for a in res.plan.scene.arms]
     arm = c2.selectbox("Joint plots of", names, key="joint_arm")
     c2.plotly_chart(joints(res.plan, names.index(arm)), key="joints")
-    if res.smoothing:
-        st.caption(res.smoothing.replace("\n", "  \n"))
+    for line in (res.smoothing, res.shortcutting):
+        if line:
+            st.caption(line.replace("\n", "  \n"))
     delay_panel(res)
     cols = st.columns(5)
     for col, name in zip(cols, [n for n in DOWNLOADS if n in view]):

@@ -130,6 +130,7 @@ def _cmd_solve(args) -> int:
     settings = SolveSettings(
         method=args.method, time_limit_s=args.time_limit, seed=args.seed, max_evaluations=args.max_evaluations,
         workers=args.workers, ray_address=args.ray, baselines=not args.no_baselines, smooth=not args.no_smooth,
+        shortcut=not args.no_shortcut,
         serial=not args.free_order, pose_options=args.pose_options,
         clearance_m=None if args.clearance is None else args.clearance / 1000.0, out_dir=args.out,
         rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png,
@@ -150,8 +151,9 @@ def _cmd_solve(args) -> int:
         f"greedy {fmt(result.greedy_makespan)}; "
         f"single arm {fmt(result.single_arm_makespan)}); {result.evaluations} sequences in {result.seconds:.1f} s"
     )
-    if result.smoothing:
-        print(result.smoothing)
+    for line in (result.smoothing, result.shortcutting):
+        if line:
+            print(line)
     for n in result.summary["notes"]:
         print(f"note: {n}")
     if result.verified:
@@ -283,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="result", help="output directory (default: ./result)")
     p.add_argument("--no-baselines", action="store_true", help="skip the greedy and single-arm baselines")
     p.add_argument("--no-smooth", action="store_true", help="keep the planned trajectories as they are (no smoothing)")
+    p.add_argument("--no-shortcut", action="store_true",
+                   help="keep the plan's motions and timing (no graph shortcutting after the search)")
     p.add_argument("--free-order", action="store_true",
                    help="a pair of a sequence waits only for its arm's previous task and the scenario's precedence, "
                         "not for the pairs before it (the order then only says who is planned first)")

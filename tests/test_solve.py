@@ -16,7 +16,7 @@ from .conftest import ROOT, cli
 
 KEYS = {"scenario", "method", "seed", "makespan", "lower_bound", "gap", "greedy_makespan", "single_arm_makespan",
         "sequences_evaluated", "mean_seconds_per_sequence", "median_seconds_per_sequence", "cache_hit_rate",
-        "verified", "violations", "csv", "sequence", "scene"}
+        "verified", "violations", "csv", "sequence", "scene", "shortcutting"}
 
 
 def run(*args, timeout=300):
@@ -52,6 +52,7 @@ def test_solve_writes_every_file_with_the_documented_keys(solved):
         s = json.load(f)
     assert KEYS <= set(s)
     assert s["verified"] is True and s["violations"] == []
+    assert s["shortcutting"].startswith("graph shortcutting: ")  # after the search, in the time it left
     assert s["method"] == "descent" and s["seed"] == 3 and s["sequences_evaluated"] == 6
     assert s["lower_bound"] <= s["makespan"] <= s["greedy_makespan"] + 1e-9
     assert len(s["sequence"]) == 4 and {"task", "robot"} <= set(s["sequence"][0])

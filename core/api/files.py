@@ -106,6 +106,7 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         "stopped_early": bool(result.stopped),
         "interrupted": result.stopped if result.stopped.startswith("SIG") else None,
         "smoothing": result.smoothing,
+        "shortcutting": result.shortcutting,
         "schedule": schedule_info,
         "notes": notes,
     }

@@ -121,12 +121,16 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
         smoothing = srep.message()
         if srep.verification is not None:
             report = srep.verification
+    shortcutting = ""
+    if plan is not None and s.shortcut and not stop.is_set():
+        plan, report, shortcutting = _shortcut(plan, report, scenario, problem, clearance,
+                                               deadline.earlier(after_smoothing))
     if chosen is None:
         notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
     result = SolveResult(scenario, s, plan, chosen, report, lb, greedy, single, clearance, log=log,
                          evaluations=evaluations, cache_hit_rate=hit_rate, seconds=time.perf_counter() - clock,
-                         smoothing=smoothing, notes=notes, stopped=stop.reason if stop.is_set() else "",
-                         deadline=deadline)
+                         smoothing=smoothing, shortcutting=shortcutting, notes=notes,
+                         stopped=stop.reason if stop.is_set() else "", deadline=deadline)
     if s.out_dir is not None:
         write(result, s.out_dir)
     return result
@@ -149,3 +153,21 @@ def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verif
     after_smoothing = (3 if schedule else 2) * per_verify + 1.0
     reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * left)
     return deadline.earlier(reserve), after_smoothing
+
+
+def _shortcut(plan: Plan, report: VerificationReport, scenario: Scenario, problem: Problem, clearance: float,
+              deadline: Deadline) -> tuple[Plan, VerificationReport, str]:
+    """The plan after graph shortcutting, its report and what happened (the plan as it was
+    when that is not earlier, not verified or not done in time). It runs in the time the
+    search left over and never takes any from it: it gains little on these plans
+    (benchmarks/RESULTS.md, bench_shortcut)."""
+    from core.execution.shortcut import shortcut_plan
+
+    finish = 3.0 * report.seconds  # a plan graph and a verification, about three verifications' work
+    if deadline.bounded and deadline.left() < 1.0 + finish:
+        return plan, report, "graph shortcutting: skipped, no time left"
+    new, rep = shortcut_plan(plan, scenario.tasks, problem.paths, clearance, scenario.named_precedence(),
+                             deadline=deadline, finish_s=finish)
+    if rep.verification is not None and new is not plan:
+        return new, rep.verification, rep.message()
+    return plan, report, rep.message()

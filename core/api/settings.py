@@ -41,6 +41,9 @@ class SolveSettings:
     """Also compute the greedy and single-arm baselines (a descent never returns worse)."""
     smooth: bool = True
     """Smooth the chosen plan where the verifier agrees."""
+    shortcut: bool = True
+    """Then shortcut its slow motions and re-time it on its plan graph
+    (`core.execution.shortcut`), kept only when verified and earlier."""
     serial: bool = True
     """Each pair of a sequence finishes no earlier than the one before it (the paper's rule);
     False: only after its arm's previous task and the precedence (`Problem.serial`)."""
@@ -107,6 +110,8 @@ class SolveResult:
     cache_hit_rate: float = 0.0
     seconds: float = 0.0
     smoothing: str = ""
+    shortcutting: str = ""
+    """What graph shortcutting did ('' when it did not run)."""
     notes: list[str] = field(default_factory=list)
     stopped: str = ""
     """Why the run was stopped early ('' if it was not): `Stop.reason` ('SIGINT', 'SIGTERM',

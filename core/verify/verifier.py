@@ -46,7 +46,7 @@ from core.verify.dynamics import (
 from core.verify.report import VerificationReport, Violation
 from core.verify.task_checks import Positions, check_tasks
 
-__all__ = ["DEFAULT_RESOLUTION_S", "VerificationReport", "Violation", "verify", "verify_csv"]
+__all__ = ["DEFAULT_RESOLUTION_S", "VerificationReport", "Violation", "collisions_within", "verify", "verify_csv"]
 
 DEFAULT_RESOLUTION_S = 0.005
 DEFAULT_MAX_STEP_M = 0.005
@@ -85,6 +85,17 @@ def verify(plan: Plan, tasks: Sequence[Task], *, clearance_m: float = 0.0, resol
     check_tasks(plan, tasks, out, position_tol_m, angle_tol_rad, plan.configurations_at, at_rest=True)
     out.sort(key=_order)
     return _report(out, times, resolution_s, clock, clearance_m, col)
+
+
+def collisions_within(plan: Plan, tasks: Sequence[Task], t0: float, t1: float, *, clearance_m: float = 0.0,
+                      resolution_s: float = DEFAULT_RESOLUTION_S, max_step_m: float = DEFAULT_MAX_STEP_M
+                      ) -> list[Violation]:
+    """`verify`'s certified collision check of `plan` over [t0, t1] alone: what comes nearer
+    than `clearance_m` then (empty: the window is proven clear over continuous time). For a
+    plan changed only inside a window."""
+    times = _sample_times(plan, plan.configurations_at, resolution_s, max_step_m,
+                          [tr.times for tr in plan.trajectories], window=(t0, t1))
+    return certified_collisions(plan, tasks, times, plan.configurations_at, plan_speeds(plan), clearance_m).violations
 
 
 def verify_csv(path: str, plan: Plan, tasks: Sequence[Task], *, clearance_m: float = 0.0,
@@ -129,12 +140,15 @@ def _order(v: Violation):
     return (v.kind != "collision", v.time_s if v.time_s is not None else 0.0)
 
 
-def _sample_times(plan: Plan, positions: Positions, resolution_s: float, max_step_m: float, knots) -> np.ndarray:
-    end = plan.end_time
-    grid = np.arange(0.0, end + resolution_s, resolution_s)
+def _sample_times(plan: Plan, positions: Positions, resolution_s: float, max_step_m: float, knots,
+                  window: tuple[float, float] | None = None) -> np.ndarray:
+    """The grid, every event and knot, refined where arms move fast; over the whole plan or
+    only `window` (both its ends included)."""
+    t0, t1 = window if window is not None else (0.0, plan.end_time)
+    grid = np.arange(t0, t1 + resolution_s, resolution_s)
     events = np.array([t for rec in plan.tasks for _, t in rec.events] + [rec.finish_s for rec in plan.tasks])
-    times = np.unique(np.concatenate([grid, events, np.array([end])] + list(knots)))
-    times = times[(times >= 0) & (times <= end + 1e-12)]
+    times = np.unique(np.concatenate([grid, events, np.array([t0, t1])] + list(knots)))
+    times = times[(times >= t0) & (times <= t1 + 1e-12)]
     return _refine(plan, positions, times, max_step_m)
 
 
