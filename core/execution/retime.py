@@ -73,10 +73,11 @@ class Retimed:
     """Per arm, (K_r,) when it leaves each node [s]: at a rest, when its next piece starts
     (inf: it stays)."""
 
-    def time(self, r: int, t: float | np.ndarray) -> np.ndarray:
+    def time(self, r: int, t: float | np.ndarray, *, leave: bool = False) -> np.ndarray:
         """Arm r's planned instant(s) t on the new clock: inside a piece, shifted with it; at
         a rest (or a piece's end or start), from the arrival there on, at most to when it
-        leaves."""
+        leaves; with `leave`, an instant at a rest is when the arm leaves it (a departure:
+        a task's start, a contact's first instant)."""
         t = np.atleast_1d(np.asarray(t, float))
         ps, S = self.pieces[r], self.starts[r]
         out = np.empty(len(t))
@@ -88,7 +89,7 @@ class Retimed:
             arrived = S[p - 1] + ps.ends[p - 1] - ps.starts[p - 1] if p > 0 else 0.0
             since = x - (ps.ends[p - 1] if p > 0 else 0.0)
             leaves = S[p] if p < len(S) else np.inf
-            out[n] = min(arrived + max(since, 0.0), leaves)
+            out[n] = leaves if leave and p < len(S) else min(arrived + max(since, 0.0), leaves)
         return out
 
     def trajectory(self, plan: Plan, r: int) -> Trajectory:
@@ -105,15 +106,16 @@ class Retimed:
         """`plan` with its trajectories, task records and carries on the new clock."""
         index = {a.name: r for r, a in enumerate(plan.scene.arms)}
 
-        def at(r, x):
-            return float(self.time(r, x)[0])
+        def at(r, x, leave=False):
+            return float(self.time(r, x, leave=leave)[0])
 
         tasks = []
         for rec in plan.tasks:
             r = index[rec.robot]
-            tasks.append(replace(rec, start_s=at(r, rec.start_s), finish_s=at(r, rec.finish_s),
+            tasks.append(replace(rec, start_s=at(r, rec.start_s, True), finish_s=at(r, rec.finish_s),
                                  events=tuple((k, at(r, x)) for k, x in rec.events),
-                                 contacts=tuple(replace(c, t0=at(r, c.t0), t1=at(r, c.t1)) for c in rec.contacts)))
+                                 contacts=tuple(replace(c, t0=at(r, c.t0, True), t1=at(r, c.t1))
+                                                for c in rec.contacts)))
         objects = tuple(replace(track, carries=tuple(Carry(c.arm, at(c.arm, c.t_pick), at(c.arm, c.t_place),
                                                            c.grasp_in_tcp, c.place_pose) for c in track.carries))
                         for track in plan.objects)
