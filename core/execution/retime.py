@@ -17,11 +17,11 @@ changes; the plan's own times are a solution, so the result is never later than 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from core.model.plan import Carry, Plan
+from core.model.plan import Plan
 from core.model.schedule import Schedule
 from core.model.trajectory import Trajectory
 
@@ -104,23 +104,8 @@ class Retimed:
 
     def plan(self, plan: Plan) -> Plan:
         """`plan` with its trajectories, task records and carries on the new clock."""
-        index = {a.name: r for r, a in enumerate(plan.scene.arms)}
-
-        def at(r, x, leave=False):
-            return float(self.time(r, x, leave=leave)[0])
-
-        tasks = []
-        for rec in plan.tasks:
-            r = index[rec.robot]
-            tasks.append(replace(rec, start_s=at(r, rec.start_s, True), finish_s=at(r, rec.finish_s),
-                                 events=tuple((k, at(r, x)) for k, x in rec.events),
-                                 contacts=tuple(replace(c, t0=at(r, c.t0, True), t1=at(r, c.t1))
-                                                for c in rec.contacts)))
-        objects = tuple(replace(track, carries=tuple(Carry(c.arm, at(c.arm, c.t_pick), at(c.arm, c.t_place),
-                                                           c.grasp_in_tcp, c.place_pose) for c in track.carries))
-                        for track in plan.objects)
         trajectories = tuple(self.trajectory(plan, r) for r in range(len(plan.trajectories)))
-        return replace(plan, trajectories=trajectories, tasks=tuple(tasks), objects=objects)
+        return plan.on_clock(lambda r, x, leave: float(self.time(r, x, leave=leave)[0]), trajectories)
 
 
 def earliest(plan: Plan, schedule: Schedule) -> Retimed | None:

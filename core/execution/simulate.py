@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from core.model.errors import CoreError
-from core.model.plan import Carry, Plan
+from core.model.plan import Plan
 from core.model.schedule import Schedule
 from core.verify.collisions import certified_collisions
 from core.verify.report import Violation
@@ -174,21 +174,7 @@ def _makespan(plan: Plan, wall, tau) -> float:
 
 def on_the_wall(plan: Plan, run: Execution) -> Plan:
     """The plan with its task records and carries at the run's wall-clock instants."""
-    index = {a.name: r for r, a in enumerate(plan.scene.arms)}
-
-    def at(r, t):
-        return float(wall_of(run.wall, run.progress[r], t)[0])
-
-    tasks = []
-    for rec in plan.tasks:
-        r = index[rec.robot]
-        tasks.append(replace(rec, start_s=at(r, rec.start_s), finish_s=at(r, rec.finish_s),
-                             events=tuple((k, at(r, t)) for k, t in rec.events),
-                             contacts=tuple(replace(c, t0=at(r, c.t0), t1=at(r, c.t1)) for c in rec.contacts)))
-    objects = tuple(replace(track, carries=tuple(Carry(c.arm, at(c.arm, c.t_pick), at(c.arm, c.t_place),
-                                                       c.grasp_in_tcp, c.place_pose) for c in track.carries))
-                    for track in plan.objects)
-    return replace(plan, tasks=tuple(tasks), objects=objects)
+    return plan.on_clock(lambda r, t, leave: float(wall_of(run.wall, run.progress[r], t)[0]))
 
 
 def check_run(plan: Plan, tasks, run: Execution, clearance_m: float) -> list[Violation]:

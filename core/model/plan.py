@@ -142,6 +142,26 @@ class Plan:
             speed = np.maximum(speed, np.where(inside, tr.segment_speeds(lever)[seg], 0.0))
         return br, speed
 
+    def on_clock(self, at, trajectories: tuple[Trajectory, ...] | None = None) -> Plan:
+        """The plan with its task records and carries moved to another clock: `at(arm, t,
+        leave)` is arm `arm`'s instant t there, `leave` True for a departure (a task's start,
+        a contact's first instant), False for an arrival (everything else); with
+        `trajectories`, those replace the plan's (already on that clock)."""
+        index = {a.name: r for r, a in enumerate(self.scene.arms)}
+        tasks = []
+        for rec in self.tasks:
+            r = index[rec.robot]
+            tasks.append(replace(rec, start_s=at(r, rec.start_s, True), finish_s=at(r, rec.finish_s, False),
+                                 events=tuple((k, at(r, x, False)) for k, x in rec.events),
+                                 contacts=tuple(replace(c, t0=at(r, c.t0, True), t1=at(r, c.t1, False))
+                                                for c in rec.contacts)))
+        objects = tuple(replace(track, carries=tuple(replace(c, t_pick=at(c.arm, c.t_pick, False),
+                                                             t_place=at(c.arm, c.t_place, False))
+                                                     for c in track.carries))
+                        for track in self.objects)
+        return replace(self, tasks=tuple(tasks), objects=objects,
+                       trajectories=self.trajectories if trajectories is None else trajectories)
+
     def with_arm(self, arm: int, trajectory: Trajectory, *, escape_from: float | None = None,
                  task: TaskRecord | None = None, carries: dict[int, Carry] | None = None) -> Plan:
         """A new plan with arm `arm`'s trajectory replaced (and a task and carries added)."""
