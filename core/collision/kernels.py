@@ -75,3 +75,65 @@ def points_on_links(P, states, links, local, cols, out):  # pragma: no cover - c
             x, y, z = local[k, 0], local[k, 1], local[k, 2]
             for i in range(3):
                 out[s, c, i] = P[b, lk, i, 0] * x + P[b, lk, i, 1] * y + P[b, lk, i, 2] * z + P[b, lk, i, 3]
+
+
+@njit(cache=True)
+def box_frames(geom_ids, b_idx, obj_pose, rotation, centre, half, owner_object, index):  # pragma: no cover
+    """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes geom_ids (N,): an
+    object's from its pose in state b_idx[n] (obj_pose (B, M, 4, 4)), a static one's as it
+    stands (`CollisionModel.box_rotation`, `box_centre`, `box_half`)."""
+    N = geom_ids.shape[0]
+    R = np.empty((N, 3, 3))
+    c = np.empty((N, 3))
+    h = np.empty((N, 3))
+    for n in range(N):
+        g = geom_ids[n]
+        for i in range(3):
+            h[n, i] = half[g, i]
+        if owner_object[g]:
+            b, m = b_idx[n], index[g]
+            for i in range(3):
+                c[n, i] = obj_pose[b, m, i, 3]
+                for j in range(3):
+                    R[n, i, j] = obj_pose[b, m, i, j]
+        else:
+            for i in range(3):
+                c[n, i] = centre[g, i]
+                for j in range(3):
+                    R[n, i, j] = rotation[g, i, j]
+    return R, c, h
+
+
+@njit(cache=True)
+def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
+    """(N,) the largest gap between the projections of oriented boxes a and b onto the six
+    face normals (see `sphere_levels.box_gap`), summed in the order numpy's matmul sums."""
+    N = Ra.shape[0]
+    out = np.empty(N)
+    M = np.empty((3, 3))
+    for n in range(N):
+        for i in range(3):
+            for k in range(3):
+                s = 0.0
+                for j in range(3):
+                    s += Ra[n, j, i] * Rb[n, j, k]
+                M[i, k] = abs(s)
+        best = -np.inf
+        for i in range(3):
+            p = 0.0
+            for j in range(3):
+                p += Ra[n, j, i] * (cb[n, j] - ca[n, j])
+            r = 0.0
+            for k in range(3):
+                r += M[i, k] * hb[n, k]
+            best = max(best, abs(p) - ha[n, i] - r)
+        for k in range(3):
+            p = 0.0
+            for j in range(3):
+                p += Rb[n, j, k] * (cb[n, j] - ca[n, j])
+            r = 0.0
+            for i in range(3):
+                r += M[i, k] * ha[n, i]
+            best = max(best, abs(p) - hb[n, k] - r)
+        out[n] = best
+    return out

@@ -13,7 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
-from core.collision.kernels import points_on_links, sphere_box_candidates, sphere_pair_candidates
+from core.collision.kernels import (
+    box_frames,
+    box_gaps,
+    points_on_links,
+    sphere_box_candidates,
+    sphere_pair_candidates,
+)
 from core.collision.model import KIND, CollisionModel, PairTable
 from core.model.scene import Scene
 
@@ -334,6 +340,10 @@ class SphereLevels:
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
         m = self.model
+        if self.compiled:
+            return box_frames(np.ascontiguousarray(geom_ids, np.int64), np.ascontiguousarray(b_idx, np.int64),
+                              obj_pose if obj_pose is not None else _NO_POSES, m.box_rotation, m.box_centre,
+                              m.box_half, m.geom_owner_object, m.geom_index)
         R, c = m.box_rotation[geom_ids], m.box_centre[geom_ids]  # copies: static boxes as they stand
         h = m.box_half[geom_ids]
         moving = m.geom_owner_object[geom_ids]
@@ -342,6 +352,10 @@ class SphereLevels:
             R[moving] = P[:, :3, :3]
             c[moving] = P[:, :3, 3]
         return R, c, h
+
+
+_NO_POSES = np.zeros((1, 1, 4, 4))
+"""What the compiled box frames read when the scene has no objects (never indexed then)."""
 
 
 GAP_TOL_M = 1e-6
@@ -353,7 +367,12 @@ def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     """(N,) a lower bound on the distance between oriented boxes a and b (rotation (N, 3, 3),
     centre (N, 3), half extents (N, 3) each; <= 0 where they may touch): the largest gap
     between their projections onto the six face normals (the gap along any unit axis is at
-    most the distance; separating-axis test)."""
+    most the distance; separating-axis test). Compiled (`kernels.box_gaps`); `_box_gap_numpy`
+    is the same in numpy."""
+    return box_gaps(*(np.ascontiguousarray(x, float) for x in (Ra, ca, ha, Rb, cb, hb)))
+
+
+def _box_gap_numpy(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     d = (cb - ca)[:, :, None]
     At = np.swapaxes(Ra, 1, 2)
     M = np.abs(At @ Rb)  # M[n, i, k] = |Ra_i . Rb_k|

@@ -23,6 +23,7 @@ import numpy as np
 
 from core.model.errors import CoreError
 from core.model.limits import JointLimits
+from core.model.timing_kernel import min_durations
 from core.model.trajectory import Trajectory
 
 _TINY = 1e-12
@@ -73,8 +74,13 @@ def _duration(V, A, J) -> np.ndarray:
 
 
 def min_duration(dq: np.ndarray, limits: JointLimits) -> np.ndarray:
-    """(...,) shortest duration [s] of straight rest-to-rest moves by dq (..., n)."""
-    return _duration(*path_limits(dq, limits))
+    """(...,) shortest duration [s] of straight rest-to-rest moves by dq (..., n): the unit
+    move of `unit_phases` under the path parameter's limits (`path_limits`), compiled
+    (`core.model.timing_kernel`)."""
+    d = np.asarray(dq, float)
+    flat = np.ascontiguousarray(d.reshape(-1, d.shape[-1]))
+    out = min_durations(flat, limits.velocity, limits.acceleration, limits.jerk, _TINY)
+    return out.reshape(d.shape[:-1])
 
 
 def joint_min_duration(dq: np.ndarray, limits: JointLimits) -> np.ndarray:
