@@ -84,11 +84,14 @@ def side_by_side(base: str, scenarios, seeds: int) -> list[str]:
     """Table rows: per scenario, revision `base` then this code on the same cold sequences."""
     tree = checkout(base)
     lines = [f"Side by side, cold static paths: the greedy sequence and {seeds} random round-robin sequences per "
-             f"scenario, revision {base} against this code, one after the other in this run.", "",
+             f"scenario, revision {base} against this code, one after the other in this run (each after an untimed "
+             "run of the greedy sequence that compiles its numba kernels).", "",
              "| scenario | code | greedy [s] | greedy makespan [s] | per task median [s] | p90 | "
              "per sequence mean [s] | mean makespan [s] |", "|---|---|---|---|---|---|---|---|"]
     try:
         for name in scenarios:
+            for where in (tree, ROOT):  # compile and cache each tree's numba kernels first: not timed
+                run_in(where, _SIDE_SCRIPT, name, "0")
             for label, where in ((base, tree), ("this", ROOT)):
                 runs = run_in(where, _SIDE_SCRIPT, name, str(seeds))
                 tasks = np.array([x for r in runs[1:] for x in r[2]])
