@@ -137,3 +137,54 @@ def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
             best = max(best, abs(p) - hb[n, k] - r)
         out[n] = best
     return out
+
+
+@njit(cache=True)
+def sphere_level(boxes, b_idx, p_idx, pad, counts, starts, sphere_a, sphere_b, W, b_local, radius, inner,
+                 obj_pose, rotation, centre, half, owner_object, index):  # pragma: no cover - compiled
+    """The second level for candidates (state b_idx[c], pair p_idx[c]) of one table: (keep,
+    certain) (C,) each, whether any of the pair's sphere pairs overlap grown by pad[c], and
+    whether two inner spheres do (a sure contact; a zero inner radius says nothing). Sphere
+    pairs of pair p: starts[p] .. starts[p] + counts[p] of sphere_a (centres W[b_local[c]],
+    radii `radius`, `inner`) against sphere_b: spheres of W too, or with `boxes` the box
+    geometries they are (posed as `box_frames` poses them)."""
+    C = b_idx.shape[0]
+    keep = np.zeros(C, np.bool_)
+    certain = np.zeros(C, np.bool_)
+    for c in range(C):
+        p, b, row = p_idx[c], b_idx[c], b_local[c]
+        for off in range(starts[p], starts[p] + counts[p]):
+            sa, sb = sphere_a[off], sphere_b[off]
+            if boxes:
+                if owner_object[sb]:
+                    P = obj_pose[b, index[sb]]
+                    R = P[:3, :3]
+                    o = P[:3, 3]
+                else:
+                    R = rotation[sb]
+                    o = centre[sb]
+                d2 = 0.0
+                for j in range(3):
+                    local = R[0, j] * (W[row, sa, 0] - o[0]) + R[1, j] * (W[row, sa, 1] - o[1]) \
+                        + R[2, j] * (W[row, sa, 2] - o[2])
+                    e = abs(local) - half[sb, j]
+                    if e > 0.0:
+                        d2 += e * e
+                rr = radius[sa] + pad[c]
+                ri = inner[sa]
+                if d2 < rr * rr:
+                    keep[c] = True
+                if ri > 0 and d2 < (ri + pad[c]) ** 2:
+                    certain[c] = True
+            else:
+                dx = W[row, sa, 0] - W[row, sb, 0]
+                dy = W[row, sa, 1] - W[row, sb, 1]
+                dz = W[row, sa, 2] - W[row, sb, 2]
+                d2 = dx * dx + dy * dy + dz * dz
+                rr = radius[sa] + radius[sb] + pad[c]
+                if d2 < rr * rr:
+                    keep[c] = True
+                ia, ib = inner[sa], inner[sb]
+                if ia > 0 and ib > 0 and d2 < (ia + ib + pad[c]) ** 2:
+                    certain[c] = True
+    return keep, certain

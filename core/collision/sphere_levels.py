@@ -18,6 +18,7 @@ from core.collision.kernels import (
     box_gaps,
     points_on_links,
     sphere_box_candidates,
+    sphere_level,
     sphere_pair_candidates,
 )
 from core.collision.model import KIND, CollisionModel, PairTable
@@ -297,6 +298,15 @@ class SphereLevels:
     def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache, margin):
         """The geometries' own spheres, grown by `margin`, for the candidates whose bounding
         spheres met."""
+        if self.compiled:
+            W, b_local = self._sphere_centres(b_idx, link_poses, cache)
+            m = self.model
+            pad = self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin)
+            keep, certain = sphere_level(name != "arm-arm", b_idx, p_idx, pad, t.counts, t.starts, t.sphere_a,
+                                         t.sphere_b, W, b_local, m.sphere_radius, m.sphere_inner,
+                                         obj_pose if obj_pose is not None else _NO_POSES, m.box_rotation,
+                                         m.box_centre, m.box_half, m.geom_owner_object, m.geom_index)
+            return b_idx[keep], p_idx[keep], certain[keep]
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
         # spheres inside the shapes nearer than the margin: the shapes are too (a sure contact)
@@ -330,12 +340,18 @@ class SphereLevels:
         rep = np.repeat(np.arange(len(b_idx)), counts)
         first = np.cumsum(counts) - counts
         offs = t.starts[p_idx][rep] + (np.arange(len(rep)) - first[rep])
+        W, b_local = self._sphere_centres(b_idx, link_poses, cache)
+        return rep, offs, W, t.sphere_a[offs], b_local[rep]
+
+    def _sphere_centres(self, b_idx, link_poses, cache):
+        """World sphere centres W (B', S, 3) of the states in b_idx (cached across the tables
+        of one batch) and each candidate's row in W."""
         b_sub, b_local = np.unique(b_idx, return_inverse=True)
         key = b_sub.tobytes()
         if key not in cache:
             cache.clear()
             cache[key] = self._link_points(link_poses, self.model.spheres_by_link, self.model.sphere_centre, b_sub)
-        return rep, offs, cache[key], t.sphere_a[offs], b_local[rep]
+        return cache[key], b_local
 
     def _box_frames(self, geom_ids, b_idx, obj_pose):
         """Rotation (N, 3, 3), centre (N, 3) and half extents (N, 3) of boxes (static or object)."""
