@@ -65,6 +65,11 @@ def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
         d = fcl.distance(oa, ob, req, fcl.DistanceResult())
         assert gap[k] <= max(d, 0.0) + 1e-9
     assert (gap > 0).sum() > N // 4  # most apart pairs are told apart
+    # the compiled gap is numpy's, up to the order of its sums
+    from core.collision.sphere_levels import _box_gap_numpy
+
+    np.testing.assert_allclose(gap, _box_gap_numpy(R[:, 0], c[:, 0], h[:, 0], R[:, 1], c[:, 1], h[:, 1]),
+                               rtol=0, atol=1e-15)
     # a cube 3 cm above a slab, turned about the vertical: the gap is the distance
     slab, cube = np.array([0.2, 0.2, 0.01]), np.array([0.02, 0.02, 0.02])
     for turn in (0.0, 0.3, 1.0):

@@ -119,22 +119,15 @@ def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
                     s += Ra[n, j, i] * Rb[n, j, k]
                 M[i, k] = abs(s)
         best = -np.inf
-        for i in range(3):
+        for axis in range(6):  # a's face normals, then b's
+            i, own = axis % 3, axis < 3
             p = 0.0
             for j in range(3):
-                p += Ra[n, j, i] * (cb[n, j] - ca[n, j])
+                p += (Ra[n, j, i] if own else Rb[n, j, i]) * (cb[n, j] - ca[n, j])
             r = 0.0
             for k in range(3):
-                r += M[i, k] * hb[n, k]
-            best = max(best, abs(p) - ha[n, i] - r)
-        for k in range(3):
-            p = 0.0
-            for j in range(3):
-                p += Rb[n, j, k] * (cb[n, j] - ca[n, j])
-            r = 0.0
-            for i in range(3):
-                r += M[i, k] * ha[n, i]
-            best = max(best, abs(p) - hb[n, k] - r)
+                r += M[i, k] * hb[n, k] if own else M[k, i] * ha[n, k]
+            best = max(best, abs(p) - (ha[n, i] if own else hb[n, i]) - r)
         out[n] = best
     return out
 
