@@ -113,3 +113,25 @@ def test_variation_is_each_joints_path_length():
     np.testing.assert_allclose(exact, cum[j] - cum[i], atol=1e-7)
     total = tr.variation(np.array([0.0]), np.array([5.0]))[0]
     np.testing.assert_allclose(total, np.abs(np.diff(W, axis=0)).sum(axis=0), atol=1e-9)
+
+
+def test_the_compiled_evaluation_is_the_numpy_one_to_the_bit(monkeypatch):
+    """Positions, velocities, accelerations and jerks of a multi-stop motion, inside, at every
+    knot and outside, compiled (`core.model.cubic_kernel`) and in numpy."""
+    import core.model.trajectory as trajectory
+
+    rng = np.random.default_rng(3)
+    from core.model.timing import path_times
+
+    W = rng.uniform(-1, 1, (4, 2))
+    t = path_times(W, LIM)
+    t[2:] += 0.3  # a wait and a slowed move: holds and stretched profiles too
+    t[3] += 0.5
+    tr = rest_to_rest(t, W, LIM)
+    tt = np.concatenate([rng.uniform(-0.5, 3.3, 400), tr.times])
+    for order in range(4):
+        fast = tr._eval(tt, order), tr._eval(float(tt[0]), order)
+        monkeypatch.setattr(trajectory, "_COMPILED", False)
+        slow = tr._eval(tt, order), tr._eval(float(tt[0]), order)
+        monkeypatch.setattr(trajectory, "_COMPILED", True)
+        assert all(np.array_equal(a, b) for a, b in zip(fast, slow)), order

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.model.cubic_kernel import evaluate
 from core.model.errors import CoreError
 from core.model.variation_kernel import cumulative_variation, knot_variation
 
@@ -20,6 +21,8 @@ TIME_EPS_S = 1e-9
 REST_TOL = 1e-7
 """|velocity| [rad/s] and |acceleration| [rad/s^2] below which a knot counts as at rest."""
 _CONSISTENCY_TOL = 1e-6
+_COMPILED = True
+"""Evaluate with `core.model.cubic_kernel` (False: the numpy expressions, the reference)."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,9 @@ class Trajectory:
         times, q = self.times, self.positions
         if len(times) == 1:
             out = np.broadcast_to(q[0] if order == 0 else np.zeros(self.dof), (len(tt), self.dof)).copy()
+            return out[0] if scalar else out
+        if _COMPILED:
+            out = evaluate(times, q, self.velocities, self.accelerations, self.jerks, tt, order)
             return out[0] if scalar else out
         k = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, len(times) - 2)
         x = (np.clip(tt, times[0], times[-1]) - times[k])[:, None]
