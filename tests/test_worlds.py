@@ -180,3 +180,17 @@ def test_coarse_to_fine_edges_give_the_same_verdicts_for_fewer_samples():
     edge = np.repeat([0, 1], 20)
     ok = edges_free(edge, 2, lambda i: asked.append(i) or np.ones(len(i), bool), known=np.array([False, True]))
     assert ok.tolist() == [False, True] and set(np.concatenate(asked).tolist()) == set(range(20, 40))
+
+
+def test_the_compiled_motion_bound_is_the_numpy_one(bin2):
+    """How far an arm's geometry moves between samples, compiled and in numpy, on random short
+    motions: the same up to the order of the sums (it only sets how densely motions are sampled)."""
+    from core.collision.worlds import _moved_numpy
+
+    arm = bin2.scene.arms[0]
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        qa = rng.uniform(arm.model.lower, arm.model.upper)
+        P = arm.fk(qa + np.linspace(0, 1, int(rng.integers(2, 30)))[:, None] * rng.normal(size=arm.model.dof) * 0.1)
+        np.testing.assert_allclose(moved(P, arm.model.link_radii), _moved_numpy(P, arm.model.link_radii),
+                                   rtol=0, atol=1e-12)

@@ -181,3 +181,27 @@ def sphere_level(boxes, b_idx, p_idx, pad, counts, starts, sphere_a, sphere_b, W
                 if ia > 0 and ib > 0 and d2 < (ia + ib + pad[c]) ** 2:
                     certain[c] = True
     return keep, certain
+
+
+@njit(cache=True)
+def moved_bound(P, radii):  # pragma: no cover - compiled
+    """(C-1,) how far any geometry point moves between consecutive link-pose sets P (C, L, 4,
+    4), at most: per link, its origin's shift plus `radii` (L,) times its rotation angle; the
+    worst link (see `core.collision.worlds.moved`)."""
+    C, L = P.shape[0], P.shape[1]
+    out = np.empty(max(C - 1, 0))
+    for c in range(C - 1):
+        best = -np.inf
+        for l in range(L):
+            dx = P[c + 1, l, 0, 3] - P[c, l, 0, 3]
+            dy = P[c + 1, l, 1, 3] - P[c, l, 1, 3]
+            dz = P[c + 1, l, 2, 3] - P[c, l, 2, 3]
+            shift = np.sqrt(dx * dx + dy * dy + dz * dz)
+            tr = 0.0
+            for i in range(3):
+                for j in range(3):
+                    tr += P[c, l, i, j] * P[c + 1, l, i, j]
+            ang = np.arccos(min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+            best = max(best, shift + radii[l] * ang)
+        out[c] = best
+    return out

@@ -20,6 +20,7 @@ import numpy as np
 from core.collision.certify import Certificate, CertifiedMotion, certify, initial_times
 from core.collision.checker import NO_EXEMPT, CollisionChecker, Exempt, WorldBatch
 from core.collision.edges import edges_free
+from core.collision.kernels import moved_bound
 from core.model.limits import JointLimits
 from core.model.plan import Plan
 from core.model.scene import Scene
@@ -371,7 +372,14 @@ def motion_fractions(fk, lever, radii, qa, qb, resolution_m, other_bound=None, o
 
 def moved(P: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """(C-1,) bound on how far any geometry point moves between consecutive link-pose sets
-    P (C, L, 4, 4): origin shift plus radius times rotation angle, worst link [m]."""
+    P (C, L, 4, 4): origin shift plus radius times rotation angle, worst link [m]. Compiled
+    (`core.collision.kernels.moved_bound`; it sums the rotation's trace in its own order, so
+    it agrees with `_moved_numpy` to about 1e-13 m: it sets how densely motions are sampled,
+    never a verdict)."""
+    return moved_bound(np.ascontiguousarray(P, float), np.ascontiguousarray(radii, float))
+
+
+def _moved_numpy(P: np.ndarray, radii: np.ndarray) -> np.ndarray:
     shift = np.linalg.norm(np.diff(P[:, :, :3, 3], axis=0), axis=2)
     tr = np.einsum("clij,clij->cl", P[:-1, :, :3, :3], P[1:, :, :3, :3])
     ang = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
