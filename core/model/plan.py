@@ -145,8 +145,8 @@ class Plan:
     def on_clock(self, at, trajectories: tuple[Trajectory, ...] | None = None) -> Plan:
         """The plan with its task records and carries moved to another clock: `at(arm, t,
         leave)` is arm `arm`'s instant t there, `leave` True for a departure (a task's start,
-        a contact's first instant), False for an arrival (everything else); with
-        `trajectories`, those replace the plan's (already on that clock)."""
+        a contact's first instant, an escape's start), False for an arrival (everything
+        else); with `trajectories`, those replace the plan's (already on that clock)."""
         index = {a.name: r for r, a in enumerate(self.scene.arms)}
         tasks = []
         for rec in self.tasks:
@@ -159,7 +159,8 @@ class Plan:
                                                              t_place=at(c.arm, c.t_place, False))
                                                      for c in track.carries))
                         for track in self.objects)
-        return replace(self, tasks=tuple(tasks), objects=objects,
+        escape = tuple(None if t is None else at(r, t, True) for r, t in enumerate(self.escape_from))
+        return replace(self, tasks=tuple(tasks), objects=objects, escape_from=escape,
                        trajectories=self.trajectories if trajectories is None else trajectories)
 
     def with_arm(self, arm: int, trajectory: Trajectory, *, escape_from: float | None = None,
