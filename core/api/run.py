@@ -159,8 +159,7 @@ def _shortcut(plan: Plan, report: VerificationReport, scenario: Scenario, proble
               deadline: Deadline) -> tuple[Plan, VerificationReport, str]:
     """The plan after graph shortcutting, its report and what happened (the plan as it was
     when that is not earlier, not verified or not done in time). It runs in the time the
-    search left over and never takes any from it: it gains little on these plans
-    (benchmarks/RESULTS.md, bench_shortcut)."""
+    search left over and never takes any from it."""
     from core.execution.shortcut import shortcut_plan
 
     finish = 3.0 * report.seconds  # a plan graph and a verification, about three verifications' work

@@ -60,6 +60,15 @@ def pieces(plan: Plan, r: int) -> Pieces:
     return Pieces(np.array(starts, float), np.array(ends, float))
 
 
+def _locate(ps: Pieces, x: float) -> tuple[int, float | None]:
+    """Where planned instant x lies: (p, offset) strictly inside piece p, else (p, None) at
+    the rest before piece p (p = P: after the last piece)."""
+    p = int(np.searchsorted(ps.ends, x - TIME_TOL_S))
+    if p < len(ps.starts) and ps.starts[p] + TIME_TOL_S < x < ps.ends[p] - TIME_TOL_S:
+        return p, float(x - ps.starts[p])
+    return int(np.searchsorted(ps.ends, x + TIME_TOL_S, side="right")), None
+
+
 @dataclass(frozen=True)
 class Retimed:
     """New start times of every arm's pieces and what they make of the plan."""
@@ -82,9 +91,9 @@ class Retimed:
         ps, S = self.pieces[r], self.starts[r]
         out = np.empty(len(t))
         for n, x in enumerate(t):
-            p = int(np.searchsorted(ps.ends, x - TIME_TOL_S))  # first piece not over before x
-            if p < len(S) and ps.starts[p] + TIME_TOL_S < x:  # strictly after its start: in it
-                out[n] = S[p] + min(x, ps.ends[p]) - ps.starts[p]
+            p, offset = _locate(ps, float(x))
+            if offset is not None:
+                out[n] = S[p] + offset
                 continue
             arrived = S[p - 1] + ps.ends[p - 1] - ps.starts[p - 1] if p > 0 else 0.0
             since = x - (ps.ends[p - 1] if p > 0 else 0.0)
@@ -94,8 +103,6 @@ class Retimed:
 
     def trajectory(self, plan: Plan, r: int) -> Trajectory:
         tr, ps, S = plan.trajectories[r], self.pieces[r], self.starts[r]
-        if len(S) == 0:
-            return Trajectory.hold(tr.start, 0.0)
         out = Trajectory.hold(tr.start, 0.0)
         for s, e, new in zip(ps.starts, ps.ends, S):
             part = tr.since(float(s)).until(float(e))
@@ -113,21 +120,11 @@ def earliest(plan: Plan, schedule: Schedule) -> Retimed | None:
     or None if they did not settle (which a graph built from the plan cannot cause)."""
     R = len(plan.trajectories)
     ps = [pieces(plan, r) for r in range(R)]
-    # each node: ("in", piece, offset) strictly inside a piece, or ("rest", p): at the rest before piece p
-    where = []
-    for r in range(R):
-        w = []
-        for x in schedule.times[r]:
-            p = int(np.searchsorted(ps[r].ends, x - TIME_TOL_S))
-            if p < len(ps[r].starts) and ps[r].starts[p] + TIME_TOL_S < x < ps[r].ends[p] - TIME_TOL_S:
-                w.append((p, float(x - ps[r].starts[p])))
-            else:  # at the rest before the first piece not over by then
-                w.append((int(np.searchsorted(ps[r].ends, x + TIME_TOL_S, side="right")), None))
-        where.append(w)
+    where = [[_locate(ps[r], float(x)) for x in schedule.times[r]] for r in range(R)]
     incoming: list[dict[int, list[tuple[int, int]]]] = [{} for _ in range(R)]
     for sa, sn, ta, tn in schedule.edges.tolist():
         incoming[ta].setdefault(tn, []).append((sa, sn))
-    S = [ps[r].starts - ps[r].starts for r in range(R)]  # raised from zero to the least solution
+    S = [np.zeros(len(ps[r].starts)) for r in range(R)]  # raised from zero to the least solution
     A = [np.zeros(len(schedule.times[r])) for r in range(R)]  # arrival at each node, on the new clock
     for _ in range(MAX_SWEEPS):
         changed = 0.0

@@ -20,8 +20,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 
-import numpy as np
-
 from core.execution.graph import SLACK_M, build_schedule
 from core.execution.retime import earliest, pieces
 from core.model.budget import Deadline
@@ -31,6 +29,7 @@ from core.model.plan import Plan
 from core.model.timing import follow, min_duration
 from core.model.trajectory import Trajectory
 from core.motion.static_paths import StaticPaths
+from core.planning.pair_context import layout_at
 from core.verify.verifier import VerificationReport, collisions_within, verify
 
 MIN_GAIN_S = 0.02
@@ -52,10 +51,6 @@ class ShortcutReport:
     """The shortcut plan's report (None when nothing was taken or it ran out of time)."""
     why_not: str = ""
     """Why the plan was kept as it was, if it was."""
-
-    @property
-    def gain_s(self) -> float:
-        return self.makespan_before_s - self.makespan_after_s
 
     def message(self) -> str:
         if self.why_not:
@@ -126,7 +121,7 @@ def _replace_motions(plan: Plan, tasks, paths: StaticPaths, clearance_m: float, 
             if _in_contact(plan, arm.name, s, e):
                 continue
             qa, qb = tr.at(s), tr.at(e)
-            quickest = float(np.max(min_duration((qb - qa)[None], arm.limits)))
+            quickest = float(min_duration(qb - qa, arm.limits))
             if e - s - quickest > MIN_GAIN_S:
                 todo.append((quickest - (e - s), r, float(s), float(e)))
     tried = taken = 0
@@ -168,13 +163,12 @@ def _replacements(plan: Plan, r: int, s: float, e: float, paths: StaticPaths) ->
 
 
 def _layout(plan: Plan, s: float, e: float, carry):
-    """Per object, where it rests over [s, e] (None: carried then, by anyone, or the one
-    `carry`ed), or None without objects."""
-    if not plan.objects:
+    """Per object, where it rests over [s, e] (`layout_at` at both ends; None: carried at
+    either, or the one `carry`ed), or None without objects."""
+    first, last = layout_at(plan, s, carry), layout_at(plan, e, carry)
+    if first is None:
         return None
-    poses, holder = plan.objects_at(np.array([s, e]))
-    return tuple(None if (holder[:, m] >= 0).any() or (carry is not None and m == carry[0]) else poses[0, m]
-                 for m in range(len(plan.objects)))
+    return tuple(a if b is not None else None for a, b in zip(first, last))
 
 
 def _fitted(plan: Plan, tasks, r: int, s: float, e: float, motion: Trajectory, clearance_m: float) -> Plan | None:
