@@ -22,6 +22,9 @@ from core.io.scenario import MAX_CLEARANCE_MM
 from core.model.contacts import DEFAULT_CLEARANCE_M
 from core.model.errors import CoreError
 
+ORDERS = {"auto": None, "serial": True, "free": False}
+"""The sidebar's finishing orders, as `SolveSettings.serial`."""
+
 st.set_page_config(page_title="Multi-arm task planner", page_icon="🦾", layout="wide")
 state = st.session_state
 DOWNLOADS = ("trajectories.csv", "tasks.csv", "summary.json", "schedule.json", "animation.html")
@@ -39,9 +42,10 @@ def search_settings(scenario) -> None:
     seed = st.sidebar.number_input("Seed", 0, 10_000, 0, key="seed", help="same seed, same plan")
     workers = st.sidebar.number_input("Workers", 1, max(1, os.cpu_count() or 1), 1, key="workers",
                                       help="candidate sequences evaluated in parallel processes")
-    free = st.sidebar.checkbox("Free order", False, key="free_order",
-                               help="a task waits only for its own arm's previous task and the precedence, not for "
-                                    "every task before it in the sequence (plans four arms sharing a drawing quicker)")
+    order = st.sidebar.radio("Finishing order", list(ORDERS), 0, key="order", horizontal=True,
+                             help="serial: a task finishes no earlier than every task before it in the sequence "
+                                  "(the paper's rule); free: it waits only for its own arm's previous task and the "
+                                  "precedence; auto: serial up to two arms, free with more (arms taking turns)")
     poses = st.sidebar.number_input("Poses per task", 1, 6, 1, key="pose_options",
                                     help="other IK solutions or grasps per task and arm, tried when the other arms "
                                          "hold the first one up (more planning per sequence)")
@@ -56,7 +60,7 @@ def search_settings(scenario) -> None:
     c1, c2 = st.sidebar.columns(2)
     if c1.button("Run", type="primary", disabled=running or scenario is None, key="run", width="stretch"):
         settings = SolveSettings(method=method, time_limit_s=float(budget), seed=int(seed), workers=int(workers),
-                                 serial=not free, pose_options=int(poses), clearance_m=float(clearance) / 1000)
+                                 serial=ORDERS[order], pose_options=int(poses), clearance_m=float(clearance) / 1000)
         state["job"] = Job(scenario, settings).start()
         state.pop("result_view", None)
         st.rerun()

@@ -131,7 +131,7 @@ def _cmd_solve(args) -> int:
         method=args.method, time_limit_s=args.time_limit, seed=args.seed, max_evaluations=args.max_evaluations,
         workers=args.workers, ray_address=args.ray, baselines=not args.no_baselines, smooth=not args.no_smooth,
         shortcut=not args.no_shortcut,
-        serial=not args.free_order, pose_options=args.pose_options,
+        serial=False if args.free_order else True if args.serial else None, pose_options=args.pose_options,
         clearance_m=None if args.clearance is None else args.clearance / 1000.0, out_dir=args.out,
         rate_hz=args.rate, csv_columns=tuple(args.csv_columns), png=not args.no_png,
         schedule=not args.no_schedule, ros2=not args.no_ros2)
@@ -287,9 +287,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-smooth", action="store_true", help="keep the planned trajectories as they are (no smoothing)")
     p.add_argument("--no-shortcut", action="store_true",
                    help="keep the plan's motions and timing (no graph shortcutting after the search)")
-    p.add_argument("--free-order", action="store_true",
-                   help="a pair of a sequence waits only for its arm's previous task and the scenario's precedence, "
-                        "not for the pairs before it (the order then only says who is planned first)")
+    order = p.add_mutually_exclusive_group()
+    order.add_argument("--free-order", action="store_true",
+                       help="a pair of a sequence waits only for its arm's previous task and the scenario's "
+                            "precedence, not for the pairs before it (the order then only says who is planned first); "
+                            "the default with three arms or more")
+    order.add_argument("--serial", action="store_true",
+                       help="a pair finishes no earlier than the pairs before it (the paper's rule); the default "
+                            "with one or two arms")
     p.add_argument("--pose-options", type=int, default=1, metavar="N",
                    help="goals kept per task and arm (other IK branches, other grasps; default 1): a pair the other "
                         "arms hold up is also planned to the others and the soonest kept")

@@ -115,14 +115,14 @@ def test_run_a_greedy_search_and_get_the_result():
     at, _ = with_dots(FIVE)
     at.sidebar.radio(key="method").set_value("greedy")
     at.sidebar.slider(key="time_limit").set_value(5)
-    at.sidebar.checkbox(key="free_order").check()
+    at.sidebar.radio(key="order").set_value("free")
     at.sidebar.number_input(key="pose_options").set_value(2)
     at.sidebar.number_input(key="clearance_mm").set_value(8.0)
     at.sidebar.button(key="run").click().run()
     job = at.session_state["job"]
     job.wait(300)
     assert job.error == "" and job.result is not None
-    assert not job.settings.serial and job.settings.pose_options == 2  # the sidebar's choices reach solve
+    assert job.settings.serial is False and job.settings.pose_options == 2  # the sidebar's choices reach solve
     assert job.result.clearance_m == pytest.approx(0.008)
     at.run()
     assert not at.exception

@@ -198,3 +198,20 @@ def test_a_pick_passes_its_guide_corners_without_stopping_and_verifies(bin2):
     assert stops[True] < stops[False]  # fewer places where the arm comes to rest
     rep = verify(out[True].plan, [task])
     assert rep.ok, rep.summary()
+
+
+def test_with_a_hover_the_arm_stays_where_it_finished_before_its_escape(g2):
+    sc, chk, solver = g2
+    task = sc.tasks[5]
+    goal = solver.solve(task, 0, 5)
+    plain = plan_task(Plan.initial(sc.scene), chk, task, goal, 0, rng=np.random.default_rng(0))
+    hover = plan_task(Plan.initial(sc.scene), chk, task, goal, 0, rng=np.random.default_rng(0),
+                      settings=PlannerSettings(escape_hover_s=1.0))
+    done, tr = hover.record.finish_s, hover.plan.trajectories[0]
+    assert done == pytest.approx(plain.record.finish_s) and hover.plan.escape_from[0] == pytest.approx(done)
+    held = tr.at(np.linspace(done, done + 1.0, 11))
+    np.testing.assert_allclose(held, np.repeat(held[:1], 11, axis=0), atol=1e-12)
+    assert not np.allclose(plain.plan.trajectories[0].at(done + 0.5), held[0])  # without it the arm is off home
+    np.testing.assert_allclose(tr.end, sc.scene.arms[0].rest)
+    rep = verify(hover.plan, [task])
+    assert rep.ok, rep.summary()

@@ -79,7 +79,7 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
         "scenario": sc.name,
         "method": result.method,
         "seed": result.seed,
-        "serial": result.settings.serial,
+        "serial": result.settings.serial_for(len(sc.scene.arms)),
         "pose_options": result.settings.pose_options,
         "makespan": finite_or_none(result.makespan),
         "lower_bound": finite_or_none(result.lower_bound),

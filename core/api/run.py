@@ -14,6 +14,7 @@ from core.api.settings import SolveResult, SolveSettings
 from core.io.scenario import Scenario
 from core.model.budget import Deadline, Stop
 from core.model.plan import Plan
+from core.planning.pair_context import FREE_ORDER_HOVER_S
 from core.planning.task_planner import PlannerSettings
 from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
 from core.search.descent import Progress, Search, SearchSettings
@@ -42,8 +43,12 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
     notes: list[str] = []
     verified: dict[int, VerificationReport] = {}  # id(evaluation) -> its report, verified once
     clearance = scenario.clearance(s.clearance_m)
-    problem = Problem.build(scenario, seed=s.seed, serial=s.serial, pose_options=s.pose_options,
-                            settings=PlannerSettings(clearance_m=clearance))
+    serial = s.serial_for(len(scenario.scene.arms))
+    # in free order an arm stays a while where it finished before its escape sets off: the
+    # pairs planned before its next one then plan around it there, not around its way home
+    problem = Problem.build(scenario, seed=s.seed, serial=serial, pose_options=s.pose_options,
+                            settings=PlannerSettings(clearance_m=clearance,
+                                                     escape_hover_s=0.0 if serial else FREE_ORDER_HOVER_S))
 
     def check(plan: Plan) -> VerificationReport:
         return verify(plan, scenario.tasks, clearance_m=clearance)

@@ -16,6 +16,10 @@ from core.search.sequence import Evaluation
 from core.verify.verifier import VerificationReport
 
 METHODS = ("descent", "greedy", "single-arm")
+SERIAL_UP_TO_ARMS = 2
+"""With more arms than this, the default is free order: under the serial rule one arm's wait
+holds up every pair after it, of every arm, and with four arms taking turns around one
+drawing that made plans twice as long as free order did."""
 CSV_COLUMNS = ("position", "velocity", "acceleration")
 
 
@@ -44,9 +48,10 @@ class SolveSettings:
     shortcut: bool = True
     """Then shortcut its slow motions and re-time it on its plan graph
     (`core.execution.shortcut`), kept only when verified and earlier."""
-    serial: bool = True
-    """Each pair of a sequence finishes no earlier than the one before it (the paper's rule);
-    False: only after its arm's previous task and the precedence (`Problem.serial`)."""
+    serial: bool | None = None
+    """True: each pair of a sequence finishes no earlier than the one before it (the paper's
+    rule); False: only after its arm's previous task and the precedence (`Problem.serial`);
+    None: the serial rule up to `SERIAL_UP_TO_ARMS` arms, free order beyond (`serial_for`)."""
     pose_options: int = 1
     """Goals kept per task and arm; a held-up pair is also planned to the others."""
     clearance_m: float | None = None
@@ -87,6 +92,11 @@ class SolveSettings:
             bad("rate_hz", f"must be positive, not {self.rate_hz}")
         if not self.csv_columns or any(c not in CSV_COLUMNS for c in self.csv_columns):
             bad("csv_columns", f"{list(self.csv_columns)} must be some of {', '.join(CSV_COLUMNS)}")
+
+
+    def serial_for(self, n_arms: int) -> bool:
+        """The finishing rule a run with `n_arms` arms plans under (see `serial`)."""
+        return self.serial if self.serial is not None else n_arms <= SERIAL_UP_TO_ARMS
 
 
 @dataclass

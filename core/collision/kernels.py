@@ -205,3 +205,21 @@ def moved_bound(P, radii):  # pragma: no cover - compiled
             best = max(best, shift + radii[l] * ang)
         out[c] = best
     return out
+
+
+@njit(cache=True)
+def spheres_meet(ca, ra, box_a, cb, rb, box_b, margin):  # pragma: no cover - compiled
+    """Whether any sphere of set a (centres (A, 3), radii (A,), bounding box (2, 3): lowest
+    and highest corner) comes within `margin` of any sphere of set b (the same for B)."""
+    for k in range(3):
+        if box_a[0, k] - margin >= box_b[1, k] or box_b[0, k] - margin >= box_a[1, k]:
+            return False
+    for i in range(ca.shape[0]):
+        for j in range(cb.shape[0]):
+            dx = ca[i, 0] - cb[j, 0]
+            dy = ca[i, 1] - cb[j, 1]
+            dz = ca[i, 2] - cb[j, 2]
+            reach = ra[i] + rb[j] + margin
+            if dx * dx + dy * dy + dz * dz < reach * reach:
+                return True
+    return False

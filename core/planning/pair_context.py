@@ -15,6 +15,13 @@ from core.motion.static_planner import StaticSettings
 from core.motion.strrt import STRRTSettings
 
 
+FREE_ORDER_HOVER_S = 1.5
+"""`PlannerSettings.escape_hover_s` for free order: about a task and a wait of one arm, so
+the pairs planned before its next task see it where the turn-taking starts
+(`core.search.turns`) assumed it (four arms on a 128-dot drawing planned to their scheduled
+makespan with it, and a quarter later without)."""
+
+
 @dataclass(frozen=True)
 class PlannerSettings:
     strrt: STRRTSettings = field(default_factory=STRRTSettings)
@@ -38,6 +45,11 @@ class PlannerSettings:
     and sooner (`core.motion.nonstop`); False stops at every waypoint."""
     fallback: bool = True
     """False raises `PlanningError` instead of falling back (for tests and benchmarks)."""
+    escape_hover_s: float = 0.0
+    """An arm that has finished a task stays where it is this long before its escape to
+    rest sets off, where that is free (the escape is dropped when the arm's next task is
+    planned, so this only decides what the pairs planned in between must avoid: the arm
+    where it is, or its way home)."""
 
 
 @dataclass(frozen=True)

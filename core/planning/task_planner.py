@@ -108,11 +108,7 @@ def _plan_motions(ctx: PairContext, extra: list[float], tree: bool):
     def leg(k, seg, work, t_cur, q_cur):
         if seg is None:  # the escape to the rest pose, from where the task finished
             world = PlanWorld(ctx.checker, work, arm, resolution_m=settings.resolution_m)
-            m = Motion(q_cur, t_cur, a.rest, 0.0, 0.0, True, "the escape to the rest pose")
-            found = solve_motion(ctx, world, m, tree=tree, certify=not ctx.defer_escape)
-            if found is None:
-                raise MotionFailed("the escape to the rest pose: no direct motion")
-            return found  # stopping where it does: the next task's step back reads those stops
+            return _escape(ctx, world, t_cur, q_cur, tree)
         carry = ctx.carry(seg)
         world = PlanWorld(ctx.checker, work, arm, carry=carry, resolution_m=settings.resolution_m, exempt=seg.exempt)
         tail, then = _dip(ctx, k, work, extra)
@@ -147,6 +143,21 @@ def _plan_motions(ctx: PairContext, extra: list[float], tree: bool):
     full, finish, events, spans, carries = walk_legs(ctx, work, traj, t_start, traj.at(t_start), leg)
     record = TaskRecord(ctx.task.name, a.name, t_start, finish, tuple(events), contacts=spans)
     return plan.with_arm(arm, full, escape_from=finish, task=record, carries=carries), record
+
+
+def _escape(ctx: PairContext, world: PlanWorld, t_cur: float, q_cur: np.ndarray, tree: bool):
+    """The escape to rest from where the task finished (stopping where it does: the next
+    task's step back reads those stops), after `escape_hover_s` where the arm there is free
+    that long (else at once)."""
+    a, hover = ctx.a, ctx.settings.escape_hover_s
+    for wait in ((hover, 0.0) if hover > 0 else (0.0,)):
+        if wait > 0 and not certified_motion(ctx, world, Trajectory.hold(q_cur, t_cur, t_cur + wait)):
+            continue
+        m = Motion(q_cur, t_cur + wait, a.rest, 0.0, 0.0, True, "the escape to the rest pose")
+        found = solve_motion(ctx, world, m, tree=tree and wait == 0.0, certify=not ctx.defer_escape)
+        if found is not None:
+            return found if wait == 0.0 else (np.concatenate([[t_cur], found[0]]), np.vstack([q_cur, found[1]]))
+    raise MotionFailed("the escape to the rest pose: no direct motion")
 
 
 def _certified_dip(ctx: PairContext, world: PlanWorld, k: int, now, hold_s: float) -> bool:

@@ -33,6 +33,7 @@ from core.search.moves import MOVES, neighbour, random_round_robin
 from core.search.pools import make_pool
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 from core.search.sweep import Sweep, choose, every_sweep, probed_score
+from core.search.turns import Turns, turn_starts
 
 __all__ = ["MOVES", "Progress", "Search", "SearchResult", "SearchSettings", "neighbour", "random_round_robin"]
 
@@ -89,6 +90,10 @@ class SearchSettings:
     take the outer slab (0: no probes)."""
     probe_min_tasks: int = 40
     probe_share: float = 0.2
+    turn_starts: int = 2
+    """From three arms on, the best few starts in which the arms take turns where their
+    workspaces overlap (`core.search.turns`, ranked by their scheduled makespan) are planned
+    in the first batch too: four arms around one drawing crowd each other in every sweep."""
 
 
 @dataclass(frozen=True)
@@ -212,6 +217,7 @@ class Search:
                 first_batch = result.evaluations == 0 and self.table is not None and s.sweep_starts > 0
                 if first_batch:
                     firsts += [w.sequence for w in choose(self._sweeps(), s.sweep_starts) if w.sequence != current]
+                    firsts += [t.sequence for t in self._turns() if t.sequence not in firsts]
                     if s.max_evaluations is not None:
                         firsts = firsts[: max(1, s.max_evaluations - result.evaluations)]
                 evs = self._evaluate(firsts, math.inf, pool)
@@ -338,6 +344,13 @@ class Search:
             return []
         result.probe_picks = picks
         return self._evaluate(picks, math.inf, pool)
+
+    def _turns(self) -> list[Turns]:
+        """The turn-taking starts (`SearchSettings.turn_starts`), from three arms on."""
+        if self.problem.n_robots < 3 or self.settings.turn_starts <= 0:
+            return []
+        return turn_starts(self.problem, self.table, self._sweeps(), self.settings.turn_starts,
+                           rng=np.random.default_rng([self.seed, 11]))
 
     def _sweeps(self):
         """Every sweep start of the problem, made once per search (`sweep.every_sweep`)."""

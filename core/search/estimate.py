@@ -77,11 +77,21 @@ class DurationTable:
             into = np.full(M, math.inf)
             np.minimum.at(into, which, move(np.broadcast_to(arm.rest, starts.shape), starts) + inner)
             first[r, idx] = into
-            hop = move(np.repeat(ends, G, axis=0), np.tile(starts, (G, 1))).reshape(G, G) + inner[None, :]
+            hop = move(np.repeat(ends, G, axis=0), np.tile(starts, (G, 1)), **({} if bound else {"rows": G}))
+            hop = hop.reshape(G, G) + inner[None, :]
             between = np.full((M, M), math.inf)
             np.minimum.at(between, (which[:, None], which[None, :]), hop)
             step[r, idx[:, None], idx[None, :]] = between
         return DurationTable(first, step, problem.rule)
+
+
+PLANNED_PER_ROW = 8
+"""A blocked motion from one task to another gets a static path when it is among the
+quickest this many from that task."""
+UNPLANNED_FACTOR = 1.3
+"""The other blocked ones: their straight time, this many times over (the static paths of
+blocked moves between the dots of a 128-dot drawing took 1.16-1.30 times as long as the
+straight line, when planned)."""
 
 
 class _StaticTiming:
@@ -94,14 +104,29 @@ class _StaticTiming:
         self.problem, self.arm = problem, arm
         self.limits = problem.scenario.scene.arms[arm].limits
 
-    def __call__(self, qa: np.ndarray, qb: np.ndarray, carry=None) -> np.ndarray:
+    def __call__(self, qa: np.ndarray, qb: np.ndarray, carry=None, rows: int | None = None) -> np.ndarray:
+        """(M,) durations of the motions qa[e] -> qb[e] (M, n).
+
+        Args:
+            rows: the motions are a (rows, M / rows) table (from each of `rows` starts to
+                each goal): a blocked one gets a static path when it is among the
+                `PLANNED_PER_ROW` quickest of its row, else it is timed straight and
+                `UNPLANNED_FACTOR` slower
+                (a tour rarely takes a far move that dips into the scene; hundreds of dots
+                would otherwise plan thousands of static paths)."""
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         out = np.asarray(min_duration(qb - qa, self.limits), float).copy()
         moving = np.flatnonzero(out > 0)
         if len(moving) == 0:
             return out
         free = self._world(carry).motions_free(qa[moving], None, qb[moving], None)
-        for e in moving[~free]:
+        blocked = moving[~free]
+        if rows is not None and len(blocked):
+            rank = np.argsort(np.argsort(out.reshape(rows, -1), axis=1, kind="stable"), axis=1).ravel()
+            far = rank[blocked] >= PLANNED_PER_ROW
+            out[blocked[far]] *= UNPLANNED_FACTOR
+            blocked = blocked[~far]
+        for e in blocked:
             path = self._static(qa[e], qb[e], carry)
             if path is not None:
                 out[e] = path_times(path, self.limits)[-1]
