@@ -7,7 +7,8 @@ Drawings: `wheel`, a ring with two spokes and a hub 0.5 m across (every arm reac
 centre, where they all meet), and `word`, "ROBOT" 0.45 m wide (a strip 8 cm tall). Each row
 gives the makespan, the arms that drew and how many dots each, the sequences searched and
 their median seconds; the four-arm rows end with the ratio to the best pair's makespan (the
-target is 0.7 or less). Every plan is verified by `solve`.
+target is 0.7 or less). A pair that cannot reach every dot says so. Every plan is verified
+by `solve`.
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from core import SolveSettings, solve
 from core.io import authoring
 from core.io.scenario import from_dict, resolve
 from core.io.stipple import picture_dots, word_image
+from core.model.errors import CoreError
 
 
 def wheel_image(px: int = 200) -> Image.Image:
@@ -50,8 +52,12 @@ def scenario(drawing: str, arms: tuple[int, ...]):
         data = yaml.safe_load(f)
     data = authoring.with_dots(data, DRAWINGS[drawing]())
     data["robots"] = [data["robots"][k] for k in arms]
-    data["name"] = f"{drawing}-128 ({'+'.join(r['name'] for r in data['robots'])})"
+    data["name"] = scenario_name(drawing, arms)
     return from_dict(data)
+
+
+def scenario_name(drawing: str, arms: tuple[int, ...]) -> str:
+    return f"{drawing}-128 ({'+'.join(f'arm{k}' for k in arms)})"
 
 
 def run(drawing: str, arms: tuple[int, ...], args) -> dict:
@@ -80,17 +86,20 @@ def main() -> None:
     print(f"{'scenario':34s} {'makespan':>9s} {'verified':>8s} {'wall [s]':>8s} {'sequences':>9s} "
           f"{'median [s]':>10s} {'greedy':>7s} {'bound':>6s}  dots per arm")
     for drawing in args.drawings:
-        rows = [run(drawing, (0, 1, 2, 3), args)]
-        if args.pairs == "all":
-            rows += [run(drawing, pair, args) for pair in itertools.combinations(range(4), 2)]
-        for row in rows:
+        rows = []
+        for arms in [(0, 1, 2, 3)] + (list(itertools.combinations(range(4), 2)) if args.pairs == "all" else []):
+            try:
+                row = run(drawing, arms, args)
+            except CoreError as exc:  # a pair that cannot reach every dot is no alternative
+                print(f"{scenario_name(drawing, arms):34s} cannot draw it: {str(exc)[:70]}...", flush=True)
+                continue
+            rows.append(row)
             g = f"{row['greedy']:7.2f}" if row["greedy"] is not None else f"{'-':>7s}"
             print(f"{row['name']:34s} {row['makespan']:9.2f} {str(row['verified']):>8s} {row['wall']:8.1f} "
                   f"{row['sequences']:9d} {row['median']:10.2f} {g} {row['lb']:6.2f}  {row['drew']}", flush=True)
-        if len(rows) > 1:
+        if len(rows) > 1 and rows[0]["name"] == scenario_name(drawing, (0, 1, 2, 3)):
             best = min(rows[1:], key=lambda r: r["makespan"])
             print(f"{drawing}: four arms / best pair ({best['name']}) = {rows[0]['makespan'] / best['makespan']:.2f}")
-
 
 if __name__ == "__main__":
     with recorded("bench_four_arms"):

@@ -46,3 +46,28 @@ def test_the_estimate_times_motions_blocked_by_the_bin_walls_along_static_paths(
     assert estimate(straight, seq) < 0.75 * planned
     assert 0.85 * planned < estimate(table, seq) <= planned
     assert pb.paths.planned > 0  # the static paths, shared with the planner
+
+
+def test_only_the_quickest_blocked_moves_from_a_task_get_static_paths(bin2_problem, monkeypatch):
+    """A far move that runs into the scene is timed straight and 1.3x slower instead of
+    planned: hundreds of dots would otherwise plan thousands of static paths."""
+    import core.search.estimate as E
+    from core.model.timing import min_duration
+
+    pb = bin2_problem.with_fresh_paths()
+    timing = E._StaticTiming(pb, 0)
+    goals = [pb.reach.goals[(j, 0)] for j in range(pb.n_tasks) if (j, 0) in pb.reach.goals]
+    ends = np.stack([g.chain()[0][-1] for g in goals])
+    starts = np.stack([g.chain()[0][0] for g in goals])
+    G = len(goals)
+    qa, qb = np.repeat(ends, G, axis=0), np.tile(starts, (G, 1))
+    straight = np.asarray(min_duration(qb - qa, timing.limits), float)
+    blocked = (straight > 0) & ~timing._world(None).motions_free(qa, None, qb, None)
+    rank = np.argsort(np.argsort(straight.reshape(G, G), axis=1, kind="stable"), axis=1).ravel()
+    monkeypatch.setattr(E, "PLANNED_PER_ROW", 2)
+    out = timing(qa, qb, rows=G)
+    far, near = blocked & (rank >= 2), blocked & (rank < 2)
+    assert far.any() and near.any()
+    np.testing.assert_allclose(out[far], E.UNPLANNED_FACTOR * straight[far])
+    assert np.all(out[near] > straight[near])  # along their static paths
+    np.testing.assert_allclose(out[~blocked], straight[~blocked])

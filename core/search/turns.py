@@ -129,16 +129,18 @@ def _sampled(path: np.ndarray) -> np.ndarray:
 def turn_starts(problem: Problem, table: DurationTable, sweeps: tuple[Sweep, ...], count: int,
                 prints: Footprints | None = None, *, rng: np.random.Generator | None = None,
                 polish_tries: int = POLISH_TRIES) -> list[Turns]:
-    """The `count` best schedules by makespan, each sequence once: every sweep of three arms
-    or more scheduled with each of `WINDOWS` (a sweep of two arms that keeps apart needs no
-    turns), the best of them then polished (`polish`, with `rng`; not without one)."""
+    """The `count` best schedules by makespan, each sequence once: every sweep of the whole
+    team (every arm that reaches a task; smaller teams are the sweeps' own business)
+    scheduled with each of `WINDOWS`, the best of them then polished (`polish`, with `rng`;
+    not without one). None with fewer than three arms: two that keep apart need no turns."""
     prints = prints or Footprints(problem)
+    team = {r for r in range(problem.n_robots) if np.isfinite(table.first[r]).any()}
     found: dict[tuple[Pair, ...], Turns] = {}
     for sw in sweeps:
         tours: dict[int, list[int]] = {}
         for j, r in sw.sequence:
             tours.setdefault(r, []).append(j)
-        if len(tours) < 3:
+        if len(tours) < 3 or set(tours) != team:
             continue
         for w in WINDOWS:
             t = schedule(problem, table, tours, prints, window=w, name=f"{sw.name}, turns of {w}")
@@ -155,7 +157,8 @@ def polish(problem: Problem, table: DurationTable, start: Turns, prints: Footpri
            tries: int) -> Turns:
     """Descent over the arms' tours with the scheduled makespan as the cost: `tries` random
     moves (a task to another arm that reaches it, a task elsewhere in its tour, a stretch of
-    a tour reversed), each kept when its schedule ends sooner."""
+    a tour reversed), each kept when its schedule ends sooner and every arm still has a
+    task (the team stays whole)."""
     tours = {r: list(ids) for r, ids in start.tours}
     arms = sorted(tours)
     best = start
@@ -168,7 +171,7 @@ def polish(problem: Problem, table: DurationTable, start: Turns, prints: Footpri
         if kind == 0:
             b = arms[int(rng.integers(len(arms)))]
             j = new[a].pop(int(rng.integers(len(new[a]))))
-            if not math.isfinite(table.first[b, j]):
+            if not math.isfinite(table.first[b, j]) or not new[a]:
                 continue
             new[b].insert(int(rng.integers(len(new[b]) + 1)), j)
         elif kind == 1:
