@@ -14,7 +14,6 @@ from core.motion.static_paths import StaticPaths
 from core.motion.static_planner import StaticSettings
 from core.motion.strrt import STRRTSettings
 
-
 FREE_ORDER_HOVER_S = 1.5
 """`PlannerSettings.escape_hover_s` for free order: about a task and a wait of one arm, so
 the pairs planned before its next task see it where the turn-taking starts

@@ -10,11 +10,15 @@ durations, in which an arm about to set off waits, takes another of its next few
 takes one of a neighbour's last ones, whenever its move or its task would meet another arm
 where that arm is or moves at the time. Two arms meet when their covering spheres, at the
 task's poses or along the straight joint motion between tasks, come within `MARGIN_M` (a
-motion the planner lifts over the scene differs from the straight one by centimetres). An arm with nothing left it can do goes back to rest, as its escape does.
+motion the planner lifts over the scene differs from the straight one by centimetres). An
+arm with nothing left it can do goes back to rest, as its escape does.
 
-The scheduled makespan is an estimate with the waits in it, so starts are ranked by it; the
-sequence handed to the planner is in the order the pairs were scheduled (by finish time
-under the serial rule).
+The scheduled makespan is an estimate with the waits in it, so starts are ranked by it, and
+the best one is polished on it. The sequence handed to the planner is in the order the
+pairs set off (by finish time under the serial rule). The planner follows such a schedule
+in free order, with each arm held where it finished for a while before its escape
+(`PlannerSettings.escape_hover_s`): a serial rule, or escapes that set off at once, leave the
+pairs planned in between a different world than the one scheduled.
 """
 from __future__ import annotations
 
