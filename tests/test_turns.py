@@ -60,7 +60,7 @@ def test_four_arms_plan_their_turn_starts_first(crowded):
     assert best and best[0].makespan_s <= best[-1].makespan_s
     assert best[0].makespan_s <= plain[0].makespan_s  # polished: never worse
     assert not _overlaps(pb, Footprints(pb), best[0])
-    search = Search(pb, SearchSettings(max_evaluations=6, sweep_starts=1, turn_starts=2, sweep_probes=0), seed=0)
+    search = Search(pb, SearchSettings(max_evaluations=4, sweep_starts=1, turn_starts=2, sweep_probes=0), seed=0)
     seen = []
     plain = search.evaluator.evaluate
     search.evaluator.evaluate = lambda seq, *a, **k: (seen.append(tuple(seq)), plain(seq, *a, **k))[1]
