@@ -29,7 +29,7 @@ def _overlaps(pb, prints, turns):
     out = []
     for x, ((i, a), (s1, f1)) in enumerate(zip(turns.sequence, turns.times)):
         for (j, b), (s2, f2) in list(zip(turns.sequence, turns.times))[x + 1:]:
-            if a != b and s1 < f2 and s2 < f1 and prints.meet(a, ("task", i), b, ("task", j)):
+            if a != b and s1 < f2 and s2 < f1 and prints.meet(a, prints.task_id(i), b, prints.task_id(j)):
                 out.append((i, a, j, b))
     return out
 
@@ -38,7 +38,7 @@ def test_no_two_arms_are_scheduled_where_they_meet(crowded):
     pb, table = crowded
     prints = Footprints(pb)
     both = next(j for j in range(pb.n_tasks) if (j, 0) in pb.reach.goals and (j, 1) in pb.reach.goals)
-    assert prints.meet(0, ("task", both), 1, ("task", both))  # two pens on one dot
+    assert prints.meet(0, prints.task_id(both), 1, prints.task_id(both))  # two pens on one dot
     sweeps = [w for w in every_sweep(pb, table) if len({r for _, r in w.sequence}) == 4]
     tours = {}
     for j, r in sweeps[0].sequence:

@@ -72,42 +72,49 @@ class _Print:
 class Footprints:
     """The covering spheres of each arm at each task (its chain's poses and the moves
     between them) and along each motion from one task (or rest) to the next, made when first
-    asked for, and whether two of them meet."""
+    asked for, and whether two of them meet. A footprint is named by an int: `task_id(j)`
+    or `move_id(p, j)` (j or p `REST` for the rest pose), the same for every arm."""
 
     def __init__(self, problem: Problem, margin_m: float = MARGIN_M):
         self.problem, self.margin = problem, float(margin_m)
-        self._prints: dict = {}
-        self._meets: dict = {}
+        self._n = problem.n_tasks + 1
+        self._ids = self._n * (self._n + 1)  # task ids, then move ids
+        self._prints: dict[tuple[int, int], _Print] = {}
+        self._meets: dict[int, bool] = {}
 
-    def task(self, r: int, j: int) -> _Print:
-        key = ("task", r, j)
-        if key not in self._prints:
-            confs = self.problem.reach.goals[(j, r)].chain()[0] if j != REST else [self._rest(r)]
-            self._prints[key] = self._spheres(r, _sampled(np.stack(confs)))
-        return self._prints[key]
+    def task_id(self, j: int) -> int:
+        return j + 1
 
-    def move(self, r: int, p: int, j: int) -> _Print:
-        """From the end of task p (or rest) to the start of task j (or rest)."""
-        key = ("move", r, p, j)
-        if key not in self._prints:
-            qa = self._rest(r) if p == REST else self.problem.reach.goals[(p, r)].chain()[0][-1]
-            qb = self._rest(r) if j == REST else self.problem.reach.goals[(j, r)].chain()[0][0]
-            self._prints[key] = self._spheres(r, _sampled(np.vstack([qa, qb])))
-        return self._prints[key]
+    def move_id(self, p: int, j: int) -> int:
+        return self._n * (p + 2) + j + 1
 
-    def meet(self, a: int, ka: tuple, b: int, kb: tuple) -> bool:
-        """Whether footprint `ka` of arm a (("task", j) or ("move", p, j)) meets `kb` of arm b."""
-        key = (a, ka, b, kb)
+    def meet(self, a: int, ka: int, b: int, kb: int) -> bool:
+        """Whether footprint `ka` of arm a meets footprint `kb` of arm b."""
+        m = self._ids
+        key = (a * m + ka) * (self.problem.n_robots * m) + b * m + kb
         hit = self._meets.get(key)
         if hit is None:
-            fa, fb = self._get(a, ka), self._get(b, kb)
+            fa, fb = self.footprint(a, ka), self.footprint(b, kb)
             hit = bool(spheres_meet(fa.centres, fa.radii, fa.box, fb.centres, fb.radii, fb.box, self.margin))
             self._meets[key] = hit
-            self._meets[(b, kb, a, ka)] = hit
+            self._meets[(b * m + kb) * (self.problem.n_robots * m) + a * m + ka] = hit
         return hit
 
-    def _get(self, r: int, k: tuple) -> _Print:
-        return self.task(r, k[1]) if k[0] == "task" else self.move(r, k[1], k[2])
+    def footprint(self, r: int, k: int) -> _Print:
+        """Footprint `k` of arm r, made when first asked for."""
+        got = self._prints.get((r, k))
+        if got is None:
+            goals = self.problem.reach.goals
+            if k < self._n:  # a task (or the rest pose)
+                j = k - 1
+                confs = np.stack(goals[(j, r)].chain()[0]) if j != REST else self._rest(r)[None]
+            else:  # a move from the end of task p (or rest) to the start of task j (or rest)
+                p, j = k // self._n - 2, k % self._n - 1
+                qa = self._rest(r) if p == REST else goals[(p, r)].chain()[0][-1]
+                qb = self._rest(r) if j == REST else goals[(j, r)].chain()[0][0]
+                confs = np.vstack([qa, qb])
+            got = self._prints[(r, k)] = self._spheres(r, _sampled(confs))
+        return got
 
     def _rest(self, r: int) -> np.ndarray:
         return self.problem.scenario.scene.arms[r].rest
@@ -205,7 +212,7 @@ def schedule(problem: Problem, table: DurationTable, tours: dict[int, list[int]]
     left = {j for r in arms for j in tours[r]}
     free = dict.fromkeys(arms, 0.0)
     at = dict.fromkeys(arms, REST)
-    occ: dict[int, list[list]] = {r: [[("task", REST), 0.0, math.inf]] for r in arms}  # [footprint, t0, t1]
+    occ: dict[int, list[list]] = {r: [[prints.task_id(REST), 0.0, math.inf]] for r in arms}  # [footprint, t0, t1]
     idle: set[int] = set()
     done: list[tuple[float, float, int, int]] = []  # (start, finish, task, arm)
     stalls = 0
@@ -240,8 +247,8 @@ def schedule(problem: Problem, table: DurationTable, tours: dict[int, list[int]]
         if cands:
             _, s, d, j = min(cands)
             occ[r][-1][2] = s + d
-            occ[r].append([("move", p, j), s, s + d])
-            occ[r].append([("task", j), s, math.inf])
+            occ[r].append([prints.move_id(p, j), s, s + d])
+            occ[r].append([prints.task_id(j), s, math.inf])
             free[r], at[r] = s + d, j
             left.discard(j)
             finished.add(j)
@@ -257,8 +264,8 @@ def schedule(problem: Problem, table: DurationTable, tours: dict[int, list[int]]
         stalls = 0
         if p != REST:  # back to rest: nothing to do here, or every arm waits for another
             occ[r][-1][2] = t + retreat_s
-            occ[r].append([("move", p, REST), t, t + retreat_s])
-            occ[r].append([("task", REST), t, math.inf])
+            occ[r].append([prints.move_id(p, REST), t, t + retreat_s])
+            occ[r].append([prints.task_id(REST), t, math.inf])
             at[r] = REST
         free[r] = t + retreat_s
         if not mine:
@@ -273,7 +280,7 @@ def _earliest(prints: Footprints, occ, r: int, p: int, j: int, t: float, d: floa
     """When, from `t` on, arm r may set off from p for task j (a move and task of `d` s)
     without meeting what the other arms occupy then (inf: an arm stays in the way)."""
     s = t
-    mine = (("move", p, j), ("task", j))
+    mine = (prints.move_id(p, j), prints.task_id(j))
     changed = True
     while changed:
         changed = False
