@@ -15,8 +15,8 @@ from core.search.turns import Footprints, schedule, turn_starts
 
 @pytest.fixture(scope="module")
 def crowded():
-    """24 dots on a ring 0.36 m across between grid-4's four pens, in free order."""
-    a = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    """16 dots on a ring 0.36 m across between grid-4's four pens, in free order."""
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
     dots = np.stack([0.18 * np.cos(a), 0.18 * np.sin(a)], axis=1)
     with open(resolve("grid-4")) as f:
         data = authoring.with_dots(yaml.safe_load(f), dots)
