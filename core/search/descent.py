@@ -350,7 +350,7 @@ class Search:
         if self.problem.n_robots < 3 or self.settings.turn_starts <= 0:
             return []
         return turn_starts(self.problem, self.table, self._sweeps(), self.settings.turn_starts,
-                           rng=np.random.default_rng([self.seed, 11]))
+                           rng=np.random.default_rng([self.seed, 11]), deadline=self.deadline)
 
     def _sweeps(self):
         """Every sweep start of the problem, made once per search (`sweep.every_sweep`)."""

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from core.collision.kernels import spheres_meet
+from core.model.budget import Deadline
 from core.search.estimate import DurationTable
 from core.search.sequence import Pair, Problem
 from core.search.sweep import Sweep
@@ -42,6 +43,8 @@ WINDOWS = (4, 12)
 POLISH_TRIES = 300
 """Moves tried by `polish` on the best schedule (a few milliseconds each once the arms'
 footprints are made: seconds on 128 dots and four arms)."""
+POLISH_SHARE = 0.15
+"""At most this share of the time a search has left goes to polishing."""
 REST = -1
 
 
@@ -139,11 +142,15 @@ def _sampled(path: np.ndarray) -> np.ndarray:
 
 def turn_starts(problem: Problem, table: DurationTable, sweeps: tuple[Sweep, ...], count: int,
                 prints: Footprints | None = None, *, rng: np.random.Generator | None = None,
-                polish_tries: int = POLISH_TRIES) -> list[Turns]:
+                polish_tries: int = POLISH_TRIES, deadline: Deadline = Deadline()) -> list[Turns]:
     """The `count` best schedules by makespan, each sequence once: every sweep of the whole
     team (every arm that reaches a task; smaller teams are the sweeps' own business)
     scheduled with each of `WINDOWS`, the best of them then polished (`polish`, with `rng`;
-    not without one). None with fewer than three arms: two that keep apart need no turns."""
+    not without one). None with fewer than three arms: two that keep apart need no turns.
+
+    Args:
+        deadline: the polish stops after `POLISH_SHARE` of the time it leaves (it tries all
+            its moves when unbounded, so a run with an evaluation budget is reproducible)."""
     prints = prints or Footprints(problem)
     team = {r for r in range(problem.n_robots) if np.isfinite(table.first[r]).any()}
     found: dict[tuple[Pair, ...], Turns] = {}
@@ -159,21 +166,24 @@ def turn_starts(problem: Problem, table: DurationTable, sweeps: tuple[Sweep, ...
                 found.setdefault(t.sequence, t)
     best = sorted(found.values(), key=lambda t: (t.makespan_s, t.name))[:max(count, 0)]
     if best and rng is not None and polish_tries > 0:
-        better = polish(problem, table, best[0], prints, rng, polish_tries)
+        until = Deadline.after(POLISH_SHARE * deadline.left()) if deadline.bounded else Deadline()
+        better = polish(problem, table, best[0], prints, rng, polish_tries, until)
         best = sorted({t.sequence: t for t in [better] + best}.values(), key=lambda t: t.makespan_s)[:count]
     return best
 
 
 def polish(problem: Problem, table: DurationTable, start: Turns, prints: Footprints, rng: np.random.Generator,
-           tries: int) -> Turns:
+           tries: int, until: Deadline = Deadline()) -> Turns:
     """Descent over the arms' tours with the scheduled makespan as the cost: `tries` random
     moves (a task to another arm that reaches it, a task elsewhere in its tour, a stretch of
     a tour reversed), each kept when its schedule ends sooner and every arm still has a
-    task (the team stays whole)."""
+    task (the team stays whole); fewer if `until` passes first."""
     tours = {r: list(ids) for r, ids in start.tours}
     arms = sorted(tours)
     best = start
     for _ in range(tries):
+        if until.passed():
+            break
         new = {r: list(ids) for r, ids in tours.items()}
         a = arms[int(rng.integers(len(arms)))]
         kind = int(rng.integers(3))
