@@ -93,7 +93,6 @@ class SolveSettings:
         if not self.csv_columns or any(c not in CSV_COLUMNS for c in self.csv_columns):
             bad("csv_columns", f"{list(self.csv_columns)} must be some of {', '.join(CSV_COLUMNS)}")
 
-
     def serial_for(self, n_arms: int) -> bool:
         """The finishing rule a run with `n_arms` arms plans under (see `serial`)."""
         return self.serial if self.serial is not None else n_arms <= SERIAL_UP_TO_ARMS

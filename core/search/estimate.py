@@ -64,7 +64,7 @@ class DurationTable:
             which = np.searchsorted(mine, [j for j, _ in goals])  # goal -> index into `mine`
             confs = [g.chain()[0] for _, g in goals]
             move = (
-                (lambda qa, qb, carry=None, limits=arm.limits: timing(qb - qa, limits))
+                (lambda qa, qb, carry=None, rows=None, limits=arm.limits: timing(qb - qa, limits))
                 if bound
                 else _StaticTiming(problem, r)
             )
@@ -77,8 +77,7 @@ class DurationTable:
             into = np.full(M, math.inf)
             np.minimum.at(into, which, move(np.broadcast_to(arm.rest, starts.shape), starts) + inner)
             first[r, idx] = into
-            hop = move(np.repeat(ends, G, axis=0), np.tile(starts, (G, 1)), **({} if bound else {"rows": G}))
-            hop = hop.reshape(G, G) + inner[None, :]
+            hop = move(np.repeat(ends, G, axis=0), np.tile(starts, (G, 1)), rows=G).reshape(G, G) + inner[None, :]
             between = np.full((M, M), math.inf)
             np.minimum.at(between, (which[:, None], which[None, :]), hop)
             step[r, idx[:, None], idx[None, :]] = between
@@ -111,9 +110,8 @@ class _StaticTiming:
             rows: the motions are a (rows, M / rows) table (from each of `rows` starts to
                 each goal): a blocked one gets a static path when it is among the
                 `PLANNED_PER_ROW` quickest of its row, else it is timed straight and
-                `UNPLANNED_FACTOR` slower
-                (a tour rarely takes a far move that dips into the scene; hundreds of dots
-                would otherwise plan thousands of static paths)."""
+                `UNPLANNED_FACTOR` slower (a tour rarely takes a far move that dips into
+                the scene; hundreds of dots would otherwise plan thousands of static paths)."""
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         out = np.asarray(min_duration(qb - qa, self.limits), float).copy()
         moving = np.flatnonzero(out > 0)

@@ -218,22 +218,22 @@ def schedule(problem: Problem, table: DurationTable, tours: dict[int, list[int]]
     more); else it waits for the next arm to finish, or, when no arm can go on, goes back to
     rest (`retreat_s`). None when the precedence or the reach leave a task undone."""
     arms = sorted(tours)
-    todo = {r: list(tours[r]) for r in arms}
-    left = {j for r in arms for j in tours[r]}
+    every = {j for r in arms for j in tours[r]}
+    left = set(every)
     free = dict.fromkeys(arms, 0.0)
     at = dict.fromkeys(arms, REST)
     occ: dict[int, list[list]] = {r: [[prints.task_id(REST), 0.0, math.inf]] for r in arms}  # [footprint, t0, t1]
     idle: set[int] = set()
     done: list[tuple[float, float, int, int]] = []  # (start, finish, task, arm)
     stalls = 0
-    finished: set[int] = set()
     while left:
         active = [r for r in arms if r not in idle]
         if not active:
             return None
         r = min(active, key=lambda a: (free[a], a))
         t, p = free[r], at[r]
-        ready = [j for j in left if problem.ready(j, finished)] if problem.precedence else None
+        taken = every - left
+        ready = {j for j in left if problem.ready(j, taken)} if problem.precedence else None
 
         best: list = []  # [(finish + extra, start, duration, task)]: the best option so far
 
@@ -248,24 +248,22 @@ def schedule(problem: Problem, table: DurationTable, tours: dict[int, list[int]]
                 if math.isfinite(s) and (not best or s + d + extra < best[0][0]):
                     best[:] = [(s + d + extra, s, d, j)]
 
-        consider([j for j in todo[r] if j in left][:window], 0.0)
+        consider([j for j in tours[r] if j in left][:window], 0.0)
         if not best:
             for b in arms:
                 if b != r:
-                    consider([j for j in reversed(todo[b]) if j in left][:window], steal_s)
-        cands = best
-        if cands:
-            _, s, d, j = min(cands)
+                    consider([j for j in reversed(tours[b]) if j in left][:window], steal_s)
+        if best:
+            _, s, d, j = best[0]
             occ[r][-1][2] = s + d
             occ[r].append([prints.move_id(p, j), s, s + d])
             occ[r].append([prints.task_id(j), s, math.inf])
             free[r], at[r] = s + d, j
             left.discard(j)
-            finished.add(j)
             done.append((s, s + d, j, r))
             stalls = 0
             continue
-        mine = [j for j in left if math.isfinite(table.first[r, j] if p == REST else table.step[r, p, j])]
+        mine = any(math.isfinite(table.first[r, j] if p == REST else table.step[r, p, j]) for j in left)
         later = [free[b] for b in active if b != r and free[b] > t]
         if mine and later and stalls <= 2 * len(active):
             stalls += 1
