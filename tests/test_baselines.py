@@ -125,3 +125,43 @@ def test_the_path_forest_bound_is_below_the_best_k_paths(k):
                 best = min(best, total)
         bound = path_forest_bound(w, k)
         assert _spanning_tree(w)[0] - 1e-9 <= bound <= best + 1e-9, (trial, bound, best)
+
+
+def test_baselines_on_workers_match_the_serial_ones_and_a_late_single_is_dropped(five_dots):
+    """Planned on a pool the baselines are the serial ones (an evaluation is a function of its
+    sequence); a single arm not back in time is skipped, said, and its worker replaced."""
+    import time
+
+    from core.model.budget import Stop
+    from core.search.baseline_plans import SKIPPED_NOTE, Baselines
+    from core.search.pools import make_pool
+
+    pb = five_dots
+    serial = Baselines(pb, greedy=True, single=True, stop=Stop()).start().collect()
+    assert serial.greedy.ok and serial.single.ok and not serial.notes
+    pool = make_pool(pb, workers=2)
+    try:
+        got = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=pool).start().collect()
+        assert got.greedy.makespan == serial.greedy.makespan and got.single.makespan == serial.single.makespan
+    finally:
+        pool.close()
+
+    class Stuck:  # the greedy plan comes back, the single arms never do
+        def __init__(self):
+            self.submitted, self.resets, self.waits = [], 0, []
+
+        def submit(self, item):
+            self.submitted.append(item[0])
+            first = len(self.submitted) == 1
+            return type("P", (), {"get": lambda _, timeout=None: (
+                (evaluate(pb, item[0]), 0, 0) if first else self.waits.append(timeout))})()
+
+        def reset(self):
+            self.resets += 1
+
+    stuck = Stuck()
+    until = time.perf_counter() + 0.5
+    rushed = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=stuck).start().collect(until)
+    assert stuck.submitted[0] == serial.greedy.sequence and len(stuck.submitted) == 1 + len(single_arm_sequences(pb))
+    assert rushed.greedy.makespan == serial.greedy.makespan and rushed.single is None
+    assert rushed.notes == (SKIPPED_NOTE,) and stuck.resets == 1 and len(stuck.waits) == 1 and stuck.waits[0] <= 0.5

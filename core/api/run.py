@@ -6,6 +6,7 @@ smooths it where that keeps it verified, and writes the result directory.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -16,9 +17,11 @@ from core.model.budget import Deadline, Stop
 from core.model.plan import Plan
 from core.planning.pair_context import FREE_ORDER_HOVER_S
 from core.planning.task_planner import PlannerSettings
-from core.search.baselines import greedy_sequence, lower_bound, single_arm_sequences
+from core.search.baseline_plans import Baselines
+from core.search.baselines import lower_bound
 from core.search.descent import Progress, Search, SearchSettings
-from core.search.sequence import Evaluation, Problem, evaluate
+from core.search.pools import make_pool
+from core.search.sequence import Evaluation, Problem
 from core.verify.verifier import VerificationReport, verify
 
 
@@ -54,53 +57,51 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
         return verify(plan, scenario.tasks, clearance_m=clearance)
 
     lb = lower_bound(problem)
-    greedy = single = None
-    greedy_seq = greedy_sequence(problem)
-    if s.baselines or s.method == "greedy":  # even when stopped: the plan a stop falls back on
-        greedy = evaluate(problem, greedy_seq) if greedy_seq else None
-    if (s.baselines or s.method == "single-arm") and not stop.is_set():
-        evs = []
-        for seq in single_arm_sequences(problem):
-            if stop.is_set():
-                break
-            # a descent keeps at least half its budget for the search: a plan a single arm
-            # would take as long as greedy to plan is skipped past that point
-            est = greedy.seconds if greedy is not None else 0.0
-            if deadline.bounded and time.perf_counter() + est > clock + 0.5 * s.time_limit_s:
-                notes.append("single-arm baseline skipped: it would have used more than half the time budget")
-                break
-            evs.append(evaluate(problem, seq))
-        evs = [e for e in evs if e.ok]
-        single = min(evs, key=lambda e: e.makespan) if evs else None
-    log, evaluations, hit_rate = [], 0, 0.0
-    if s.method == "descent" and stop.is_set():
-        candidates = []
-    elif s.method == "descent":
-        # every descent starts from a random round-robin sequence polished over estimates, or
-        # from the perturbed best (starting from the baselines' sequences stalls in the single
-        # arm's basin); only the first may start from greedy's, when the estimate prefers it
-        candidates, search = [], None
-        search_deadline, after_smoothing = deadline, 1.0
-        if deadline.left() >= max(2.0, 0.2 * s.time_limit_s):
-            search = Search(problem, SearchSettings(workers=s.workers, max_evaluations=s.max_evaluations,
-                                                    ray_address=s.ray_address),
-                            seed=s.seed, callback=callback, stop=stop, rival=greedy_seq,
-                            expected_s=greedy.seconds if greedy is not None else 0.0)
-            # what the search may take is decided after its estimate table is built (seconds
-            # on bin-2, for the static paths), so the table counts against the budget
-            search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth,
-                                                                 s.schedule)
-        if search is None or search_deadline.left() <= 0:
-            notes.append("the baselines used up the time budget: no search")
-        else:
-            res = search.run(search_deadline)
-            log, evaluations = res.log, res.evaluations
-            hit_rate = log[-1].cache_hit_rate if log else 0.0
-            candidates = list(res.complete)
-    elif s.method == "greedy":
-        candidates = [greedy] if greedy else []
-    else:
-        candidates = [single] if single else []
+    descent = s.method == "descent"
+    # a descent with workers plans the baselines on them first, and builds its tables meanwhile
+    pool = make_pool(problem, workers=s.workers, ray_address=s.ray_address) if descent and not stop.is_set() else None
+    log, evaluations, hit_rate, candidates = [], 0, 0.0, []
+    try:
+        baselines = Baselines(problem, greedy=s.baselines or s.method == "greedy",
+                              single=s.baselines or s.method == "single-arm", stop=stop, pool=pool).start()
+
+        def new_search() -> Search:
+            # every descent starts from a random round-robin sequence polished over estimates, or
+            # from the perturbed best (starting from the baselines' sequences stalls in the single
+            # arm's basin); only the first may start from greedy's, when the estimate prefers it
+            return Search(problem, SearchSettings(workers=s.workers, max_evaluations=s.max_evaluations,
+                                                  ray_address=s.ray_address),
+                          seed=s.seed, callback=callback, stop=stop, rival=baselines.greedy_seq, pool=pool)
+
+        search = new_search() if pool is not None else None
+        # a descent keeps at least half its budget for the search
+        got = baselines.collect(clock + 0.5 * s.time_limit_s if deadline.bounded else math.inf)
+        greedy, single = got.greedy, got.single
+        notes += got.notes
+        if descent and not stop.is_set():
+            search_deadline, after_smoothing, searched = deadline, 1.0, False
+            if deadline.left() >= max(2.0, 0.2 * s.time_limit_s):
+                search = search or new_search()
+                search.expected_s = greedy.seconds if greedy is not None else 0.0
+                # what the search may take is decided after its estimate table is built (seconds
+                # on bin-2, for the static paths), so the table counts against the budget
+                search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth,
+                                                                    s.schedule)
+                if search_deadline.left() > 0:
+                    res = search.run(search_deadline)
+                    log, evaluations = res.log, res.evaluations
+                    hit_rate = log[-1].cache_hit_rate if log else 0.0
+                    candidates = list(res.complete)
+                    searched = True
+            if not searched:
+                notes.append("the baselines used up the time budget: no search")
+        elif s.method == "greedy":
+            candidates = [greedy] if greedy else []
+        elif s.method == "single-arm":
+            candidates = [single] if single else []
+    finally:
+        if pool is not None:
+            pool.close()
     if s.method == "descent":  # the baselines are sequences too: never return worse than them
         candidates += [e for e in (greedy, single) if e is not None and e.ok]
     candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)

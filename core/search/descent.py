@@ -30,7 +30,7 @@ from core.model.errors import CoreError
 from core.search.conflicts import ConflictEstimate
 from core.search.estimate import DurationTable, estimate
 from core.search.moves import MOVES, neighbour, random_round_robin
-from core.search.pools import make_pool
+from core.search.pools import Pool, make_pool
 from core.search.sequence import CachedEvaluator, Evaluation, Pair, Problem
 from core.search.sweep import Sweep, choose, every_sweep, probed_score
 from core.search.turns import Turns, turn_starts
@@ -148,7 +148,7 @@ class Search:
     def __init__(self, problem: Problem, settings: SearchSettings = SearchSettings(), *, seed: int = 0,
                  callback: Callable[[Progress], None] | None = None, starts: tuple[tuple[Pair, ...], ...] = (),
                  stop: Stop | threading.Event | None = None, rival: tuple[Pair, ...] = (),
-                 expected_s: float = 0.0):
+                 expected_s: float = 0.0, pool: Pool | None = None):
         """
         Args:
             starts: sequences the first descents start from (for instance the greedy one)
@@ -161,7 +161,10 @@ class Search:
             expected_s: what one sequence is expected to take before any has been timed
                 here (the greedy baseline's planning time): no sequence starts that would
                 probably end after the deadline, the first ones included.
+            pool: the workers to evaluate on (the caller's, who closes it; None: `run`
+                makes one as `settings` say and closes it when done).
         """
+        self.pool = pool
         self.expected_s = float(expected_s)
         self.deadline = Deadline()
         self.starts = tuple(s for s in starts if s and problem.feasible(tuple(s)))
@@ -193,7 +196,7 @@ class Search:
         rng = np.random.default_rng([self.seed, 7])
         result = SearchResult(None)
         clock = time.perf_counter()
-        pool = make_pool(self.problem, workers=s.workers, ray_address=s.ray_address)
+        pool = self.pool or make_pool(self.problem, workers=s.workers, ray_address=s.ray_address)
         best_ms, pruned = math.inf, 0
         try:
             while True:
@@ -258,7 +261,7 @@ class Search:
                         stall += len(cands) + skipped // s.screen_tries
                 result.restarts += 1
         finally:
-            if pool is not None:
+            if pool is not None and pool is not self.pool:
                 pool.close()
         return result
 

@@ -4,6 +4,7 @@ same function of its sequence, so the results do not depend on the pool."""
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.pool
 import os
 import signal
 from multiprocessing.managers import SyncManager
@@ -12,10 +13,23 @@ from typing import Protocol
 from core.search.sequence import CachedEvaluator, Evaluation, Problem
 
 
+class Pending(Protocol):
+    def get(self, timeout: float | None = None) -> tuple[Evaluation, int, int] | None:
+        """The submitted item's result once it is back, waiting at most `timeout` seconds
+        (None: as long as it takes); None if it is not back by then."""
+
+
 class Pool(Protocol):
     def map(self, items: list[tuple]) -> list[tuple[Evaluation, int, int]]:
         """`CachedEvaluator.evaluate(*item)` for every item, in order: (evaluation, cache
         hits, cache lookups)."""
+
+    def submit(self, item: tuple) -> Pending:
+        """Start `CachedEvaluator.evaluate(*item)` on the next free worker and return at
+        once (items run in the order submitted, before any later `map`)."""
+
+    def reset(self) -> None:
+        """Drop whatever the workers are doing: new workers, the shared static paths kept."""
 
     def close(self) -> None: ...
 
@@ -49,18 +63,41 @@ class ProcessPool:
     planned by one worker only."""
 
     def __init__(self, problem: Problem, workers: int):
-        ctx = mp.get_context("fork")
-        self._manager = SyncManager(ctx=ctx)
+        self._ctx = mp.get_context("fork")
+        self._manager = SyncManager(ctx=self._ctx)
         self._manager.start(initializer=_detach)
-        store = self._manager.dict()
-        self._pool = ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store))
+        self._args = (workers, problem, self._manager.dict())
+        problem.paths.share(self._args[2])  # this process's paths (the estimate table's) go there too
+        self._pool = self._start()
+
+    def _start(self):
+        workers, problem, store = self._args
+        return self._ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store))
 
     def map(self, items):
-        return self._pool.map(_evaluate_in_worker, items)
+        return self._pool.map(_evaluate_in_worker, items, chunksize=1)
+
+    def submit(self, item) -> Pending:
+        return _Async(self._pool.apply_async(_evaluate_in_worker, (item,)))
+
+    def reset(self) -> None:
+        self._pool.terminate()
+        self._pool = self._start()
 
     def close(self) -> None:
         self._pool.terminate()
         self._manager.shutdown()
+
+
+class _Async:
+    def __init__(self, res: mp.pool.AsyncResult):
+        self._res = res
+
+    def get(self, timeout=None):
+        try:
+            return self._res.get(timeout)
+        except mp.TimeoutError:
+            return None
 
 
 def make_pool(problem: Problem, *, workers: int, ray_address: str | None = None) -> Pool | None:

@@ -73,11 +73,12 @@ class RayPool:
         import ray
 
         self._ray = ray
-        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        ref = ray.put(problem)
+        self._n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self._ref = ray.put(problem)
         self._store = ray.remote(num_cpus=0)(_PathStore).remote()
-        actor = ray.remote(num_cpus=1)(_SharingEvaluator)
-        self._actors = [actor.remote(ref, self._store) for _ in range(n)]
+        self._actors: list = []
+        self._submitted = 0
+        self.reset()
 
     @property
     def size(self) -> int:
@@ -88,12 +89,35 @@ class RayPool:
         futures = [self._actors[k % len(self._actors)].evaluate.remote(*item) for k, item in enumerate(items)]
         return self._ray.get(futures)
 
+    def submit(self, item: tuple) -> _Future:
+        """On the actors in turn (each runs its calls in the order they came)."""
+        self._submitted += 1
+        return _Future(self._ray, self._actors[(self._submitted - 1) % len(self._actors)].evaluate.remote(*item))
+
+    def reset(self) -> None:
+        """New actors (the path store kept): what the old ones were running is dropped."""
+        for a in self._actors:
+            self._ray.kill(a)
+        actor = self._ray.remote(num_cpus=1)(_SharingEvaluator)
+        self._actors = [actor.remote(self._ref, self._store) for _ in range(self._n)]
+
     def close(self) -> None:
         for a in self._actors + [self._store]:
             self._ray.kill(a)
         self._actors = []
         if self._started:
             self._ray.shutdown()
+
+
+class _Future:
+    def __init__(self, ray, ref):
+        self._ray, self._ref = ray, ref
+
+    def get(self, timeout=None):
+        try:
+            return self._ray.get(self._ref, timeout=timeout)
+        except self._ray.exceptions.GetTimeoutError:
+            return None
 
 
 class _PathStore:
