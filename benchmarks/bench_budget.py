@@ -4,9 +4,14 @@ the 128-dot stippled word of issue 13 (the size where the baselines alone take s
 
     .venv/bin/python -m benchmarks.bench_budget [--limits 20 60] [--scenarios grid-2 bin-2 word-128] [--seeds 0]
 
+A scenario is a built-in name, `word-N`, or a scenario file (`examples/bin-3.yaml`: bin-2's
+cell with a third gripper that reaches one bin only); `NAME@T` runs it at T seconds only,
+instead of at every `--limits`.
+
 The target is T + 5% + 5 s (the last verification and the files may run past T). Each row
 also gives the makespan against the better of the two baselines (greedy, single arm) that
-the run planned, and how many sequences the search evaluated.
+the run planned and against greedy, and how many sequences the search evaluated; each
+scenario and limit ends with the mean over the seeds.
 """
 from __future__ import annotations
 
@@ -41,10 +46,12 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     args = ap.parse_args()
     print(f"{'scenario':10s} {'seed':>4s} {'T [s]':>6s} {'wall [s]':>9s} {'target [s]':>10s} {'ratio':>6s} "
-          f"{'sequences':>9s} {'makespan':>9s} {'vs baseline':>11s}  notes")
-    for name in args.scenarios:
+          f"{'sequences':>9s} {'makespan':>9s} {'vs baseline':>11s} {'vs greedy':>9s}  notes")
+    for item in args.scenarios:
+        name, _, at = item.partition("@")
         sc = word_scenario(int(name.split("-")[1])) if name.startswith("word-") else load(name)
-        for T in args.limits:
+        for T in [float(at)] if at else args.limits:
+            gains = []
             for seed in args.seeds:
                 t0 = time.perf_counter()
                 with tempfile.TemporaryDirectory() as d:
@@ -54,9 +61,14 @@ def main() -> None:
                 notes = "; ".join(r.notes) or "-"
                 base = min((x for x in (r.greedy_makespan, r.single_arm_makespan) if x is not None), default=None)
                 gain = f"{100 * (r.makespan / base - 1):+.0f}%" if base else "n/a"
-                print(f"{name:10s} {seed:4d} {T:6.0f} {wall:9.1f} {target:10.1f} {wall / target:6.2f} "
-                      f"{r.evaluations:9d} {r.makespan:9.2f} {gain:>11s}  {notes}", flush=True)
-
+                vs_greedy = 100 * (r.makespan / r.greedy_makespan - 1) if r.greedy_makespan else None
+                gains += [vs_greedy] if vs_greedy is not None else []
+                print(f"{sc.name:10s} {seed:4d} {T:6.0f} {wall:9.1f} {target:10.1f} {wall / target:6.2f} "
+                      f"{r.evaluations:9d} {r.makespan:9.2f} {gain:>11s} "
+                      f"{'n/a' if vs_greedy is None else f'{vs_greedy:+.0f}%':>9s}  {notes}", flush=True)
+            if gains:
+                print(f"{sc.name:10s} mean {T:6.0f}: {sum(gains) / len(gains):+.1f}% vs greedy over {len(gains)} seeds",
+                      flush=True)
 
 if __name__ == "__main__":
     with recorded("bench_budget"):
