@@ -53,11 +53,11 @@ def test_screening_plans_only_neighbours_whose_estimate_beats_the_current(five_d
     (seq,) = [s for s in single_arm_sequences(pb) if s[0][1] == 0]
     current = evaluate(pb, seq).makespan
     search = Search(pb, SearchSettings(batch=4, screen_tries=8), seed=0)
-    cands, skipped = search._neighbours(seq, current, np.random.default_rng(0))
+    cands, skipped = search._neighbours(seq, current, np.random.default_rng(0), 4)
     assert cands and all(estimate(search.table, c) < current for c in cands)
     assert skipped == search.screened and len(cands) + skipped <= 32
     plain = Search(pb, SearchSettings(batch=4, screen=False), seed=0)
-    cands, skipped = plain._neighbours(seq, current, np.random.default_rng(0))
+    cands, skipped = plain._neighbours(seq, current, np.random.default_rng(0), 4)
     assert len(cands) == 4 and skipped == 0
 
 
@@ -86,3 +86,22 @@ def test_no_first_sequence_starts_that_would_end_after_the_deadline(five_dots):
     assert short.evaluations == 0 and short.stopped == "time limit"
     long = Search(five_dots, SearchSettings(), seed=0, expected_s=0.1).run(Deadline.after(5.0))
     assert long.evaluations > 0
+
+
+def test_the_last_round_plans_one_neighbour_per_worker_instead_of_stopping(five_dots):
+    """When a whole batch (two rounds of two workers) would probably end after the deadline but
+    one round would not, the next batch is one round; when neither fits, the search stops."""
+    from core.model.budget import Deadline
+    from core.search.descent import Progress, SearchResult
+
+    search = Search(five_dots, SearchSettings(workers=2, batch=4), seed=0)
+    result = SearchResult(None, log=[Progress(0.0, 1, 0, 5.0, 5.0, "complete", 5.0, 0.0, 0, 0, 1.0)])
+    search.deadline = Deadline.after(10.0)
+    assert search._batch_size(result, 0.0) == 4
+    search.deadline = Deadline.after(1.5)
+    assert search._batch_size(result, 0.0) == 2
+    search.deadline = Deadline.after(0.5)
+    assert search._batch_size(result, 0.0) == 0
+    search.deadline = Deadline.after(10.0)
+    search.stop()
+    assert search._batch_size(result, 0.0) == 0

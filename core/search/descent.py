@@ -239,10 +239,10 @@ class Search:
                 current_ms = ev.makespan
                 stall = 0
                 while stall < s.patience:
-                    why = self._should_stop(result, clock, s.batch)
-                    if why:
+                    size = self._batch_size(result, clock)
+                    if not size:
                         break
-                    cands, skipped = self._neighbours(current, current_ms, rng)
+                    cands, skipped = self._neighbours(current, current_ms, rng, size)
                     if not cands:
                         stall += s.batch
                         continue
@@ -266,22 +266,33 @@ class Search:
         return result
 
     # ------------------------------------------------------------------ helpers
-    def _neighbours(self, current, current_ms, rng) -> tuple[list[tuple[Pair, ...]], int]:
-        """Up to `batch` neighbours worth planning, and how many were skipped on their estimate:
+    def _batch_size(self, result: SearchResult, clock: float) -> int:
+        """How many neighbours the next batch plans: `batch`; when those would probably end
+        after the deadline, one round of `workers` if that fits (the search's last round,
+        instead of stopping a round early); 0: stop."""
+        s = self.settings
+        why = self._should_stop(result, clock, s.batch)
+        if not why:
+            return s.batch
+        w = max(s.workers, 1)
+        return w if why == "time limit" and w < s.batch and not self._should_stop(result, clock, w) else 0
+
+    def _neighbours(self, current, current_ms, rng, size: int) -> tuple[list[tuple[Pair, ...]], int]:
+        """Up to `size` neighbours worth planning, and how many were skipped on their estimate:
         the first drawn, or (`rank_by_conflicts`) the best ranked of all drawn."""
         s = self.settings
         cands: list[tuple[Pair, ...]] = []
         skipped = 0
-        for _ in range(s.batch * (s.screen_tries if s.screen else 1)):
+        for _ in range(size * (s.screen_tries if s.screen else 1)):
             cand, _ = neighbour(self.problem, current, rng)
             if s.screen and estimate(self.table, cand) >= current_ms:
                 skipped += 1
                 continue
             cands.append(cand)
-            if len(cands) == s.batch and self.conflicts is None:
+            if len(cands) == size and self.conflicts is None:
                 break
-        if self.conflicts is not None and len(cands) > s.batch:
-            cands = sorted(dict.fromkeys(cands), key=self.conflicts)[: s.batch]  # stable: ties in draw order
+        if self.conflicts is not None and len(cands) > size:
+            cands = sorted(dict.fromkeys(cands), key=self.conflicts)[:size]  # stable: ties in draw order
         self.screened += skipped
         return cands, skipped
 
