@@ -141,8 +141,10 @@ def test_baselines_on_workers_match_the_serial_ones_and_a_late_single_is_dropped
     assert serial.greedy.ok and serial.single.ok and not serial.notes
     pool = make_pool(pb, workers=2)
     try:
-        got = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=pool).start().collect()
-        assert got.greedy.makespan == serial.greedy.makespan and got.single.makespan == serial.single.makespan
+        for _ in range(2):
+            got = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=pool).start().collect()
+            assert got.greedy.makespan == serial.greedy.makespan and got.single.makespan == serial.single.makespan
+            pool.reset()  # fresh workers: nothing cached
     finally:
         pool.close()
 
@@ -165,3 +167,6 @@ def test_baselines_on_workers_match_the_serial_ones_and_a_late_single_is_dropped
     assert stuck.submitted[0] == serial.greedy.sequence and len(stuck.submitted) == 1 + len(single_arm_sequences(pb))
     assert rushed.greedy.makespan == serial.greedy.makespan and rushed.single is None
     assert rushed.notes == (SKIPPED_NOTE,) and stuck.resets == 1 and len(stuck.waits) == 1 and stuck.waits[0] <= 0.5
+    unbounded = Stuck()  # no time limit: the single arms are waited for as long as they take
+    Baselines(pb, greedy=True, single=True, stop=Stop(), pool=unbounded).start().collect()
+    assert unbounded.waits[0] is None

@@ -39,6 +39,37 @@ def test_cached_evaluation_equals_fresh_one(five_dots):
         np.testing.assert_array_equal(x.positions, y.positions)
 
 
+def test_workers_share_costly_prefixes_and_a_shared_one_changes_no_plan(five_dots, monkeypatch):
+    """A prefix one worker planned serves another (one store, `pools.PrefixStore`), with the
+    plan that worker would have made; pairs cheaper than `SHARE_MIN_S` stay local."""
+    import core.search.sequence as sequence
+    from core.search.pools import PrefixStore
+
+    pb = five_dots
+    rng = np.random.default_rng(5)
+    seq = random_round_robin(pb, rng)
+    other = seq[:3] + tuple(reversed(seq[3:]))
+    assert other != seq and pb.feasible(other)
+    store = PrefixStore()
+    first = PrefixCache()
+    first.share(store)
+    evaluate(pb, seq, cache=first)
+    assert store.longest(seq) == (0, None)  # five dots: every pair far below SHARE_MIN_S
+    monkeypatch.setattr(sequence, "SHARE_MIN_S", 0.0)
+    first = PrefixCache()
+    first.share(store)
+    evaluate(pb, seq, cache=first)
+    assert store.longest(seq)[0] == len(seq)
+    second = PrefixCache()
+    second.share(store)
+    shared = evaluate(pb, other, cache=second)
+    assert second.hits == 3
+    fresh = evaluate(pb, other)
+    assert shared.makespan == fresh.makespan
+    for a, b in zip(shared.plan.trajectories, fresh.plan.trajectories):
+        np.testing.assert_array_equal(a.positions, b.positions)
+
+
 def test_optimistic_bound_never_exceeds_the_real_makespan(five_dots):
     pb = five_dots
     rng = np.random.default_rng(3)

@@ -60,7 +60,7 @@ class Baselines:
         for p in pending:
             if self.stop.is_set():
                 break
-            got = p.get(max(0.0, single_until - time.perf_counter()))
+            got = p.get(max(0.0, single_until - time.perf_counter()) if math.isfinite(single_until) else None)
             if got is None:
                 notes.append(SKIPPED_NOTE)
                 self.pool.reset()

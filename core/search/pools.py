@@ -7,6 +7,7 @@ import multiprocessing as mp
 import multiprocessing.pool
 import os
 import signal
+from collections import OrderedDict
 from multiprocessing.managers import SyncManager
 from typing import Protocol
 
@@ -36,6 +37,41 @@ class Pool(Protocol):
 
 _WORKER: dict = {}
 
+SHARED_PREFIXES = 1000
+"""Prefixes the workers share, at most (the least recently used dropped): a bin-2 prefix's
+plan weighs up to about 0.3 MB."""
+
+
+class PrefixStore:
+    """The prefixes the workers share (`PrefixCache.share`), in the pool's manager process:
+    one call finds the longest one of a sequence, so a lookup costs one round trip."""
+
+    def __init__(self, capacity: int = SHARED_PREFIXES):
+        self.capacity = capacity
+        self._d: OrderedDict = OrderedDict()
+
+    def longest(self, seq: tuple, longer_than: int = 0) -> tuple[int, object]:
+        """(m, entry) of the longest prefix of `seq` held, if longer than `longer_than`; else (0, None)."""
+        for m in range(len(seq), longer_than, -1):
+            e = self._d.get(seq[:m])
+            if e is not None:
+                self._d.move_to_end(seq[:m])
+                return m, e
+        return 0, None
+
+    def put(self, prefix: tuple, entry) -> None:
+        self._d[prefix] = entry
+        self._d.move_to_end(prefix)
+        while len(self._d) > self.capacity:
+            self._d.popitem(last=False)
+
+
+class _Manager(SyncManager):
+    pass
+
+
+_Manager.register("PrefixStore", PrefixStore)
+
 
 def _detach() -> None:
     """Out of the terminal's process group: Ctrl-C (SIGINT to the whole group) and a SIGTERM
@@ -46,11 +82,13 @@ def _detach() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the caller's handler, inherited by fork
 
 
-def _init_worker(problem: Problem, paths_store=None) -> None:
+def _init_worker(problem: Problem, paths_store=None, prefixes=None) -> None:
     _detach()
     if paths_store is not None:
         problem.paths.share(paths_store)
     _WORKER["evaluator"] = CachedEvaluator(problem)
+    if prefixes is not None:
+        _WORKER["evaluator"].cache.share(prefixes)
 
 
 def _evaluate_in_worker(args):
@@ -60,19 +98,20 @@ def _evaluate_in_worker(args):
 class ProcessPool:
     """Worker processes on this machine (forked, so the problem is not pickled). The workers
     share their static paths through a manager process (`StaticPaths.share`): each one
-    planned by one worker only."""
+    planned by one worker only; and the plans of their costly prefixes (`PrefixCache.share`):
+    a neighbour goes to whichever worker is free, not to the one that planned its prefix."""
 
     def __init__(self, problem: Problem, workers: int):
         self._ctx = mp.get_context("fork")
-        self._manager = SyncManager(ctx=self._ctx)
+        self._manager = _Manager(ctx=self._ctx)
         self._manager.start(initializer=_detach)
-        self._args = (workers, problem, self._manager.dict())
+        self._args = (workers, problem, self._manager.dict(), self._manager.PrefixStore())
         problem.paths.share(self._args[2])  # this process's paths (the estimate table's) go there too
         self._pool = self._start()
 
     def _start(self):
-        workers, problem, store = self._args
-        return self._ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store))
+        workers, problem, store, prefixes = self._args
+        return self._ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store, prefixes))
 
     def map(self, items):
         return self._pool.map(_evaluate_in_worker, items, chunksize=1)

@@ -186,6 +186,12 @@ class _Entry:
     fallbacks: int
 
 
+SHARE_MIN_S = 0.1
+"""A prefix whose last pair took at least this long to plan is also offered to the other
+workers (`PrefixCache.share`): a pick-and-place pair (tenths of a second) is worth the
+millisecond its plan takes to pass, a dot (hundredths) mostly not."""
+
+
 class PrefixCache:
     """Plans after each evaluated prefix (least recently used ones dropped beyond `capacity`)."""
 
@@ -195,8 +201,29 @@ class PrefixCache:
         self.lookups = 0
         self.hits = 0
         """Pairs served from the cache / pairs asked for."""
+        self.shared = None
+        """Prefixes other processes hold as well (`share`)."""
+
+    def share(self, store) -> None:
+        """Also look prefixes up in `store`, and offer it the costly ones (`SHARE_MIN_S`):
+        an object with `longest(seq, longer_than)` and `put(prefix, entry)` that other
+        workers use too (`pools.PrefixStore`). A prefix's plan depends on the prefix only
+        (`pair_seed`), so another worker's is the one this one would plan."""
+        self.shared = store
 
     def longest(self, seq: tuple[Pair, ...]) -> tuple[int, _Entry | None]:
+        m, e = self._local(seq)
+        if self.shared is not None and m < len(seq):
+            try:
+                k, got = self.shared.longest(seq, m)
+            except (OSError, EOFError):  # the store's process is gone (the search is ending)
+                self.shared, k = None, 0
+            if k > m:
+                self._put_local(seq[:k], got)
+                return k, got
+        return m, e
+
+    def _local(self, seq):
         for m in range(len(seq), 0, -1):
             e = self._d.get(seq[:m])
             if e is not None:
@@ -204,7 +231,16 @@ class PrefixCache:
                 return m, e
         return 0, None
 
-    def put(self, prefix: tuple[Pair, ...], entry: _Entry) -> None:
+    def put(self, prefix: tuple[Pair, ...], entry: _Entry, cost_s: float = 0.0) -> None:
+        """Keep `entry` as the plan after `prefix`, whose last pair took `cost_s` to plan."""
+        self._put_local(prefix, entry)
+        if self.shared is not None and cost_s >= SHARE_MIN_S:
+            try:
+                self.shared.put(prefix, entry)
+            except (OSError, EOFError):
+                self.shared = None
+
+    def _put_local(self, prefix, entry) -> None:
         self._d[prefix] = entry
         self._d.move_to_end(prefix)
         while len(self._d) > self.capacity:
@@ -295,7 +331,7 @@ def evaluate(problem: Problem, sequence: tuple[Pair, ...], *, cache: PrefixCache
         fallbacks += int(out.stats.fallback)
         stats.append(out.stats)
         if cache is not None:
-            cache.put(seq[: k + 1], _Entry(plan, t_lb, fallbacks))
+            cache.put(seq[: k + 1], _Entry(plan, t_lb, fallbacks), out.stats.seconds)
     if end < len(seq):
         return Evaluation(seq, "partial", plan.makespan, plan, m, end - m, time.perf_counter() - clock, end, "",
                           fallbacks, tuple(stats))
