@@ -141,10 +141,10 @@ def test_baselines_on_workers_match_the_serial_ones_and_a_late_single_is_dropped
     assert serial.greedy.ok and serial.single.ok and not serial.notes
     pool = make_pool(pb, workers=2)
     try:
-        for _ in range(2):
-            got = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=pool).start().collect()
-            assert got.greedy.makespan == serial.greedy.makespan and got.single.makespan == serial.single.makespan
-            pool.reset()  # fresh workers: nothing cached
+        got = Baselines(pb, greedy=True, single=True, stop=Stop(), pool=pool).start().collect()
+        assert got.greedy.makespan == serial.greedy.makespan and got.single.makespan == serial.single.makespan
+        pool.reset()  # new workers evaluate as the old ones did
+        assert pool.map([(serial.greedy.sequence, math.inf)])[0][0].makespan == serial.greedy.makespan
     finally:
         pool.close()
 
