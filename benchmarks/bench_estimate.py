@@ -5,7 +5,8 @@ planned makespans, and the estimates' cost per sequence, in one run.
     .venv/bin/python -m benchmarks.bench_estimate --scenario bin-2 --sequences 80 --seed 11
 
 On bin-2 (two grippers in two shared bins) the plain estimate, which ignores the other arm,
-does not rank at all; the conflict estimate (`core.search.conflicts`) does.
+does not rank at all; the conflict estimate (`core.search.conflicts`) is meant to, and this
+measures how far it does (RESULTS.md has the figures).
 """
 from __future__ import annotations
 

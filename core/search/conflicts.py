@@ -8,8 +8,8 @@ bins) but lets each one start only when it does not meet the motions of the pair
 it in the sequence: both sampled at `samples` points in time, the arms as their covering
 spheres. A motion that would meet one waits in steps of `wait_step_s`, as the planner's
 direct motions do (earlier pairs keep their plans; later ones make way). It ignores escapes,
-the tree search and detours, so it is still optimistic, but it ranks
-(`benchmarks/bench_estimate.py` measures both rank correlations).
+the tree search and detours, so it is still optimistic; how well each of the two ranks
+planned makespans is what `benchmarks/bench_estimate.py` measures.
 
 It costs milliseconds per sequence (the conflicts of each pair of motions are computed
 once, when first needed), so the search uses it to pick which of the neighbours it
