@@ -8,7 +8,7 @@ from core.model.errors import CoreError
 from core.model.plan import Plan
 from core.search.baselines import lower_bound, single_arm_sequences
 from core.search.descent import neighbour, random_round_robin
-from core.search.sequence import PrefixCache, Problem, evaluate, optimistic_makespan
+from core.search.sequence import PrefixCache, PrefixTable, Problem, evaluate, optimistic_makespan
 
 
 def test_precedence_is_honoured(five_dots):
@@ -40,17 +40,16 @@ def test_cached_evaluation_equals_fresh_one(five_dots):
 
 
 def test_workers_share_costly_prefixes_and_a_shared_one_changes_no_plan(five_dots, monkeypatch):
-    """A prefix one worker planned serves another (one store, `pools.PrefixStore`), with the
+    """A prefix one worker planned serves another (one store, a `PrefixTable`), with the
     plan that worker would have made; pairs cheaper than `SHARE_MIN_S` stay local."""
     import core.search.sequence as sequence
-    from core.search.pools import PrefixStore
 
     pb = five_dots
     rng = np.random.default_rng(5)
     seq = random_round_robin(pb, rng)
     other = seq[:3] + tuple(reversed(seq[3:]))
     assert other != seq and pb.feasible(other)
-    store = PrefixStore()
+    store = PrefixTable()
     first = PrefixCache()
     first.share(store)
     evaluate(pb, seq, cache=first)

@@ -70,12 +70,13 @@ class StaticPaths:
         self.hits = 0
         self.shared_hits = 0
 
-    def share(self, store: MutableMapping) -> None:
+    def share(self, store: MutableMapping | None) -> None:
         """Also look paths up in, and add them to, `store`, a mapping other processes use too
         (the search's workers: a `multiprocessing.Manager` dict). Every path depends on its
         query only, so taking another worker's answer changes no plan; it saves planning the
         same path once per worker (bin-2: 40% of a cold worker's time goes to static paths).
-        Values are stored as 1-tuples (a query without a path is stored too)."""
+        Values are stored as 1-tuples (a query without a path is stored too). None: no
+        longer shared."""
         self.shared = store
 
     def world(self, arm: int, carry: tuple[int, np.ndarray] | None = None,

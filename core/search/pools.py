@@ -7,11 +7,10 @@ import multiprocessing as mp
 import multiprocessing.pool
 import os
 import signal
-from collections import OrderedDict
 from multiprocessing.managers import SyncManager
 from typing import Protocol
 
-from core.search.sequence import CachedEvaluator, Evaluation, Problem
+from core.search.sequence import CachedEvaluator, Evaluation, PrefixTable, Problem
 
 
 class Pending(Protocol):
@@ -42,35 +41,11 @@ SHARED_PREFIXES = 1000
 plan weighs up to about 0.3 MB."""
 
 
-class PrefixStore:
-    """The prefixes the workers share (`PrefixCache.share`), in the pool's manager process:
-    one call finds the longest one of a sequence, so a lookup costs one round trip."""
-
-    def __init__(self, capacity: int = SHARED_PREFIXES):
-        self.capacity = capacity
-        self._d: OrderedDict = OrderedDict()
-
-    def longest(self, seq: tuple, longer_than: int = 0) -> tuple[int, object]:
-        """(m, entry) of the longest prefix of `seq` held, if longer than `longer_than`; else (0, None)."""
-        for m in range(len(seq), longer_than, -1):
-            e = self._d.get(seq[:m])
-            if e is not None:
-                self._d.move_to_end(seq[:m])
-                return m, e
-        return 0, None
-
-    def put(self, prefix: tuple, entry) -> None:
-        self._d[prefix] = entry
-        self._d.move_to_end(prefix)
-        while len(self._d) > self.capacity:
-            self._d.popitem(last=False)
-
-
 class _Manager(SyncManager):
     pass
 
 
-_Manager.register("PrefixStore", PrefixStore)
+_Manager.register("PrefixTable", PrefixTable)
 
 
 def _detach() -> None:
@@ -105,13 +80,14 @@ class ProcessPool:
         self._ctx = mp.get_context("fork")
         self._manager = _Manager(ctx=self._ctx)
         self._manager.start(initializer=_detach)
-        self._args = (workers, problem, self._manager.dict(), self._manager.PrefixStore())
-        problem.paths.share(self._args[2])  # this process's paths (the estimate table's) go there too
+        self._workers, self._problem = workers, problem
+        self._paths, self._prefixes = self._manager.dict(), self._manager.PrefixTable(SHARED_PREFIXES)
+        problem.paths.share(self._paths)  # this process's paths (the estimate table's) go there too
         self._pool = self._start()
 
     def _start(self):
-        workers, problem, store, prefixes = self._args
-        return self._ctx.Pool(workers, initializer=_init_worker, initargs=(problem, store, prefixes))
+        return self._ctx.Pool(self._workers, initializer=_init_worker,
+                              initargs=(self._problem, self._paths, self._prefixes))
 
     def map(self, items):
         return self._pool.map(_evaluate_in_worker, items, chunksize=1)
@@ -125,6 +101,7 @@ class ProcessPool:
 
     def close(self) -> None:
         self._pool.terminate()
+        self._problem.paths.share(None)  # the store goes with the manager
         self._manager.shutdown()
 
 

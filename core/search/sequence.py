@@ -192,12 +192,39 @@ workers (`PrefixCache.share`): a pick-and-place pair (tenths of a second) is wor
 millisecond its plan takes to pass, a dot (hundredths) mostly not."""
 
 
-class PrefixCache:
-    """Plans after each evaluated prefix (least recently used ones dropped beyond `capacity`)."""
+class PrefixTable:
+    """Plans after prefixes, the least recently used dropped beyond `capacity`: a cache's own
+    (`PrefixCache`) and the one workers share (`pools`, in their manager process, where one
+    call finds the longest prefix, so a lookup costs one round trip)."""
 
     def __init__(self, capacity: int = 20000):
         self.capacity = capacity
         self._d: OrderedDict[tuple[Pair, ...], _Entry] = OrderedDict()
+
+    def longest(self, seq: tuple[Pair, ...], longer_than: int = 0) -> tuple[int, _Entry | None]:
+        """(m, entry) of the longest prefix of `seq` held, if longer than `longer_than`; else (0, None)."""
+        for m in range(len(seq), longer_than, -1):
+            e = self._d.get(seq[:m])
+            if e is not None:
+                self._d.move_to_end(seq[:m])
+                return m, e
+        return 0, None
+
+    def put(self, prefix: tuple[Pair, ...], entry: _Entry) -> None:
+        self._d[prefix] = entry
+        self._d.move_to_end(prefix)
+        while len(self._d) > self.capacity:
+            self._d.popitem(last=False)
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+
+class PrefixCache:
+    """Plans after each evaluated prefix (least recently used ones dropped beyond `capacity`)."""
+
+    def __init__(self, capacity: int = 20000):
+        self._table = PrefixTable(capacity)
         self.lookups = 0
         self.hits = 0
         """Pairs served from the cache / pairs asked for."""
@@ -205,53 +232,38 @@ class PrefixCache:
         """Prefixes other processes hold as well (`share`)."""
 
     def share(self, store) -> None:
-        """Also look prefixes up in `store`, and offer it the costly ones (`SHARE_MIN_S`):
-        an object with `longest(seq, longer_than)` and `put(prefix, entry)` that other
-        workers use too (`pools.PrefixStore`). A prefix's plan depends on the prefix only
-        (`pair_seed`), so another worker's is the one this one would plan."""
+        """Also look prefixes up in `store`, and offer it the costly ones (`SHARE_MIN_S`): a
+        `PrefixTable` (or a proxy of one) that other workers use too. A prefix's plan depends
+        on the prefix only (`pair_seed`), so another worker's is the one this one would plan."""
         self.shared = store
 
     def longest(self, seq: tuple[Pair, ...]) -> tuple[int, _Entry | None]:
-        m, e = self._local(seq)
+        m, e = self._table.longest(seq)
         if self.shared is not None and m < len(seq):
             try:
                 k, got = self.shared.longest(seq, m)
             except (OSError, EOFError):  # the store's process is gone (the search is ending)
                 self.shared, k = None, 0
             if k > m:
-                self._put_local(seq[:k], got)
+                self._table.put(seq[:k], got)
                 return k, got
         return m, e
 
-    def _local(self, seq):
-        for m in range(len(seq), 0, -1):
-            e = self._d.get(seq[:m])
-            if e is not None:
-                self._d.move_to_end(seq[:m])
-                return m, e
-        return 0, None
-
     def put(self, prefix: tuple[Pair, ...], entry: _Entry, cost_s: float = 0.0) -> None:
         """Keep `entry` as the plan after `prefix`, whose last pair took `cost_s` to plan."""
-        self._put_local(prefix, entry)
+        self._table.put(prefix, entry)
         if self.shared is not None and cost_s >= SHARE_MIN_S:
             try:
                 self.shared.put(prefix, entry)
             except (OSError, EOFError):
                 self.shared = None
 
-    def _put_local(self, prefix, entry) -> None:
-        self._d[prefix] = entry
-        self._d.move_to_end(prefix)
-        while len(self._d) > self.capacity:
-            self._d.popitem(last=False)
-
     @property
     def hit_rate(self) -> float:
         return self.hits / self.lookups if self.lookups else 0.0
 
     def __len__(self) -> int:
-        return len(self._d)
+        return len(self._table)
 
 
 class CachedEvaluator:
