@@ -1,6 +1,6 @@
 """Does `--time-limit T` hold for the whole run? Wall-clock of `solve` + `write` (baselines,
 search, verification, smoothing, every file) against T, on the built-in scenarios and on
-the 128-dot stippled word of issue 13 (the size where the baselines alone take seconds).
+a 128-dot stippled word (the size where the baselines alone take seconds).
 
     .venv/bin/python -m benchmarks.bench_budget [--limits 20 60] [--scenarios grid-2 bin-2 word-128] [--seeds 0]
 
@@ -29,7 +29,7 @@ from core.io.stipple import picture_dots, word_image
 
 
 def word_scenario(n_dots: int = 128, word: str = "ROBOT", width_m: float = 0.45):
-    """The issue's drawing: `word` stippled into `n_dots` dots in front of grid-2's pens."""
+    """The 128-dot drawing: `word` stippled into `n_dots` dots in front of grid-2's pens."""
     dots = picture_dots(word_image(word), n_dots, centre=(0.0, 0.35), width_m=width_m)
     with open(resolve("grid-2")) as f:
         data = yaml.safe_load(f)
@@ -69,6 +69,7 @@ def main() -> None:
             if gains:
                 print(f"{sc.name:10s} mean {T:6.0f}: {sum(gains) / len(gains):+.1f}% vs greedy over {len(gains)} seeds",
                       flush=True)
+
 
 if __name__ == "__main__":
     with recorded("bench_budget"):

@@ -41,8 +41,8 @@ def timed(fn, repeats=3) -> float:
 
 
 def every_sample(checker, starts, ends, others) -> np.ndarray:
-    """The batched edge check as it was when issue 13 measured it: every sample of every
-    motion in one call (no coarse-to-fine pass)."""
+    """The batched edge check as it was before the coarse-to-fine pass: every sample of every
+    motion in one call."""
     q, edge, _ = motion_samples(starts, ends, 0.05)
     blocked = np.zeros(len(starts), bool)
     np.logical_or.at(blocked, edge, checker.check_arm(0, q, others))
@@ -51,7 +51,7 @@ def every_sample(checker, starts, ends, others) -> np.ndarray:
 
 def compiled_against_numpy(name, sc, checker, batch) -> None:
     """The compiled first level and the coarse-to-fine edge check against the numpy first
-    level checking every sample (the code issue 13 measured), same states, same process;
+    level checking every sample (the code before either), same states, same process;
     every variant's verdicts equal FCL's alone on every sample."""
     ref = CollisionChecker(sc.scene, compiled=False)
     assert np.array_equal(checker.check(batch), ref.check(batch))
