@@ -11,6 +11,7 @@ from core.api.settings import SolveResult
 from core.execution.graph import build_schedule
 from core.io.animation import animation_html
 from core.io.export import (
+    PngJob,
     copy_scenario,
     finite_or_none,
     makespan_figure,
@@ -26,12 +27,29 @@ from core.model.errors import CoreError
 from core.verify.verifier import verify_csv
 
 
-def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
+def start_png(out_dir: str, name: str, method: str, log, *, greedy: float | None, single_arm: float | None,
+              lower_bound: float | None) -> PngJob:
+    """Start rendering makespan.png for `write` (another process: `PngJob`), before the
+    plan is final; the figure needs only the search's log, the baselines and the bound."""
+    os.makedirs(out_dir, exist_ok=True)
+    return PngJob(_figure(name, method, log, greedy, single_arm, lower_bound), os.path.join(out_dir, "makespan.png"))
+
+
+def _figure(name, method, log, greedy, single_arm, lower_bound):
+    return makespan_figure(log, greedy=greedy, single_arm=single_arm, lower_bound=lower_bound,
+                           title=f"{name}: {method}")
+
+
+def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | None = None) -> list[str]:
     """Write the result directory (`out_dir`, else `result.settings.out_dir`) at the
     settings' CSV rate and columns; returns the files written and records them, the CSV's
     verification and the summary on `result`. The trajectories CSV is checked by the
     independent verifier as written (`verify_csv`): `summary.json` says `verified` only if
-    both the plan and the file pass."""
+    both the plan and the file pass.
+
+    Args:
+        png_job: makespan.png already under way (`start_png`); None: started here when
+            the settings ask for it and the budget is not used up."""
     out_dir = out_dir if out_dir is not None else result.settings.out_dir
     if out_dir is None:
         raise CoreError("write: no output directory given, and the settings name none")
@@ -40,39 +58,46 @@ def write(result: SolveResult, out_dir: str | None = None) -> list[str]:
     sc = result.scenario
     ev = result.evaluation
     secs = [p.seconds for p in result.log if p.status == "complete"] or ([ev.seconds] if ev else [])
-    fig = makespan_figure(result.log, greedy=result.greedy_makespan, single_arm=result.single_arm_makespan,
-                          lower_bound=result.lower_bound, title=f"{sc.name}: {result.method}")
-    late = result.deadline.passed()
-    png_note = write_figure(fig, os.path.join(out_dir, "makespan.html"),
-                            os.path.join(out_dir, "makespan.png") if png and not late else None)
-    notes = list(result.notes) + ([png_note] if png_note else [])
+    fig = _figure(sc.name, result.method, result.log, result.greedy_makespan, result.single_arm_makespan,
+                  result.lower_bound)
+    late = result.deadline.passed() and png_job is None
+    # the PNG renders in another process while the other files are written
+    started = write_figure(fig, os.path.join(out_dir, "makespan.html"),
+                           os.path.join(out_dir, "makespan.png") if png and not late and png_job is None else None)
+    png_job = png_job or started
+    notes = list(result.notes)
     if png and late:
         notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
-    files = []
-    csv_report = None
-    schedule_info: dict = {}
-    if result.plan is not None:
-        with open(os.path.join(out_dir, "plan.json"), "w") as f:
-            json.dump(plan_to_dict(result.plan), f)
-        csv_path = os.path.join(out_dir, "trajectories.csv")
-        write_trajectories_csv(csv_path, result.plan, rate_hz, csv_columns)
-        csv_report = verify_csv(csv_path, result.plan, sc.tasks, clearance_m=result.clearance_m)
-        if not csv_report.ok:
-            notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
-        write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
-        files += ["plan.json", "trajectories.csv", "tasks.csv"]
-        if result.settings.ros2:
-            write_bag(os.path.join(out_dir, "ros2_bag"), result.plan, rate_hz)
-            files.append("ros2_bag/ros2_bag.mcap")
-        schedule_info = _write_schedule(result, out_dir, notes)
-        if schedule_info.get("file"):
-            files.append("schedule.json")
-        with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
-            f.write(animation_html(result.plan, sc.tasks))
-        files.append("animation.html")
-    from_file = os.path.isfile(sc.source)
-    if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
-        notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
+    try:
+        files = []
+        csv_report = None
+        schedule_info: dict = {}
+        if result.plan is not None:
+            with open(os.path.join(out_dir, "plan.json"), "w") as f:
+                json.dump(plan_to_dict(result.plan), f)
+            csv_path = os.path.join(out_dir, "trajectories.csv")
+            write_trajectories_csv(csv_path, result.plan, rate_hz, csv_columns)
+            csv_report = verify_csv(csv_path, result.plan, sc.tasks, clearance_m=result.clearance_m)
+            if not csv_report.ok:
+                notes.append(f"trajectories.csv failed verification: {csv_report.violations[0]}")
+            write_tasks_csv(os.path.join(out_dir, "tasks.csv"), result.plan)
+            files += ["plan.json", "trajectories.csv", "tasks.csv"]
+            if result.settings.ros2:
+                write_bag(os.path.join(out_dir, "ros2_bag"), result.plan, rate_hz)
+                files.append("ros2_bag/ros2_bag.mcap")
+            schedule_info = _write_schedule(result, out_dir, notes)
+            if schedule_info.get("file"):
+                files.append("schedule.json")
+            with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
+                f.write(animation_html(result.plan, sc.tasks))
+            files.append("animation.html")
+        from_file = os.path.isfile(sc.source)
+        if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
+            notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
+    finally:  # also when a file fails: the PNG's process and its input are not left behind
+        png_note = png_job.finish() if png_job is not None else ""
+    if png_note:
+        notes.append(png_note)
     problem_names = [(t.name) for t in sc.tasks]
     result.out_dir, result.csv_report = out_dir, csv_report
     summary = {

@@ -10,8 +10,8 @@ import math
 import time
 from collections.abc import Callable
 
-from core.api.files import write
-from core.api.settings import SolveResult, SolveSettings
+from core.api.files import start_png, write
+from core.api.settings import SolveResult, SolveSettings, complete_makespan
 from core.io.scenario import Scenario
 from core.model.budget import Deadline, Stop
 from core.model.plan import Plan
@@ -102,44 +102,53 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
     finally:
         if pool is not None:
             pool.close()
-    if s.method == "descent":  # the baselines are sequences too: never return worse than them
-        candidates += [e for e in (greedy, single) if e is not None and e.ok]
-    candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
-    chosen, report = None, None
-    for ev in candidates:
-        rep = verified.get(id(ev)) or check(ev.plan)
-        if rep.ok:
-            chosen, report = ev, rep
-            break
-        notes.append(f"a plan of makespan {ev.makespan:.2f} s failed verification ({rep.violations[0]}); "
-                     "taking the next best")
-        if report is None:
-            report = rep
-    plan = chosen.plan if chosen is not None else None
-    smoothing = ""
-    if stop.is_set():
-        notes.append("stopped early: the best plan found by then" + (", not smoothed" if s.smooth and plan else ""))
-    elif plan is not None and s.smooth:
-        from core.smooth_plan import smooth_plan
+    # makespan.png needs only the log and the baselines: it renders while the plan is finished
+    png_job = (start_png(s.out_dir, scenario.name, s.method, log, greedy=complete_makespan(greedy),
+                         single_arm=complete_makespan(single), lower_bound=lb)
+               if s.out_dir is not None and s.png and not stop.is_set() and not deadline.passed() else None)
+    try:
+        if s.method == "descent":  # the baselines are sequences too: never return worse than them
+            candidates += [e for e in (greedy, single) if e is not None and e.ok]
+        candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
+        chosen, report = None, None
+        for ev in candidates:
+            rep = verified.get(id(ev)) or check(ev.plan)
+            if rep.ok:
+                chosen, report = ev, rep
+                break
+            notes.append(f"a plan of makespan {ev.makespan:.2f} s failed verification ({rep.violations[0]}); "
+                         "taking the next best")
+            if report is None:
+                report = rep
+        plan = chosen.plan if chosen is not None else None
+        smoothing = ""
+        if stop.is_set():
+            notes.append("stopped early: the best plan found by then" + (", not smoothed" if s.smooth and plan else ""))
+        elif plan is not None and s.smooth:
+            from core.smooth_plan import smooth_plan
 
-        plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, clearance_m=clearance,
-                                 deadline=deadline.earlier(after_smoothing))
-        smoothing = srep.message()
-        if srep.verification is not None:
-            report = srep.verification
-    shortcutting = ""
-    if plan is not None and s.shortcut and not stop.is_set():
-        plan, report, shortcutting = _shortcut(plan, report, scenario, problem, clearance,
-                                               deadline.earlier(after_smoothing))
-    if chosen is None:
-        notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
-    result = SolveResult(scenario, s, plan, chosen, report, lb, greedy, single, clearance, log=log,
-                         evaluations=evaluations, cache_hit_rate=hit_rate, seconds=time.perf_counter() - clock,
-                         smoothing=smoothing, shortcutting=shortcutting, notes=notes,
-                         stopped=stop.reason if stop.is_set() else "", deadline=deadline)
-    if s.out_dir is not None:
-        write(result, s.out_dir)
-    return result
+            plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, clearance_m=clearance,
+                                     deadline=deadline.earlier(after_smoothing))
+            smoothing = srep.message()
+            if srep.verification is not None:
+                report = srep.verification
+        shortcutting = ""
+        if plan is not None and s.shortcut and not stop.is_set():
+            plan, report, shortcutting = _shortcut(plan, report, scenario, problem, clearance,
+                                                   deadline.earlier(after_smoothing))
+        if chosen is None:
+            notes.append("no sequence could be planned" if not candidates else "no plan passed verification")
+        result = SolveResult(scenario, s, plan, chosen, report, lb, greedy, single, clearance, log=log,
+                             evaluations=evaluations, cache_hit_rate=hit_rate, seconds=time.perf_counter() - clock,
+                             smoothing=smoothing, shortcutting=shortcutting, notes=notes,
+                             stopped=stop.reason if stop.is_set() else "", deadline=deadline)
+        if s.out_dir is not None:
+            write(result, s.out_dir, png_job)
+        return result
+    except BaseException:  # the PNG's process is not left behind
+        if png_job is not None:
+            png_job.finish(timeout_s=0.0)
+        raise
 
 
 def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verified: dict,

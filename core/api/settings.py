@@ -174,12 +174,12 @@ class SolveResult:
     @property
     def greedy_makespan(self) -> float | None:
         """The greedy baseline's makespan; None when it was not run or found no plan."""
-        return _complete_makespan(self.greedy)
+        return complete_makespan(self.greedy)
 
     @property
     def single_arm_makespan(self) -> float | None:
         """The best single arm's makespan; None when no arm reaches every task (or not run)."""
-        return _complete_makespan(self.single_arm)
+        return complete_makespan(self.single_arm)
 
     @property
     def gap(self) -> float:
@@ -187,5 +187,6 @@ class SolveResult:
         return self.makespan / self.lower_bound if self.lower_bound > 0 and self.plan is not None else math.inf
 
 
-def _complete_makespan(ev: Evaluation | None) -> float | None:
+def complete_makespan(ev: Evaluation | None) -> float | None:
+    """A baseline's makespan for reports: None when it was not run or found no plan."""
     return finite_or_none(ev.makespan) if ev is not None and ev.ok else None

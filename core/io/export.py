@@ -13,6 +13,9 @@ import csv
 import json
 import math
 import os
+import subprocess
+import sys
+import tempfile
 from collections.abc import Sequence
 
 import numpy as np
@@ -189,17 +192,55 @@ def makespan_figure(log: Sequence, *, greedy: float | None, single_arm: float | 
     return fig
 
 
-def write_figure(fig, html_path: str, png_path: str | None) -> str:
-    """Write the HTML (always) and the PNG (needs kaleido and a Chrome/Chromium); returns ''
-    or why the PNG was not written."""
+def write_figure(fig, html_path: str, png_path: str | None) -> PngJob | None:
+    """Write the HTML, and start the PNG (`PngJob`) unless `png_path` is None."""
     fig.write_html(html_path, include_plotlyjs="cdn")
-    if png_path is None:
-        return ""
-    try:
-        fig.write_image(png_path, width=900, height=500)
-        return ""
-    except Exception as exc:  # kaleido missing or no browser: the HTML is still there
-        return f"makespan.png not written ({type(exc).__name__}: {str(exc).splitlines()[0][:160]})"
+    return PngJob(fig, png_path) if png_path is not None else None
+
+
+_PNG_SCRIPT = (
+    "import sys, plotly.io as pio\n"
+    "with open(sys.argv[1]) as f:\n"
+    "    fig = pio.from_json(f.read())\n"
+    "fig.write_image(sys.argv[2], width=900, height=500)\n"
+)
+
+
+class PngJob:
+    """A figure rendered to PNG by another process while the caller goes on: kaleido starts a
+    Chromium for it, seconds of one core that the other files are written in meanwhile.
+    Needs kaleido and a Chrome/Chromium; without them `finish` says why there is no PNG."""
+
+    def __init__(self, fig, png_path: str):
+        self.png_path = png_path
+        self._note: str | None = None
+        if os.path.exists(png_path):  # an old one must not pass for this one
+            os.remove(png_path)
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+            f.write(fig.to_json())
+            self._json = f.name
+        self._proc = subprocess.Popen([sys.executable, "-c", _PNG_SCRIPT, self._json, png_path],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def finish(self, timeout_s: float | None = 120.0) -> str:
+        """Wait for the PNG; '' when it was written, else why not (the HTML has the same plot).
+        Asked again, the same answer."""
+        if self._note is not None:
+            return self._note
+        try:
+            _, err = self._proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.communicate()
+            err = f"TimeoutExpired: no image after {timeout_s:.0f} s"
+        finally:
+            os.unlink(self._json)
+        if self._proc.returncode == 0 and os.path.isfile(self.png_path):
+            self._note = ""
+        else:
+            last = [ln for ln in (err or "").strip().splitlines() if ln.strip()]
+            self._note = f"makespan.png not written ({(last[-1] if last else 'no reason given')[:160]})"
+        return self._note
 
 
 def copy_scenario(source: str, out_dir: str) -> str:
