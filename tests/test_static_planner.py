@@ -171,3 +171,28 @@ def test_over_a_bin_wall_the_lifted_guides_answer_without_a_tree_search(bin2, mo
     assert fine.motions_free(p[:-1], None, p[1:], None).all()
     free = [g for g in guides if world.motions_free(g[:-1], None, g[1:], None).all()]
     assert path_times(p, a.limits)[-1] <= min(path_times(g, a.limits)[-1] for g in free) + 1e-9
+
+
+def test_the_objects_a_path_runs_into_are_those_that_block_it_each_alone(bin2):
+    from core.planning.ik import TaskSolver
+
+    a = bin2.scene.arms[0]
+    goal = TaskSolver(bin2.scene, seed=0).solve(bin2.tasks[0], 0, 0).configurations[0]
+    paths = StaticPaths(bin2.scene, seed=0)
+    bare = paths.path(0, a.rest, goal)
+    resting = tuple(o.pose for o in bin2.scene.objects)
+    # cubes where the hand passes a third and half of the way, the others where they start
+    on_path = {0: 1 / 3, 1: 1 / 2}
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(bare, axis=0), axis=1))])
+
+    def hand_at(f):
+        k = min(int(np.searchsorted(cum, cum[-1] * f)) - 1, len(bare) - 2)
+        return a.tcp_pose(bare[k] + (cum[-1] * f - cum[k]) / (cum[k + 1] - cum[k]) * (bare[k + 1] - bare[k]))
+
+    layout = tuple(hand_at(on_path[m]) if m in on_path else resting[m] for m in range(len(resting)))
+    hit = paths._blocking(0, None, layout, bare)
+    alone = [not paths._free(0, None, tuple(x if k == m else None for k, x in enumerate(layout)), bare)
+             for m in range(len(layout))]
+    assert [x is not None for x in hit] == alone
+    assert alone[0] and alone[1]
+    assert paths._blocking(0, None, tuple(None for _ in layout), bare) is None

@@ -18,7 +18,7 @@ import copy
 import numpy as np
 
 from core.collision.certify import Certificate, CertifiedMotion, certify, initial_times
-from core.collision.checker import NO_EXEMPT, CollisionChecker, Exempt, WorldBatch
+from core.collision.checker import NO_EXEMPT, CollisionChecker, Contact, Exempt, WorldBatch
 from core.collision.edges import edges_free
 from core.collision.kernels import moved_bound
 from core.model.limits import JointLimits
@@ -271,6 +271,13 @@ class SoloWorld:
                                                carry[1] if carry else None)
 
     def states_free(self, q, t=None) -> np.ndarray:
+        return ~self.checker.check(self._batch(q))
+
+    def contacts(self, q: np.ndarray) -> list[Contact]:
+        """Every colliding (or too near) pair in configurations q (C, n), named."""
+        return self.checker.contacts(self._batch(q))
+
+    def _batch(self, q) -> WorldBatch:
         q = np.atleast_2d(q)
         poses = holder = None
         if self.poses is not None:
@@ -279,13 +286,18 @@ class SoloWorld:
             if self.carried >= 0:
                 poses[:, self.carried] = self.arm.tcp_pose(q) @ self.grasp
                 holder[:, self.carried] = 0
-        return ~self.checker.check(WorldBatch((q,), poses, holder))
+        return WorldBatch((q,), poses, holder)
 
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
+        edge, q = self.samples(qa, qb)
+        return edges_free(edge, len(np.atleast_2d(qa)), lambda i: self.states_free(q[i]))
+
+    def samples(self, qa, qb) -> tuple[np.ndarray, np.ndarray]:
+        """The configurations `motions_free` checks along straight motions qa -> qb (E, n):
+        (K,) motion index and (K, n) configuration of each."""
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         edge, _, s = motion_fractions(self.arm.fk, self.lever, self.radii, qa, qb, self.resolution_m)
-        q = qa[edge] + s[:, None] * (qb - qa)[edge]
-        return edges_free(edge, len(qa), lambda i: self.states_free(q[i]))
+        return edge, qa[edge] + s[:, None] * (qb - qa)[edge]
 
     def blocked_times(self, q, t0, t1) -> np.ndarray:
         return np.zeros(0) if self.states_free(q[None])[0] else np.array([t0])

@@ -200,10 +200,17 @@ class StaticPaths:
             self.shared = None
 
     def _blocking(self, arm, carry, layout, p):
-        """`layout` reduced to the objects path p runs into (None: it runs into none)."""
+        """`layout` reduced to the objects path p runs into (None: it runs into none): those
+        in contact at one of the samples its check looks at, at the search's step or the
+        final one. Path p is free of the static scene, so these are exactly the objects that
+        would block it each alone; one pass over the samples names them all."""
         if self._free(arm, carry, layout, p):
             return None
-        hit = tuple(x if x is not None and not self._free(arm, carry, _only(layout, m), p) else None
+        qs = [self.world(arm, carry, layout).samples(p[:-1], p[1:])[1]]
+        if self.final_resolution_m < self.resolution_m:
+            qs.append(self.world(arm, carry, layout, self.final_resolution_m).samples(p[:-1], p[1:])[1])
+        names = {c for x in self.world(arm, carry, layout).contacts(np.vstack(qs)) for c in (x.a, x.b)}
+        hit = tuple(x if x is not None and self.scene.objects[m].name in names else None
                     for m, x in enumerate(layout))
         return hit if any(x is not None for x in hit) else layout
 
@@ -217,10 +224,6 @@ class StaticPaths:
             return True
         fine = self.world(arm, carry, layout, self.final_resolution_m)
         return bool(fine.motions_free(p[:-1], None, p[1:], None).all())
-
-
-def _only(layout, m):
-    return tuple(x if k == m else None for k, x in enumerate(layout))
 
 
 def _layout_key(layout):
