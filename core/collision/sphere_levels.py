@@ -111,7 +111,9 @@ class SphereLevels:
         candidates = []  # (table, state idx array, pair idx array, certain)
         for name, (b_idx, p_idx) in level1.items():
             t = tables[name]
-            if len(b_idx) and name in ("arm-object", "object-static", "object-object"):
+            if len(b_idx) and name in ("arm-object", "object-static", "object-object") and (
+                    focus is not None or name != "arm-object" or (holder >= 0).any()):
+                # (an arm meets every object when none is held and no focus is set)
                 keep = self._active_at(name, t, b_idx, p_idx, holder, focus)
                 b_idx, p_idx = b_idx[keep], p_idx[keep]
             certain = np.zeros(len(b_idx), bool)
@@ -240,9 +242,10 @@ class SphereLevels:
                 parts.append((b_idx, so_id[g, k]))
             out["arm-object"] = _cat(parts)
         B = C.shape[0]
+        held = holder is not None and bool((holder >= 0).any())
         for name in ("object-static", "object-object"):
             t = tables[name]
-            if not len(t):
+            if not len(t) or not held:  # pairs of resting objects are never checked
                 continue
             b_idx, p_idx = np.nonzero(np.ones((B, len(t)), bool))
             # pairs of resting objects are never checked: drop them before any geometry
@@ -346,7 +349,13 @@ class SphereLevels:
     def _sphere_centres(self, b_idx, link_poses, cache):
         """World sphere centres W (B', S, 3) of the states in b_idx (cached across the tables
         of one batch) and each candidate's row in W."""
-        b_sub, b_local = np.unique(b_idx, return_inverse=True)
+        if len(b_idx) and (b_idx[1:] >= b_idx[:-1]).all():  # the levels list candidates state by state
+            new = np.empty(len(b_idx), bool)
+            new[0] = True
+            np.not_equal(b_idx[1:], b_idx[:-1], out=new[1:])
+            b_sub, b_local = b_idx[new], np.cumsum(new) - 1
+        else:
+            b_sub, b_local = np.unique(b_idx, return_inverse=True)
         key = b_sub.tobytes()
         if key not in cache:
             cache.clear()
