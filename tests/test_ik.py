@@ -111,3 +111,26 @@ def test_options_are_other_solutions_of_the_same_task(grid2):
             kept.append(q)
         counted += len(many.options)
     assert counted > 0  # a 7-joint arm has other ways to touch a dot
+
+
+def test_the_compiled_ik_takes_the_steps_of_the_numpy_one(bin2, grid2):
+    """Full orientation (a grasp, near half a turn from some seeds) and free yaw (a pen):
+    the same seeds converge, to the same configurations."""
+    from core.model.inverse_kinematics import _solve_target_numpy, solve_target
+    from core.model.tasks import ToolTarget
+    from core.model.transforms import rot_z
+
+    rng = np.random.default_rng(0)
+    down = np.diag([1.0, -1.0, -1.0])
+    for sc, free in ((bin2, False), (grid2, True)):
+        arm = sc.scene.arms[0]
+        seeds = rng.uniform(arm.model.lower, arm.model.upper, (24, arm.model.dof))
+        base = arm.base[:3, 3]
+        for k, (dx, dy, yaw) in enumerate(((0.4, 0.1, 0.0), (0.5, -0.2, 3.1), (0.3, 0.3, 1.0), (2.0, 0.0, 0.0))):
+            target = ToolTarget(base + np.array([dx, dy, 0.1]), rot_z(yaw)[:3, :3] @ down, free)
+            for enough in (1, 12):
+                a = solve_target(arm, target, seeds, enough=enough)
+                b = _solve_target_numpy(arm, target, seeds, enough=enough)
+                assert a.shape == b.shape
+                np.testing.assert_allclose(a, b, atol=1e-9)
+                assert (len(a) > 0) == (k < 3)  # 2 m away: out of reach

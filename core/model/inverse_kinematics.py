@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.model.ik_kernel import DAMPING, GIVE_UP_EVERY, GIVE_UP_M, MAX_STEP_RAD, dls_solve
 from core.model.scene import Arm
 from core.model.tasks import ToolTarget
 from core.model.transforms import cross, rotation_log
@@ -18,7 +19,8 @@ ANGLE_TOL_RAD = 1e-3
 
 def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
                  enough: int = 12) -> np.ndarray:
-    """Run DLS IK from every seed, stopping once `enough` seeds have converged.
+    """Run DLS IK from every seed, stopping once `enough` seeds have converged; compiled
+    (`core.model.ik_kernel`; `_solve_target_numpy` is the same steps in numpy).
 
     Args:
         seeds: (S, n) start configurations.
@@ -26,9 +28,25 @@ def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: i
         (k, n) converged solutions within joint limits (k may be 0).
     """
     model = arm.model
+    q = np.ascontiguousarray(model.clip(np.array(seeds, dtype=float)).reshape(-1, model.dof))
+    if not len(q):
+        return q
+    z_goal = np.ascontiguousarray(target.rotation[:, 2], dtype=float)
+    chain, cols, mult, revolute, axes = model._jacobian_chain(arm.tcp_link)
+    done = dls_solve(q, np.asarray(model.lower, float), np.asarray(model.upper, float),
+                     np.ascontiguousarray(target.position, dtype=float),
+                     np.ascontiguousarray(target.rotation, dtype=float), bool(target.free_yaw),
+                     _perpendicular(z_goal), int(max_iter), int(enough), POSITION_TOL_M, ANGLE_TOL_RAD,
+                     int(arm.tcp_link), chain, cols, mult, revolute, np.ascontiguousarray(axes),
+                     np.asarray(arm.base, dtype=float), *model._kernel_tree)
+    return q[done]
+
+
+def _solve_target_numpy(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: int = 200,
+                        enough: int = 12) -> np.ndarray:
+    model = arm.model
     q = model.clip(np.array(seeds, dtype=float))
     z_goal = target.rotation[:, 2]
-    damping = 1e-3
     done = np.zeros(len(q), dtype=bool)
     last_best = np.inf
     for it in range(max_iter):
@@ -45,16 +63,16 @@ def solve_target(arm: Arm, target: ToolTarget, seeds: np.ndarray, *, max_iter: i
         done = (pos_err < POSITION_TOL_M) & (ang_err < ANGLE_TOL_RAD)
         if done.all() or done.sum() >= enough:
             break
-        if it % 40 == 39:
+        if it % GIVE_UP_EVERY == GIVE_UP_EVERY - 1:
             # no seed has come within 1 cm and the best one stopped improving: give up early
             best = float(pos_err.min())
-            if not done.any() and best > 0.01 and best > 0.9 * last_best:
+            if not done.any() and best > GIVE_UP_M and best > 0.9 * last_best:
                 break
             last_best = best
         J = model.jacobian(P, arm.tcp_link)
-        JJt = J @ np.swapaxes(J, 1, 2) + damping * np.eye(6)
+        JJt = J @ np.swapaxes(J, 1, 2) + DAMPING * np.eye(6)
         dq = np.einsum("bji,bj->bi", J, np.linalg.solve(JJt, e[..., None])[..., 0])
-        scale = np.minimum(1.0, 0.4 / np.maximum(np.abs(dq).max(axis=1), 1e-12))
+        scale = np.minimum(1.0, MAX_STEP_RAD / np.maximum(np.abs(dq).max(axis=1), 1e-12))
         dq *= scale[:, None]
         dq[done] = 0.0
         q = model.clip(q + dq)
