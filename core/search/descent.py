@@ -239,16 +239,18 @@ class Search:
                 current_ms = ev.makespan
                 stall = 0
                 while stall < s.patience:
-                    size = self._batch_size(result, clock)
+                    size, overtime = self._batch_size(result, clock), False
                     if not size:
-                        break
+                        size = overtime = self._overtime_size(result, pool)
+                        if not size:
+                            break
                     cands, skipped = self._neighbours(current, current_ms, rng, size)
                     if not cands:
                         stall += s.batch
                         continue
                     budget_left = (s.max_evaluations - result.evaluations) if s.max_evaluations else len(cands)
                     cands = cands[: max(budget_left, 0)]
-                    evs = self._evaluate(cands, current_ms, pool)
+                    evs = self._evaluate(cands, current_ms, pool, until=self.deadline if overtime else None)
                     better = None
                     for e in evs:
                         best_ms, pruned = self._record(result, e, clock, current_ms, best_ms, pruned)
@@ -259,6 +261,11 @@ class Search:
                         self._mark_current(result, current_ms)
                     else:
                         stall += len(cands) + skipped // s.screen_tries
+                    if overtime and len(evs) < len(cands):  # the deadline came first
+                        result.stopped = "time limit"
+                        break
+                if result.stopped:
+                    break
                 result.restarts += 1
         finally:
             if pool is not None and pool is not self.pool:
@@ -276,6 +283,19 @@ class Search:
             return s.batch
         w = max(s.workers, 1)
         return w if why == "time limit" and w < s.batch and not self._should_stop(result, clock, w) else 0
+
+    def _overtime_size(self, result: SearchResult, pool) -> int:
+        """Where the time left fits no whole round (the longest recent evaluation would end
+        after the deadline) but the typical one could still be back: one neighbour per
+        worker, planned up to the deadline, whatever is back then kept and the rest
+        dropped (the search ends then; the pool's close stops them). Only on workers
+        and with a time limit alone (an evaluation budget stays reproducible); 0: none."""
+        s = self.settings
+        if pool is None or s.max_evaluations is not None or self._stop.is_set() or not self.deadline.bounded:
+            return 0
+        recent = sorted(_recent_seconds(result))
+        typical = recent[len(recent) // 2] if recent else self.expected_s
+        return max(s.workers, 1) if 0.0 < typical < self.deadline.left() else 0
 
     def _neighbours(self, current, current_ms, rng, size: int) -> tuple[list[tuple[Pair, ...]], int]:
         """Up to `size` neighbours worth planning, and how many were skipped on their estimate:
@@ -323,7 +343,7 @@ class Search:
         if s.max_evaluations is not None and result.evaluations >= s.max_evaluations:
             return "evaluation budget"
         left = self.deadline.left()
-        recent = [p.seconds for p in result.log[-8:]]
+        recent = _recent_seconds(result)
         rounds = -(-upcoming // max(s.workers, 1))
         expected = (max(recent) if recent else self.expected_s) * rounds
         if left <= 0 or (s.max_evaluations is None and expected > left):
@@ -372,9 +392,14 @@ class Search:
             self._all_sweeps = every_sweep(self.problem, self.table)
         return self._all_sweeps
 
-    def _evaluate(self, seqs, bound, pool, upto: int | None = None) -> list[Evaluation]:
+    def _evaluate(self, seqs, bound, pool, upto: int | None = None, until: Deadline | None = None) -> list[Evaluation]:
+        """The evaluations of `seqs` against `bound`; with `until` (on a pool), those back by
+        then, in order (the others are dropped)."""
         items = [(q, bound) if upto is None else (q, bound, upto) for q in seqs]
-        if pool is None:
+        if until is not None and pool is not None:
+            pending = [pool.submit(item) for item in items]
+            res = [r for r in (p.get(timeout=max(until.left(), 0.0)) for p in pending) if r is not None]
+        elif pool is None:
             res = []
             for item in items:
                 res.append(self.evaluator.evaluate(*item))
@@ -413,3 +438,19 @@ class Search:
         log line (the lines are written as the evaluations come back)."""
         if result.log:
             result.log[-1] = replace(result.log[-1], current=current_ms)
+
+
+INSTANT_S = 0.05
+"""An evaluation this quick was pruned before it planned anything: it says nothing about
+what the next one will take."""
+
+
+def _recent_seconds(result: SearchResult) -> list[float]:
+    """What the last 8 evaluations that planned something took [s]."""
+    out = []
+    for p in reversed(result.log):
+        if p.seconds >= INSTANT_S:
+            out.append(p.seconds)
+            if len(out) == 8:
+                break
+    return out[::-1]
