@@ -43,3 +43,10 @@ rm -f "$log"
 # and the project's own modules, for the same reason (quietly; a file that does not compile
 # fails at its import with the real error)
 .venv/bin/python -m compileall -q -j 0 core app >/dev/null 2>&1 || true
+# the compiled kernels (numba, cached beside their modules), once here: a new machine would
+# otherwise compile them during its first plan (about 12 s, a third of the app's default
+# budget). A bin-picking plan runs every kernel; quietly, as a failure shows in the first run.
+warm=$(mktemp -d)
+.venv/bin/python -m core solve bin-2 --method greedy --no-baselines --no-png --no-ros2 --no-schedule -q \
+  --out "$warm" >/dev/null 2>&1 || true
+rm -rf "$warm"
