@@ -105,3 +105,48 @@ def test_the_last_round_plans_one_neighbour_per_worker_instead_of_stopping(five_
     search.deadline = Deadline.after(10.0)
     search.stop()
     assert search._batch_size(result, 0.0) == 0
+
+
+def test_past_the_last_round_neighbours_are_planned_up_to_the_deadline_and_the_late_dropped(five_dots):
+    """Where not even one round fits by the longest recent evaluation but the median one
+    does, one neighbour per worker goes out, and what is not back by the deadline is dropped;
+    not without workers, with an evaluation budget, or when the median does not fit either.
+    Evaluations pruned before planning anything do not count as recent ones."""
+    import time
+
+    from core.model.budget import Deadline
+    from core.search.descent import Progress, SearchResult
+
+    def logged(*seconds):
+        return SearchResult(None, log=[Progress(0.0, k, 0, 5.0, 5.0, "pruned", 5.0, 0.0, 0, 0, x)
+                                       for k, x in enumerate(seconds)])
+
+    class Slow:  # the first item comes back at once, the others never
+        def __init__(self):
+            self.waits = []
+
+        def submit(self, item):
+            first = not self.waits
+            self.waits.append(None)
+
+            def get(_, timeout=None):
+                self.waits[-1] = timeout
+                return (evaluate(five_dots, item[0]), 0, 0) if first else time.sleep(timeout)
+
+            return type("P", (), {"get": get})()
+
+    search = Search(five_dots, SearchSettings(workers=2, batch=4), seed=0)
+    search.deadline = Deadline.after(1.0)
+    result = logged(3.0, 0.4, 0.5, 0.001, 0.002, 0.003)  # longest 3 s, median 0.5 s
+    assert search._batch_size(result, 0.0) == 0 and search._overtime_size(result, Slow()) == 2
+    assert search._overtime_size(logged(3.0, 2.0, 2.5), Slow()) == 0  # the median does not fit either
+    assert search._overtime_size(result, None) == 0
+    assert Search(five_dots, SearchSettings(workers=2, max_evaluations=9), seed=0)._overtime_size(result, Slow()) == 0
+    # eight evaluations pruned before planning anything do not let a long one start
+    assert search._batch_size(logged(*([3.0] + [0.001] * 8)), 0.0) == 0
+    seqs = [random_round_robin(five_dots, np.random.default_rng(k)) for k in range(2)]
+    pool = Slow()
+    t = time.perf_counter()
+    got = search._evaluate(seqs, float("inf"), pool, until=Deadline.after(0.3))
+    assert [e.sequence for e in got] == seqs[:1] and got[0].ok
+    assert time.perf_counter() - t < 1.0 and all(w is not None and w <= 0.3 for w in pool.waits[1:])

@@ -204,28 +204,25 @@ class Search:
                     result.stopped = "restarts"
                     break
                 why = self._should_stop(result, clock)
-                if why:
+                # a restart that fits no whole round goes on as the descent's rounds do (`_overtime_size`)
+                late = why == "time limit" and result.evaluations > 0 and self._overtime_size(result, pool)
+                if why and not late:
                     result.stopped = why
                     break
-                if result.restarts < len(self.starts):
-                    current = self.starts[result.restarts]
-                elif result.best is not None and rng.random() < s.perturb_probability:
-                    current = self._perturbed(result.best.sequence, rng)
-                else:
-                    current = self._polished(random_round_robin(self.problem, rng), rng)
-                    if (result.restarts == len(self.starts) and self.rival and self.table is not None
-                            and estimate(self.table, self.rival) < estimate(self.table, current)):
-                        current = self.rival
-                firsts = [current]
+                firsts = list(dict.fromkeys(self._restart(result, rng) for _ in range(late or 1)))
+                current = firsts[0]
                 first_batch = result.evaluations == 0 and self.table is not None and s.sweep_starts > 0
                 if first_batch:
                     firsts += [w.sequence for w in choose(self._sweeps(), s.sweep_starts) if w.sequence != current]
                     firsts += [t.sequence for t in self._turns() if t.sequence not in firsts]
                     if s.max_evaluations is not None:
                         firsts = firsts[: max(1, s.max_evaluations - result.evaluations)]
-                evs = self._evaluate(firsts, math.inf, pool)
+                evs = self._evaluate(firsts, math.inf, pool, until=self.deadline if late else None)
                 for e in evs:
                     best_ms, pruned = self._record(result, e, clock, math.inf, best_ms, pruned)
+                if late and len(evs) < len(firsts):  # the deadline came first
+                    result.stopped = "time limit"
+                    break
                 if first_batch:
                     more = self._probed_sweeps(result, clock, pool, set(firsts), best_ms)
                     for e in more:
@@ -283,6 +280,21 @@ class Search:
             return s.batch
         w = max(s.workers, 1)
         return w if why == "time limit" and w < s.batch and not self._should_stop(result, clock, w) else 0
+
+    def _restart(self, result: SearchResult, rng) -> tuple[Pair, ...]:
+        """Where the next descent starts: the next of `starts`; else the best sequence
+        perturbed (with `perturb_probability`) or a fresh random one polished over estimates
+        (the first of those: greedy's instead, when the estimate prefers it)."""
+        s = self.settings
+        if result.restarts < len(self.starts):
+            return self.starts[result.restarts]
+        if result.best is not None and rng.random() < s.perturb_probability:
+            return self._perturbed(result.best.sequence, rng)
+        current = self._polished(random_round_robin(self.problem, rng), rng)
+        if (result.restarts == len(self.starts) and self.rival and self.table is not None
+                and estimate(self.table, self.rival) < estimate(self.table, current)):
+            current = self.rival
+        return current
 
     def _overtime_size(self, result: SearchResult, pool) -> int:
         """Where the time left fits no whole round (the longest recent evaluation would end
