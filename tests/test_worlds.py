@@ -182,6 +182,37 @@ def test_coarse_to_fine_edges_give_the_same_verdicts_for_fewer_samples():
     assert ok.tolist() == [False, True] and set(np.concatenate(asked).tolist()) == set(range(20, 40))
 
 
+
+
+def test_the_first_free_group_is_the_one_a_full_check_would_pick_and_the_groups_after_it_go_unchecked():
+    from core.collision.edges import first_free
+
+    rng = np.random.default_rng(5)
+    for _ in range(60):
+        n = 2 * int(rng.integers(1, 9))
+        counts = rng.integers(1, 40, n)
+        edge = np.repeat(np.arange(n), counts)
+        rng.shuffle(edge)
+        free = rng.random(len(edge)) > rng.choice([0.0, 0.01, 0.05, 0.3])
+        groups = [(j, n // 2 + j) for j in rng.permutation(n // 2)]  # a polish's candidates: two motions each
+        asked = []
+
+        def free_at(i):
+            asked.append(np.asarray(i))
+            return free[i]
+
+        got = first_free(edge, n, free_at, groups)
+        whole = np.ones(n, bool)
+        np.logical_and.at(whole, edge, free)
+        expect = next((i for i, g in enumerate(groups) if whole[list(g)].all()), -1)
+        assert got == expect
+        seen = np.concatenate(asked) if asked else np.zeros(0, np.int64)
+        assert len(seen) == len(np.unique(seen))  # no sample checked twice
+        if got >= 0:  # the groups after the one taken: their coarse samples at most
+            later = [e for g in groups[got + 1:] for e in g if e not in groups[got]]
+            for e in later:
+                mine = np.flatnonzero(edge == e)
+                assert np.isin(mine, seen).sum() <= -(-len(mine) // 8) + 1
 def test_the_compiled_motion_bound_is_the_numpy_one(bin2):
     """How far an arm's geometry moves between samples, compiled and in numpy, on random short
     motions: the same up to the order of the sums (it only sets how densely motions are sampled)."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from core.collision.certify import Certificate, CertifiedMotion, certify, initial_times
 from core.collision.checker import NO_EXEMPT, CollisionChecker, Contact, Exempt, WorldBatch
-from core.collision.edges import edges_free
+from core.collision.edges import edges_free, first_free
 from core.collision.kernels import moved_bound
 from core.model.limits import JointLimits
 from core.model.plan import Plan
@@ -291,6 +291,13 @@ class SoloWorld:
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:
         edge, q = self.samples(qa, qb)
         return edges_free(edge, len(np.atleast_2d(qa)), lambda i: self.states_free(q[i]))
+
+    def first_free(self, qa, qb, groups) -> int:
+        """Of the straight motions qa -> qb (E, n), the first of `groups` (motion indices, in
+        order of preference) whose motions are all free (as `motions_free` would say), or
+        -1; the samples of the groups after it go unchecked (`edges.first_free`)."""
+        edge, q = self.samples(qa, qb)
+        return first_free(edge, len(np.atleast_2d(qa)), lambda i: self.states_free(q[i]), groups)
 
     def samples(self, qa, qb) -> tuple[np.ndarray, np.ndarray]:
         """The configurations `motions_free` checks along straight motions qa -> qb (E, n):

@@ -82,25 +82,32 @@ def quickest_route(world: SpaceTimeChecker, t_frozen: float, q_start: np.ndarray
 
 def _quickest_free(world: SpaceTimeChecker, t_frozen: float, paths: tuple[np.ndarray, ...],
                    limits: JointLimits) -> np.ndarray | None:
-    """The quickest of `paths` whose every edge is free (all edges in one batched check), or None."""
+    """The quickest of `paths` whose every edge is free, or None."""
     if not paths:
         return None
     a = np.vstack([p[:-1] for p in paths])
     b = np.vstack([p[1:] for p in paths])
-    owner = np.repeat(np.arange(len(paths)), [len(p) - 1 for p in paths])
-    t = np.full(len(a), t_frozen)
-    free = np.ones(len(paths), bool)
-    np.logical_and.at(free, owner, world.motions_free(a, t, b, t))
-    if not free.any():
-        return None
-    times = [float(path_times(p, limits)[-1]) if ok else np.inf for p, ok in zip(paths, free)]
-    return paths[int(np.argmin(times))]
+    first = np.cumsum([0] + [len(p) - 1 for p in paths])
+    order = np.argsort([float(path_times(p, limits)[-1]) for p in paths], kind="stable")
+    i = _first_free(world, t_frozen, a, b, [np.arange(first[j], first[j + 1]) for j in order])
+    return paths[int(order[i])] if i >= 0 else None
+
+
+def _first_free(world, t_frozen: float, a: np.ndarray, b: np.ndarray, groups) -> int:
+    """The first of `groups` (indices of straight motions a -> b, in order of preference)
+    whose motions are all free in the world frozen at `t_frozen`, or -1. A world that can
+    (`SoloWorld.first_free`) leaves the samples of the groups after that one unchecked."""
+    if hasattr(world, "first_free"):
+        return world.first_free(a, b, groups)
+    free = world.motions_free(a, np.full(len(a), t_frozen), b, np.full(len(a), t_frozen))
+    return next((i for i, g in enumerate(groups) if free[np.asarray(g, np.int64)].all()), -1)
 
 
 def _polish(path, world, t_frozen, lower, upper, rng, limits, settings):
     """Random moves of one interior waypoint at a time, `POLISH_BATCH` candidates per round:
-    the quickest of those that make the path quicker and whose two edges are free (checked
-    in one batch, and only for those) is kept; the moves shrink from `polish_step_rad` to a
+    the quickest of those that make the path quicker and whose two edges are free is kept
+    (the candidates' edges checked together coarse, then the quickest's in full, the next
+    quickest's only when that one is blocked); the moves shrink from `polish_step_rad` to a
     tenth of it. Then the waypoints that became redundant are dropped."""
     def free_edges(A, B):
         return world.motions_free(A, np.full(len(A), t_frozen), B, np.full(len(A), t_frozen))
@@ -120,11 +127,12 @@ def _polish(path, world, t_frozen, lower, upper, rng, limits, settings):
         if not len(better):
             continue
         m = len(better)
-        free = free_edges(np.vstack([np.broadcast_to(path[k - 1], (m, path.shape[1])), c[better]]),
-                          np.vstack([c[better], np.broadcast_to(path[k + 1], (m, path.shape[1]))]))
-        ok = better[free[:m] & free[m:]]
-        if len(ok):
-            best = ok[int(np.argmin((before + after)[ok]))]
+        order = np.argsort((before + after)[better], kind="stable")  # quickest first, ties as drawn
+        i = _first_free(world, t_frozen, np.vstack([np.broadcast_to(path[k - 1], (m, path.shape[1])), c[better]]),
+                        np.vstack([c[better], np.broadcast_to(path[k + 1], (m, path.shape[1]))]),
+                        [(j, m + j) for j in order])
+        if i >= 0:
+            best = better[order[i]]
             path = path.copy()
             path[k] = c[best]
             seg[k - 1:k + 1] = before[best], after[best]
