@@ -64,11 +64,11 @@ def build_schedule(plan: Plan, clearance_m: float, precedence: tuple[tuple[str, 
 
                 skip = partial(segments_ordered, *known)
                 settle = _short_and_ordered(ti, tj, i, j, edges)
-                for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable, skip=skip, settle=settle):
-                    if _ordered(c.k, c.b, *known):
-                        continue
-                    cell = ((ti[c.k], ti[c.k + 1], c.k == lasts[0]), (tj[c.b], tj[c.b + 1], c.b == lasts[1]))
-                    _refine(sb, i, j, *cell, need, edges, extra, c, plan)
+                cells = [((ti[c.k], ti[c.k + 1], c.k == lasts[0]), (tj[c.b], tj[c.b + 1], c.b == lasts[1]), c)
+                         for c in segment_conflicts(sb, i, j, ti, tj, need, ordered=orderable, skip=skip,
+                                                    settle=settle)
+                         if not _ordered(c.k, c.b, *known)]
+                _refine(sb, i, j, cells, need, edges, extra, plan)
         if not any(extra):  # every conflict ordered where it was found: the next round would find them all so
             break
         times = [np.unique(np.concatenate([t, sorted(x)])) for t, x in zip(times, extra)]
@@ -148,33 +148,39 @@ def _short_and_ordered(ti, tj, i, j, edges):
     return settle
 
 
-def _refine(sb, i, j, wi, wj, need, edges, extra, conflict, plan, depth: int = 0) -> None:
-    """Order a conflict of two stretches (start, end, extended: the arm's last stretch, which
-    it never leaves): as the plan's time has them, or, where they overlap in it, by halves."""
-    (a0, a1, xi), (b0, b1, xj) = wi, wj
-    if not xj and b1 <= a0 + TIME_TOL_S:
-        edges.add((j, float(b1), i, float(a0)))
-        return
-    if not xi and a1 <= b0 + TIME_TOL_S:
-        edges.add((i, float(a1), j, float(b0)))
-        return
-    halves_i = _halves(a0, a1, xi)
-    halves_j = _halves(b0, b1, xj)
-    if (len(halves_i) == 1 and len(halves_j) == 1) or depth > 40:
-        names = plan.scene.arms
-        raise CoreError(f"no plan graph: {names[i].name} and {names[j].name} pass within "
-                        f"{max(conflict.bound_m, 0) * 1000:.1f} mm near t={a0:.3f} s ({conflict.pair[0]} / "
-                        f"{conflict.pair[1]}), too near to order at {need * 1000:g} mm")
-    if len(halves_i) == 2:
-        extra[i].add(float(halves_i[0][1]))
-    if len(halves_j) == 2:
-        extra[j].add(float(halves_j[0][1]))
-    cells = [(hi, hj) for hi in halves_i for hj in halves_j]
-    arr = np.array([[hi[0], hi[1], hj[0], hj[1]] for hi, hj in cells])
-    margin = sb.bounds(i, j, arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], need, exact=True)[0]
-    for (hi, hj), m in zip(cells, margin):
-        if m < 0:
-            _refine(sb, i, j, hi, hj, need, edges, extra, conflict, plan, depth + 1)
+def _refine(sb, i, j, cells, need, edges, extra, plan) -> None:
+    """Order conflicts of two stretches each (cells [(stretch of arm i, stretch of arm j,
+    the conflict)], a stretch (start, end, extended: the arm's last one, which it never
+    leaves)): as the plan's time has them, or, where they overlap in it, by halves, those
+    halves that still conflict ordered the same way. All cells of one depth are bounded in
+    one batch."""
+    work = [(wi, wj, c, 0) for wi, wj, c in cells]
+    while work:
+        split = []
+        for (a0, a1, xi), (b0, b1, xj), conflict, depth in work:
+            if not xj and b1 <= a0 + TIME_TOL_S:
+                edges.add((j, float(b1), i, float(a0)))
+                continue
+            if not xi and a1 <= b0 + TIME_TOL_S:
+                edges.add((i, float(a1), j, float(b0)))
+                continue
+            halves_i = _halves(a0, a1, xi)
+            halves_j = _halves(b0, b1, xj)
+            if (len(halves_i) == 1 and len(halves_j) == 1) or depth > 40:
+                names = plan.scene.arms
+                raise CoreError(f"no plan graph: {names[i].name} and {names[j].name} pass within "
+                                f"{max(conflict.bound_m, 0) * 1000:.1f} mm near t={a0:.3f} s ({conflict.pair[0]} / "
+                                f"{conflict.pair[1]}), too near to order at {need * 1000:g} mm")
+            if len(halves_i) == 2:
+                extra[i].add(float(halves_i[0][1]))
+            if len(halves_j) == 2:
+                extra[j].add(float(halves_j[0][1]))
+            split += [(hi, hj, conflict, depth + 1) for hi in halves_i for hj in halves_j]
+        if not split:
+            return
+        arr = np.array([[hi[0], hi[1], hj[0], hj[1]] for hi, hj, _, _ in split])
+        margin = sb.bounds(i, j, arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], need, exact=True)[0]
+        work = [cell for cell, m in zip(split, margin) if m < 0]
 
 
 def _halves(t0: float, t1: float, extended: bool):
