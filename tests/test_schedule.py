@@ -181,3 +181,25 @@ def test_an_arm_that_never_moves_has_one_segment_and_holds_nobody_up(five_dots):
     p = Perturbation(np.array([0.5, 0.3]), np.array([0.7, 0.8]), np.array([0.0, 1.0]), np.array([0.5, 0.5]))
     run = execute(plan, sc.tasks, schedule, p, "graph")
     assert run.violations == () and np.isfinite(run.makespan_s)
+
+
+def test_the_graph_built_in_another_process_is_the_one_built_here_and_its_errors_come_back(crossing, five_dots):
+    """`ScheduleJob` (the plan graph built while the CSV is verified): the same graph as
+    `build_schedule`, also when its process is gone before the answer (built here then), and
+    a graph that cannot be made comes back as the error's message."""
+    from core.api.schedule_job import ScheduleJob
+    from core.search.baselines import greedy_sequence
+    from core.search.sequence import evaluate
+
+    plan, schedule, _ = crossing
+    for kill in (False, True):
+        job = ScheduleJob(plan, five_dots.scenario.clearance())
+        if kill:
+            job._proc.kill()
+        got, error, seconds = job.result()
+        assert error == "" and seconds > 0
+        assert np.array_equal(got.edges, schedule.edges)
+        assert all(np.array_equal(a, b) for a, b in zip(got.times, schedule.times))
+    too_near = evaluate(five_dots, greedy_sequence(five_dots)).plan  # planned without a clearance
+    got, error, _ = ScheduleJob(too_near, 0.005).result()
+    assert got is None and error.startswith("no plan graph: left and right pass within")

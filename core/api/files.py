@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import time
 
+from core.api.schedule_job import ScheduleJob
 from core.api.settings import SolveResult
-from core.execution.graph import build_schedule
 from core.io.animation import animation_html
 from core.io.export import (
     PngJob,
@@ -68,6 +67,9 @@ def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | Non
     notes = list(result.notes)
     if png and late:
         notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
+    # the plan graph builds in another process while the CSV is written and verified here
+    schedule_job = (ScheduleJob(result.plan, result.clearance_m, sc.named_precedence())
+                    if result.settings.schedule and result.verified else None)
     try:
         files = []
         csv_report = None
@@ -85,16 +87,19 @@ def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | Non
             if result.settings.ros2:
                 write_bag(os.path.join(out_dir, "ros2_bag"), result.plan, rate_hz)
                 files.append("ros2_bag/ros2_bag.mcap")
-            schedule_info = _write_schedule(result, out_dir, notes)
-            if schedule_info.get("file"):
-                files.append("schedule.json")
             with open(os.path.join(out_dir, "animation.html"), "w", encoding="utf-8") as f:
                 f.write(animation_html(result.plan, sc.tasks))
             files.append("animation.html")
+            if schedule_job is not None:
+                schedule_info = _write_schedule(result, out_dir, notes, schedule_job)
+                if schedule_info.get("file"):
+                    files.append("schedule.json")
         from_file = os.path.isfile(sc.source)
         if not from_file:  # built in memory (`from_dict` without a file): nothing to copy, say so
             notes.append(f"scenario.yaml not written: the scenario was not read from a file (source {sc.source!r})")
-    finally:  # also when a file fails: the PNG's process and its input are not left behind
+    finally:  # also when a file fails: the PNG's and the graph's processes are not left behind
+        if schedule_job is not None:
+            schedule_job.cancel()
         png_note = png_job.finish() if png_job is not None else ""
     if png_note:
         notes.append(png_note)
@@ -146,18 +151,14 @@ def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | Non
     return files
 
 
-def _write_schedule(result: SolveResult, out_dir: str, notes: list[str]) -> dict:
-    """schedule.json, the plan graph of a verified plan (what `python -m core execute` runs);
-    its figures for summary.json."""
-    if not result.settings.schedule or not result.verified:
-        return {}
-    clock = time.perf_counter()
-    try:
-        schedule = build_schedule(result.plan, result.clearance_m, result.scenario.named_precedence())
-    except CoreError as exc:
-        notes.append(f"schedule.json not written: {exc}")
-        return {"error": str(exc)}
+def _write_schedule(result: SolveResult, out_dir: str, notes: list[str], job: ScheduleJob) -> dict:
+    """schedule.json, the plan graph of a verified plan (what `python -m core execute` runs),
+    from `job`; its figures for summary.json."""
+    schedule, error, seconds = job.result()
+    if schedule is None:
+        notes.append(f"schedule.json not written: {error}")
+        return {"error": error}
     schedule.write(os.path.join(out_dir, "schedule.json"))
     result.schedule = schedule
     return {"file": "schedule.json", "nodes": schedule.n_nodes, "edges": int(len(schedule.edges)),
-            "clearance_m": schedule.clearance_m, "seconds": round(time.perf_counter() - clock, 3)}
+            "clearance_m": schedule.clearance_m, "seconds": round(seconds, 3)}

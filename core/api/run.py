@@ -85,8 +85,7 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
                 search.expected_s = greedy.seconds if greedy is not None else 0.0
                 # what the search may take is decided after its estimate table is built (seconds
                 # on bin-2, for the static paths), so the table counts against the budget
-                search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth,
-                                                                    s.schedule)
+                search_deadline, after_smoothing = _search_deadline(deadline, greedy, check, verified, s.smooth)
                 if search_deadline.left() > 0:
                     res = search.run(search_deadline)
                     log, evaluations = res.log, res.evaluations
@@ -152,12 +151,13 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
 
 
 def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verified: dict,
-                     smooth: bool, schedule: bool) -> tuple[Deadline, float]:
+                     smooth: bool) -> tuple[Deadline, float]:
     """(the search's deadline, seconds to keep after smoothing) so that everything after the
     search fits before `deadline`: the verification of the chosen plan, smoothing (a tenth
-    of the budget at most), its verification, the CSV's and the files, the plan graph among
-    them (about one verification's work). A verification is timed on the greedy plan (whose
-    report is kept); the reserve is at most 40% of what is left."""
+    of the budget at most), its verification, the CSV's and the files (the plan graph is
+    built meanwhile in another process, in about the time of the CSV's verification and the
+    other files). A verification is timed on the greedy plan (whose report is kept); the
+    reserve is at most 40% of what is left."""
     total = max(deadline.left(), 0.0)
     per_verify = 0.5
     if greedy is not None and greedy.ok:
@@ -165,7 +165,7 @@ def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verif
         verified[id(greedy)] = check(greedy.plan)
         per_verify = time.perf_counter() - t
     left = max(deadline.left(), 0.0)
-    after_smoothing = (3 if schedule else 2) * per_verify + 1.0
+    after_smoothing = 2 * per_verify + 1.0
     reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * left)
     return deadline.earlier(reserve), after_smoothing
 
