@@ -184,22 +184,21 @@ def test_an_arm_that_never_moves_has_one_segment_and_holds_nobody_up(five_dots):
 
 
 def test_the_graph_built_in_another_process_is_the_one_built_here_and_its_errors_come_back(crossing, five_dots):
-    """`ScheduleJob` (the plan graph built while the CSV is verified): the same graph as
-    `build_schedule`, also when its process is gone before the answer (built here then), and
-    a graph that cannot be made comes back as the error's message."""
-    from core.api.schedule_job import ScheduleJob
+    """The plan graph built in a forked process while the CSV is verified (`Forked`): the
+    same graph as `build_schedule`, also when its process is gone before the answer (built
+    here then); and the error of a graph that cannot be made comes back raised."""
+    from core.api.forked import Forked
     from core.search.baselines import greedy_sequence
     from core.search.sequence import evaluate
 
     plan, schedule, _ = crossing
     for kill in (False, True):
-        job = ScheduleJob(plan, five_dots.scenario.clearance())
+        job = Forked(build_schedule, plan, five_dots.scenario.clearance())
         if kill:
             job._proc.kill()
-        got, error, seconds = job.result()
-        assert error == "" and seconds > 0
+        got = job.result()
         assert np.array_equal(got.edges, schedule.edges)
         assert all(np.array_equal(a, b) for a, b in zip(got.times, schedule.times))
     too_near = evaluate(five_dots, greedy_sequence(five_dots)).plan  # planned without a clearance
-    got, error, _ = ScheduleJob(too_near, 0.005).result()
-    assert got is None and error.startswith("no plan graph: left and right pass within")
+    with pytest.raises(CoreError, match="no plan graph: left and right pass within"):
+        Forked(build_schedule, too_near, 0.005).result()

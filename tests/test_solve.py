@@ -291,3 +291,29 @@ def test_a_stop_before_anything_was_planned_still_returns_the_greedy_plan(four_d
     assert r.stopped == "stopped" and r.evaluations == 0 and r.single_arm is None
     assert r.plan is not None and r.verified and r.makespan == pytest.approx(r.greedy_makespan)
     assert any("stopped early" in n for n in r.notes), r.notes
+
+
+def test_a_best_plan_that_fails_verification_gives_way_to_the_next_and_its_smoothing_is_dropped(four_dots,
+                                                                                                monkeypatch):
+    """The best plan is verified in another process while it is smoothed: when it fails, the
+    note says so, its smoothing is not used, and the next best plan (verified, smoothed) is
+    the one returned."""
+    import core.api.run as run_module
+    from core import SolveSettings, solve
+    from core.verify.verifier import verify
+
+    sc = load(four_dots)
+    settings = SolveSettings(seed=0, max_evaluations=6, time_limit_s=120, png=False)
+    best = solve(sc, settings).evaluation
+
+    def strict(plan, tasks, **kw):  # the search's best plan fails (in whichever process checks it)
+        rep = verify(plan, tasks, **kw)
+        if abs(plan.makespan - best.makespan) < 1e-9:
+            rep = type(rep)(**{**rep.__dict__, "violations": ["a violation made up by the test"]})
+        return rep
+
+    monkeypatch.setattr(run_module, "verify", strict)
+    r = solve(sc, settings)
+    assert any(f"a plan of makespan {best.makespan:.2f} s failed verification (a violation made up by the test); "
+               "taking the next best" in n for n in r.notes), r.notes
+    assert r.verified and r.evaluation.makespan > best.makespan and r.plan.makespan > best.makespan - 1e-9

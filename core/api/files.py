@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import time
 
-from core.api.schedule_job import ScheduleJob
+from core.api.forked import Forked
 from core.api.settings import SolveResult
+from core.execution.graph import build_schedule
 from core.io.animation import animation_html
 from core.io.export import (
     PngJob,
@@ -23,6 +25,7 @@ from core.io.export import (
 )
 from core.io.ros2 import write_bag
 from core.model.errors import CoreError
+from core.model.schedule import Schedule
 from core.verify.verifier import verify_csv
 
 
@@ -68,7 +71,7 @@ def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | Non
     if png and late:
         notes.append("makespan.png skipped: the time budget was used up (makespan.html has the same plot)")
     # the plan graph builds in another process while the CSV is written and verified here
-    schedule_job = (ScheduleJob(result.plan, result.clearance_m, sc.named_precedence())
+    schedule_job = (Forked(_schedule, result.plan, result.clearance_m, sc.named_precedence())
                     if result.settings.schedule and result.verified else None)
     try:
         files = []
@@ -151,9 +154,18 @@ def write(result: SolveResult, out_dir: str | None = None, png_job: PngJob | Non
     return files
 
 
-def _write_schedule(result: SolveResult, out_dir: str, notes: list[str], job: ScheduleJob) -> dict:
+def _schedule(plan, clearance_m: float, precedence) -> tuple[Schedule | None, str, float]:
+    """(the plan graph or None, why there is none ('' with a graph), seconds it took)."""
+    clock = time.perf_counter()
+    try:
+        return build_schedule(plan, clearance_m, precedence), "", time.perf_counter() - clock
+    except CoreError as exc:
+        return None, str(exc), time.perf_counter() - clock
+
+
+def _write_schedule(result: SolveResult, out_dir: str, notes: list[str], job: Forked) -> dict:
     """schedule.json, the plan graph of a verified plan (what `python -m core execute` runs),
-    from `job`; its figures for summary.json."""
+    from `job` (`_schedule`); its figures for summary.json."""
     schedule, error, seconds = job.result()
     if schedule is None:
         notes.append(f"schedule.json not written: {error}")

@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable
 
 from core.api.files import start_png, write
+from core.api.forked import Forked
 from core.api.settings import SolveResult, SolveSettings, complete_makespan
 from core.io.scenario import Scenario
 from core.model.budget import Deadline, Stop
@@ -109,12 +110,28 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
         if s.method == "descent":  # the baselines are sequences too: never return worse than them
             candidates += [e for e in (greedy, single) if e is not None and e.ok]
         candidates = sorted((e for e in candidates if e is not None and e.ok), key=lambda e: e.makespan)
-        chosen, report = None, None
+        from core.smooth_plan import smooth_plan
+
+        def smoothed(p: Plan):
+            return smooth_plan(p, scenario.tasks, checker=problem.checker, clearance_m=clearance,
+                               deadline=deadline.earlier(after_smoothing))
+
+        chosen, report, done = None, None, None  # done: the chosen plan smoothed, if it was meanwhile
         for ev in candidates:
-            rep = verified.get(id(ev)) or check(ev.plan)
+            rep = verified.get(id(ev))
+            if rep is None and s.smooth and not stop.is_set():  # verified in another process while smoothed here
+                job = Forked(check, ev.plan)
+                try:
+                    done = smoothed(ev.plan)
+                except BaseException:
+                    job.cancel()
+                    raise
+                rep = job.result()
+            rep = rep or check(ev.plan)
             if rep.ok:
                 chosen, report = ev, rep
                 break
+            done = None
             notes.append(f"a plan of makespan {ev.makespan:.2f} s failed verification ({rep.violations[0]}); "
                          "taking the next best")
             if report is None:
@@ -124,10 +141,7 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
         if stop.is_set():
             notes.append("stopped early: the best plan found by then" + (", not smoothed" if s.smooth and plan else ""))
         elif plan is not None and s.smooth:
-            from core.smooth_plan import smooth_plan
-
-            plan, srep = smooth_plan(plan, scenario.tasks, checker=problem.checker, clearance_m=clearance,
-                                     deadline=deadline.earlier(after_smoothing))
+            plan, srep = done or smoothed(plan)
             smoothing = srep.message()
             if srep.verification is not None:
                 report = srep.verification
@@ -153,11 +167,11 @@ def solve(scenario: Scenario, settings: SolveSettings = SolveSettings(), *, stop
 def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verified: dict,
                      smooth: bool) -> tuple[Deadline, float]:
     """(the search's deadline, seconds to keep after smoothing) so that everything after the
-    search fits before `deadline`: the verification of the chosen plan, smoothing (a tenth
-    of the budget at most), its verification, the CSV's and the files (the plan graph is
-    built meanwhile in another process, in about the time of the CSV's verification and the
-    other files). A verification is timed on the greedy plan (whose report is kept); the
-    reserve is at most 40% of what is left."""
+    search fits before `deadline`: the verification of the chosen plan and meanwhile its
+    smoothing (a tenth of the budget at most), the smoothed plan's verification, the CSV's
+    and the files (the plan graph is built meanwhile in another process, in about the time
+    of the CSV's verification and the other files). A verification is timed on the greedy
+    plan (whose report is kept); the reserve is at most 40% of what is left."""
     total = max(deadline.left(), 0.0)
     per_verify = 0.5
     if greedy is not None and greedy.ok:
@@ -166,7 +180,8 @@ def _search_deadline(deadline: Deadline, greedy: Evaluation | None, check, verif
         per_verify = time.perf_counter() - t
     left = max(deadline.left(), 0.0)
     after_smoothing = 2 * per_verify + 1.0
-    reserve = min(per_verify + (min(0.1 * total, 30.0) if smooth else 0.0) + after_smoothing, 0.4 * left)
+    first = max(per_verify, min(0.1 * total, 30.0)) if smooth else per_verify  # smoothed while verified
+    reserve = min(first + after_smoothing, 0.4 * left)
     return deadline.earlier(reserve), after_smoothing
 
 
