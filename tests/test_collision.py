@@ -41,15 +41,16 @@ def test_broad_phase_never_clears_a_colliding_state(name, n, clearance):
 
 
 def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
-    """The separating-axis gap of two oriented boxes never exceeds FCL's distance, and is
-    that distance when the boxes are apart along a face normal."""
+    """The separating-axis gap of two oriented boxes never exceeds FCL's distance, is that
+    distance when the boxes are apart along a face normal, and with the edge axes within a
+    fraction of a millimetre of it for boxes that come near in any pose."""
     import fcl
 
     from core.collision.sphere_levels import box_gap
     from core.model.transforms import rot_z
 
     rng = np.random.default_rng(5)
-    N = 300
+    N = 2000
     q = rng.normal(size=(N, 2, 4))
     q /= np.linalg.norm(q, axis=2, keepdims=True)
     w, x, y, z = np.moveaxis(q, 2, 0)
@@ -60,16 +61,19 @@ def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
     h = rng.uniform(0.01, 0.1, (N, 2, 3))
     gap = box_gap(R[:, 0], c[:, 0], h[:, 0], R[:, 1], c[:, 1], h[:, 1])
     req = fcl.DistanceRequest()
+    d = np.zeros(N)
     for k in range(N):
         oa, ob = (fcl.CollisionObject(fcl.Box(*(2 * h[k, i])), fcl.Transform(R[k, i], c[k, i])) for i in range(2))
-        d = fcl.distance(oa, ob, req, fcl.DistanceResult())
-        assert gap[k] <= max(d, 0.0) + 1e-9
+        d[k] = max(fcl.distance(oa, ob, req, fcl.DistanceResult()), 0.0)
+        assert gap[k] <= d[k] + 1e-9
     assert (gap > 0).sum() > N // 4  # most apart pairs are told apart
+    near = (d > 0) & (d < 0.03)
+    assert near.sum() > 20 and np.mean(d[near] - np.maximum(gap[near], 0.0)) < 0.0005  # face normals alone: 3 mm
     # the compiled gap is numpy's, up to the order of its sums
     from core.collision.sphere_levels import _box_gap_numpy
 
     np.testing.assert_allclose(gap, _box_gap_numpy(R[:, 0], c[:, 0], h[:, 0], R[:, 1], c[:, 1], h[:, 1]),
-                               rtol=0, atol=1e-15)
+                               rtol=0, atol=1e-13)
     # a cube 3 cm above a slab, turned about the vertical: the gap is the distance
     slab, cube = np.array([0.2, 0.2, 0.01]), np.array([0.02, 0.02, 0.02])
     for turn in (0.0, 0.3, 1.0):
@@ -258,6 +262,27 @@ def test_distances_bound_fcl_from_below_and_prove_only_real_contacts(name):
                 oa, ob = chk._posed(ga, gb, s, link_poses, None)
                 d = fcl.distance(oa, ob, req, fcl.DistanceResult())
                 assert d >= within - 1e-6, (m.geoms[ga].name, m.geoms[gb].name, d)
+
+
+def test_a_box_shaped_link_near_a_box_is_bounded_by_their_box_gap_not_its_spheres():
+    """bin-2's gripper and fingers are boxes, as are the bins' walls: the lower bound
+    `distances` gives such a pair is within a fraction of a millimetre of FCL's distance
+    (its covering spheres alone fall centimetres short), so certified checks and clearance
+    checks rarely need FCL for them."""
+    from core.io.scenario import load
+
+    sc = load("bin-2").scene
+    chk = CollisionChecker(sc, clearance_m=0.005)
+    rng = np.random.default_rng(3)
+    batch = WorldBatch(tuple(rest + rng.normal(scale=1.0, size=(300, 7)) for rest in sc.rest_configurations()))
+    near = chk.distances(batch, within_m=0.03)
+    exact = chk.pair_distances(batch, near.state, near.a, near.b)
+    m = chk.model
+    boxes = (near.a < m.n_robot_geoms) & (near.b >= m.n_robot_geoms) & (exact > 0)
+    boxes &= m.robot_box[np.minimum(near.a, m.n_robot_geoms - 1)]
+    assert boxes.sum() > 20
+    assert np.all(near.distance[boxes] <= exact[boxes] + 1e-9)
+    assert np.mean(exact[boxes] - near.distance[boxes]) < 0.001
 
 
 def test_a_clearance_makes_near_states_not_free_and_exemptions_lift_it(grid2):

@@ -24,7 +24,7 @@ import numpy as np
 
 from core.collision.batch import CHUNK_STATES, NO_EXEMPT, Contact, Exempt, NearPairs, WorldBatch, _chunks
 from core.collision.model import KIND, KINDS, CollisionModel, PairTable
-from core.collision.sphere_levels import SphereLevels, box_gap, sphere_box_d2
+from core.collision.sphere_levels import GAP_TOL_M, SphereLevels, box_gap, sphere_box_d2
 from core.model.scene import Scene
 
 __all__ = ["CHUNK_STATES", "KINDS", "NO_EXEMPT", "CollisionChecker", "CollisionModel", "Contact", "Exempt", "NearPairs",
@@ -196,8 +196,9 @@ class CollisionChecker(SphereLevels):
     def _gaps(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache) -> tuple[np.ndarray, np.ndarray]:
         """(C,) lower bounds on the distances of candidates (state b_idx, pair p_idx of table
         t): the smallest gap between the pair's covering spheres, or for two boxes (objects,
-        static boxes) the larger of their box gap and the gap of the object's bounding
-        sphere; and (C,) whether spheres inside both shapes overlap (a proven contact)."""
+        static boxes, box-shaped links) the larger of that and their box gap (less
+        `GAP_TOL_M`, as FCL's distances are less theirs); and (C,) whether spheres inside both
+        shapes overlap (a proven contact)."""
         if name in ("object-static", "object-object"):
             Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)  # an object's box centre is its sphere's
             Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
@@ -207,7 +208,7 @@ class CollisionChecker(SphereLevels):
             else:
                 sphere = np.linalg.norm(ca - cb, axis=1) - radius - self.model.object_radius[
                     self.model.geom_index[t.b[p_idx]]]
-            return np.maximum(sphere, box_gap(Ra, ca, ha, Rb, cb, hb)), np.zeros(len(b_idx), bool)
+            return np.maximum(sphere, box_gap(Ra, ca, ha, Rb, cb, hb) - GAP_TOL_M), np.zeros(len(b_idx), bool)
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         if name == "arm-arm":
             sb = t.sphere_b[offs]
@@ -224,6 +225,9 @@ class CollisionChecker(SphereLevels):
         np.minimum.at(out, rep, gap)
         proven = np.zeros(len(b_idx), bool)
         np.logical_or.at(proven, rep, sure)
+        if name != "arm-arm":  # a box-shaped link against a box: their box gap, where it says more
+            sel, box = self._robot_box_gaps(t, b_idx, p_idx, link_poses, obj_pose)
+            out[sel] = np.maximum(out[sel], box - GAP_TOL_M)
         return out, proven
 
     def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts):

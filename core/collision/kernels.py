@@ -106,30 +106,56 @@ def box_frames(geom_ids, b_idx, obj_pose, rotation, centre, half, owner_object, 
 
 @njit(cache=True)
 def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
-    """(N,) the largest gap between the projections of oriented boxes a and b onto the six
-    face normals (see `sphere_levels.box_gap`), summed in the order numpy's matmul sums."""
+    """(N,) the largest gap between the projections of oriented boxes a and b onto the 15
+    separating axes (six face normals, nine edge cross products; see `sphere_levels.box_gap`),
+    in the order `sphere_levels._box_gap_numpy` computes them."""
     N = Ra.shape[0]
     out = np.empty(N)
-    M = np.empty((3, 3))
+    R = np.empty((3, 3))
+    A = np.empty((3, 3))
+    T = np.empty(3)
     for n in range(N):
         for i in range(3):
+            t = 0.0
+            for j in range(3):
+                t += Ra[n, j, i] * (cb[n, j] - ca[n, j])
+            T[i] = t
             for k in range(3):
                 s = 0.0
                 for j in range(3):
                     s += Ra[n, j, i] * Rb[n, j, k]
-                M[i, k] = abs(s)
+                R[i, k] = s
+                A[i, k] = abs(s)
         best = -np.inf
-        for axis in range(6):  # a's face normals, then b's
-            i, own = axis % 3, axis < 3
-            p = 0.0
-            for j in range(3):
-                p += (Ra[n, j, i] if own else Rb[n, j, i]) * (cb[n, j] - ca[n, j])
+        for i in range(3):  # a's face normals
             r = 0.0
             for k in range(3):
-                r += M[i, k] * hb[n, k] if own else M[k, i] * ha[n, k]
-            best = max(best, abs(p) - (ha[n, i] if own else hb[n, i]) - r)
+                r += A[i, k] * hb[n, k]
+            best = max(best, abs(T[i]) - ha[n, i] - r)
+        for k in range(3):  # b's face normals
+            p = 0.0
+            for j in range(3):
+                p += Rb[n, j, k] * (cb[n, j] - ca[n, j])
+            r = 0.0
+            for i in range(3):
+                r += A[i, k] * ha[n, i]
+            best = max(best, abs(p) - hb[n, k] - r)
+        for i in range(3):  # a's edge i crossed with b's edge k
+            i1, i2 = (i + 1) % 3, (i + 2) % 3
+            for k in range(3):
+                length = np.sqrt(max(1.0 - R[i, k] * R[i, k], 0.0))
+                if length <= EDGE_AXIS_MIN:  # parallel edges: the face normals cover them
+                    continue
+                k1, k2 = (k + 1) % 3, (k + 2) % 3
+                p = abs(T[i2] * R[i1, k] - T[i1] * R[i2, k])
+                r = ha[n, i1] * A[i2, k] + ha[n, i2] * A[i1, k] + hb[n, k1] * A[i, k2] + hb[n, k2] * A[i, k1]
+                best = max(best, (p - r) / length)
         out[n] = best
     return out
+
+
+EDGE_AXIS_MIN = 1e-6
+"""`box_gaps`: an edge cross product shorter than this is skipped (the edges are parallel)."""
 
 
 @njit(cache=True)

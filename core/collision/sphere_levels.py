@@ -14,6 +14,7 @@ import numpy as np
 
 from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
 from core.collision.kernels import (
+    EDGE_AXIS_MIN,
     box_frames,
     box_gaps,
     points_on_links,
@@ -263,10 +264,19 @@ class SphereLevels:
     def _boxes_near(self, t, b_idx, p_idx, link_poses, obj_pose, margin) -> np.ndarray:
         """(C,) False for the candidates (arm geometry against a box) whose arm geometry is a
         box too and whose box gap (`box_gap`) clears them at `margin`; True for the rest."""
-        box = self.model.robot_box[t.a[p_idx]]
         near = np.ones(len(b_idx), bool)
+        sel, gap = self._robot_box_gaps(t, b_idx, p_idx, link_poses, obj_pose)
+        if len(sel):
+            pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
+            near[sel] = gap < pad + GAP_TOL_M
+        return near
+
+    def _robot_box_gaps(self, t, b_idx, p_idx, link_poses, obj_pose) -> tuple[np.ndarray, np.ndarray]:
+        """Of candidates (state b_idx, pair p_idx of table t: an arm geometry against a box),
+        those whose arm geometry is a box too (indices (S,)), and their box gaps (S,)."""
+        box = self.model.robot_box[t.a[p_idx]]
         if not box.any():
-            return near
+            return np.zeros(0, np.int64), np.zeros(0)
         sel = np.flatnonzero(box)
         ga, bs = t.a[p_idx[sel]], b_idx[sel]
         Pa = np.empty((len(sel), 4, 4))
@@ -274,9 +284,7 @@ class SphereLevels:
             of = self.model.geom_arm[ga] == r
             Pa[of] = link_poses[r][bs[of], self.model.geom_link[ga[of]]] @ self.model.geom_origin[ga[of]]
         Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], bs, obj_pose)
-        pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
-        near[sel] = box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga], Rb, cb, hb) < pad + GAP_TOL_M
-        return near
+        return sel, box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga], Rb, cb, hb)
 
     def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
         """Which (state, pair) candidates apply, given who holds which object in that state:
@@ -391,8 +399,11 @@ FCL's distance (less its tolerance, `checker.FCL_TOL_M`) would clear too."""
 def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     """(N,) a lower bound on the distance between oriented boxes a and b (rotation (N, 3, 3),
     centre (N, 3), half extents (N, 3) each; <= 0 where they may touch): the largest gap
-    between their projections onto the six face normals (the gap along any unit axis is at
-    most the distance; separating-axis test). Compiled (`kernels.box_gaps`); `_box_gap_numpy`
+    between their projections onto the 15 separating axes, the six face normals and the
+    nine cross products of their edges (the gap along any unit axis is at most the
+    distance). With the edge axes the bound is within a fraction of a millimetre of the
+    distance where a box passes over another's edge, where the face normals alone fall
+    millimetres short and FCL had to decide. Compiled (`kernels.box_gaps`); `_box_gap_numpy`
     is the same in numpy."""
     return box_gaps(*(np.ascontiguousarray(x, float) for x in (Ra, ca, ha, Rb, cb, hb)))
 
@@ -400,10 +411,22 @@ def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
 def _box_gap_numpy(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     d = (cb - ca)[:, :, None]
     At = np.swapaxes(Ra, 1, 2)
-    M = np.abs(At @ Rb)  # M[n, i, k] = |Ra_i . Rb_k|
-    along_a = np.abs(At @ d)[..., 0] - ha - (M @ hb[:, :, None])[..., 0]
-    along_b = np.abs(np.swapaxes(Rb, 1, 2) @ d)[..., 0] - hb - (np.swapaxes(M, 1, 2) @ ha[:, :, None])[..., 0]
-    return np.maximum(along_a.max(axis=1), along_b.max(axis=1))
+    R = At @ Rb  # R[n, i, k] = Ra_i . Rb_k
+    A = np.abs(R)
+    T = (At @ d)[..., 0]  # b's centre in a's frame
+    along_a = np.abs(T) - ha - (A @ hb[:, :, None])[..., 0]
+    along_b = np.abs(np.swapaxes(Rb, 1, 2) @ d)[..., 0] - hb - (np.swapaxes(A, 1, 2) @ ha[:, :, None])[..., 0]
+    best = np.maximum(along_a.max(axis=1), along_b.max(axis=1))
+    for i in range(3):
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for k in range(3):
+            k1, k2 = (k + 1) % 3, (k + 2) % 3
+            length = np.sqrt(np.maximum(1.0 - R[:, i, k] ** 2, 0.0))
+            p = np.abs(T[:, i2] * R[:, i1, k] - T[:, i1] * R[:, i2, k])
+            r = ha[:, i1] * A[:, i2, k] + ha[:, i2] * A[:, i1, k] + hb[:, k1] * A[:, i, k2] + hb[:, k2] * A[:, i, k1]
+            edge = length > EDGE_AXIS_MIN
+            best = np.maximum(best, np.where(edge, (p - r) / np.where(edge, length, 1.0), -np.inf))
+    return best
 
 
 def _cat(parts):
