@@ -30,34 +30,36 @@ def sphere_pair_candidates(C, pa, pb, thr):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _point_box_d2(C, b, g, R, c, h):  # pragma: no cover - compiled
-    """Squared distance from point C[b, g] to the box with rotation R (3, 3), centre c (3,)
-    and half extents h (3,)."""
-    d2 = 0.0
-    for j in range(3):
-        local = (C[b, g, 0] - c[0]) * R[0, j] + (C[b, g, 1] - c[1]) * R[1, j] + (C[b, g, 2] - c[2]) * R[2, j]
-        e = abs(local) - h[j]
-        if e > 0.0:
-            d2 += e * e
-    return d2
-
-
-@njit(cache=True)
 def sphere_box_candidates(C, geoms, r2, box, pair, P, h):  # pragma: no cover - compiled
     """(state, pair[k]) where the bounding sphere of geometry geoms[k] (centre C[b, geoms[k]],
     squared radius r2[k]) meets box box[k] with half extents h[k] (3,), posed by P (B, NB, 4,
     4) per state (objects) or (1, NB, 4, 4) for every state (the static boxes): every box of
-    a kind in one call."""
+    a kind in one call. A sphere farther from the box's centre than its radius plus the
+    box's half diagonal is passed over before the box test (most pairs, and half the time)."""
     B, K = C.shape[0], geoms.shape[0]
     fixed = P.shape[0] == 1
+    reach2 = np.empty(K)
+    for k in range(K):
+        reach = np.sqrt(r2[k]) + np.sqrt(h[k, 0] * h[k, 0] + h[k, 1] * h[k, 1] + h[k, 2] * h[k, 2])
+        reach2[k] = (reach * (1.0 + 1e-9) + 1e-12) ** 2  # a hair wider: rounding never drops a pair
     out_b = np.empty(B * K, np.int64)
     out_p = np.empty(B * K, np.int64)
     n = 0
     for b in range(B):
         s = 0 if fixed else b
         for k in range(K):
-            x = box[k]
-            if _point_box_d2(C, b, geoms[k], P[s, x, :3, :3], P[s, x, :3, 3], h[k]) < r2[k]:
+            x, g = box[k], geoms[k]
+            dx = C[b, g, 0] - P[s, x, 0, 3]
+            dy = C[b, g, 1] - P[s, x, 1, 3]
+            dz = C[b, g, 2] - P[s, x, 2, 3]
+            if dx * dx + dy * dy + dz * dz >= reach2[k]:
+                continue
+            d2 = 0.0
+            for j in range(3):
+                e = abs(dx * P[s, x, 0, j] + dy * P[s, x, 1, j] + dz * P[s, x, 2, j]) - h[k, j]
+                if e > 0.0:
+                    d2 += e * e
+            if d2 < r2[k]:
                 out_b[n] = b
                 out_p[n] = pair[k]
                 n += 1
