@@ -150,3 +150,22 @@ def test_past_the_last_round_neighbours_are_planned_up_to_the_deadline_and_the_l
     got = search._evaluate(seqs, float("inf"), pool, until=Deadline.after(0.3))
     assert [e.sequence for e in got] == seqs[:1] and got[0].ok
     assert time.perf_counter() - t < 1.0 and all(w is not None and w <= 0.3 for w in pool.waits[1:])
+
+
+def test_a_first_batch_without_sweep_starts_still_plans_two_starts(five_dots, monkeypatch):
+    """Where no sweep or turn start applies (bin picking), the first batch plans
+    `first_starts` distinct polished random starts and descends from the best: with one
+    start alone a second worker would wait through the search's coldest evaluation."""
+    monkeypatch.setattr(Search, "_sweeps", lambda self: [])
+    batches = []
+    evaluate = Search._evaluate
+
+    def recorded(self, seqs, *args, **kwargs):
+        batches.append(list(seqs))
+        return evaluate(self, seqs, *args, **kwargs)
+
+    monkeypatch.setattr(Search, "_evaluate", recorded)
+    res = Search(five_dots, SearchSettings(max_evaluations=6), seed=0).run()
+    assert len(batches[0]) == 2 and batches[0][0] != batches[0][1]
+    first = res.log[:2]
+    assert all(p.restart == 0 for p in first) and res.log[2].current == min(p.makespan for p in first)

@@ -90,6 +90,11 @@ class SearchSettings:
     take the outer slab (0: no probes)."""
     probe_min_tasks: int = 40
     probe_share: float = 0.2
+    first_starts: int = 2
+    """The first batch plans at least this many starts (more polished random ones where the
+    sweeps and turns give fewer), the best starting the first descent: bin picking has no
+    sweep starts, and a first batch of one left a worker idle through the slowest, coldest
+    evaluation of the search."""
     turn_starts: int = 2
     """From three arms on, the best few starts in which the arms take turns where their
     workspaces overlap (`core.search.turns`, ranked by their scheduled makespan) are planned
@@ -215,6 +220,7 @@ class Search:
                 if first_batch:
                     firsts += [w.sequence for w in choose(self._sweeps(), s.sweep_starts) if w.sequence != current]
                     firsts += [t.sequence for t in self._turns() if t.sequence not in firsts]
+                    firsts += self._fresh_starts(firsts, rng, s.first_starts - len(firsts))
                     if s.max_evaluations is not None:
                         firsts = firsts[: max(1, s.max_evaluations - result.evaluations)]
                 evs = self._evaluate(firsts, math.inf, pool, until=self.deadline if late else None)
@@ -295,6 +301,17 @@ class Search:
                 and estimate(self.table, self.rival) < estimate(self.table, current)):
             current = self.rival
         return current
+
+    def _fresh_starts(self, have: list[tuple[Pair, ...]], rng, n: int) -> list[tuple[Pair, ...]]:
+        """Up to n more random round-robin starts polished over estimates, none of `have`."""
+        out: list[tuple[Pair, ...]] = []
+        for _ in range(4 * max(n, 0)):
+            if len(out) >= n:
+                break
+            seq = self._polished(random_round_robin(self.problem, rng), rng)
+            if seq not in have and seq not in out:
+                out.append(seq)
+        return out
 
     def _overtime_size(self, result: SearchResult, pool) -> int:
         """Where the time left fits no whole round (the longest recent evaluation would end
