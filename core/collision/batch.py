@@ -63,10 +63,19 @@ class WorldBatch:
     """(B, M, 4, 4) object poses; None means every object at its initial pose."""
     holder: np.ndarray | None = None
     """(B, M) index of the arm holding each object, -1 when it rests; None means all rest."""
+    link_poses: tuple[np.ndarray, ...] | None = None
+    """Per arm, (B, L_r, 4, 4) its link poses at q, when the caller has them already (to
+    pose a carried object, say); None: the checker computes them."""
 
     @property
     def size(self) -> int:
         return int(self.q[0].shape[0])
+
+    def poses(self, scene) -> list[np.ndarray]:
+        """Per arm of `scene`, (B, L_r, 4, 4) link poses at q."""
+        if self.link_poses is not None:
+            return list(self.link_poses)
+        return [arm.fk(q) for arm, q in zip(scene.arms, self.q)]
 
 
 CHUNK_STATES = 512
@@ -84,4 +93,5 @@ def _chunks(batch: WorldBatch):
         sl = slice(lo, lo + CHUNK_STATES)
         yield lo, WorldBatch(tuple(q[sl] for q in batch.q),
                              None if batch.object_poses is None else batch.object_poses[sl],
-                             None if batch.holder is None else batch.holder[sl])
+                             None if batch.holder is None else batch.holder[sl],
+                             None if batch.link_poses is None else tuple(p[sl] for p in batch.link_poses))

@@ -131,7 +131,7 @@ class CollisionChecker(SphereLevels):
     def pair_distances(self, batch: WorldBatch, state: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(P,) exact distances [m] of geometry pairs (a[p], b[p]) in states state[p] of the
         batch (at most 0 where they collide)."""
-        link_poses = [arm.fk(batch.q[r]) for r, arm in enumerate(self.scene.arms)]
+        link_poses = batch.poses(self.scene)  # (B, L_r, 4, 4) per arm
         obj_pose = self._object_poses(batch)[0]
         return np.array([self._distance(int(x), int(y), int(s), link_poses, obj_pose)
                          for s, x, y in zip(state, a, b)], float)
@@ -168,7 +168,7 @@ class CollisionChecker(SphereLevels):
     def _near(self, batch: WorldBatch, focus, exempt, within: float) -> NearPairs:
         """`distances` of one chunk: the first level at `within`, then per candidate the
         smallest gap between its spheres (or its bounding sphere and a box)."""
-        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(self.scene.arms)]
+        link_poses = batch.poses(self.scene)  # (B, L_r, 4, 4) per arm
         obj_pose, holder = self._object_poses(batch)
         tables = self._tables_for(focus, exempt)
         level1 = self._level1(link_poses, obj_pose, holder, focus, exempt, tables, within)

@@ -101,7 +101,7 @@ class SphereLevels:
         """Link poses, object poses, and the (state, table, pair) candidates that the sphere
         levels could not clear at `margin`, with the candidates proven in contact."""
         B = batch.size
-        link_poses = [a.fk(batch.q[r]) for r, a in enumerate(self.scene.arms)]  # (B, L_r, 4, 4) each
+        link_poses = batch.poses(self.scene)  # (B, L_r, 4, 4) per arm
         obj_pose, holder = self._object_poses(batch)
         tables = self._tables_for(focus, exempt)
         if broad_phase:

@@ -89,12 +89,16 @@ class PlanWorld:
         """The world with this arm at q (B, n) at times t (B,), everything else as planned."""
         qs = list(self.plan.configurations_at(t))
         qs[self.arm] = q
-        poses, holder = self.plan.objects_at(t, tuple(qs))
+        arms = self.checker.scene.arms
+        if not len(self.plan.objects):
+            return WorldBatch(tuple(qs))
+        lp = tuple(a.fk(x) for a, x in zip(arms, qs))  # for the carried objects and the checker alike
+        poses, holder = self.plan.objects_at(t, tuple(qs), lp)
         if self.carry is not None:
             m, grasp = self.carry
-            poses[:, m] = self.checker.scene.arms[self.arm].tcp_pose(q) @ grasp
+            poses[:, m] = lp[self.arm][:, arms[self.arm].tcp_link] @ grasp
             holder[:, m] = self.arm
-        return WorldBatch(tuple(qs), poses, holder)
+        return WorldBatch(tuple(qs), poses, holder, lp)
 
     def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
@@ -140,7 +144,7 @@ class PlanWorld:
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Edge index, time fraction u and path fraction s (both in (0, 1]) of every
         instant to check."""
-        speed = np.array([self.obstacle_speed(a, b) for a, b in zip(np.minimum(ta, tb), np.maximum(ta, tb))])
+        speed = self.obstacle_speeds(np.minimum(ta, tb), np.maximum(ta, tb))
 
         def others_moved(edge_c, u_c):
             t_c = ta[edge_c] + u_c * (tb - ta)[edge_c]
@@ -162,11 +166,20 @@ class PlanWorld:
     # ------------------------------------------------------------------ helpers
     def obstacle_speed(self, t0: float, t1: float) -> float:
         """Bound on the speed of any point of any other arm within [t0, t1] [m/s]."""
-        br = self._breaks
-        i0 = max(int(np.searchsorted(br, t0, side="right")) - 1, 0)
-        i1 = int(np.searchsorted(br, t1, side="left"))
-        seg = self._speed[i0:max(i1, i0 + 1)]
-        return float(seg.max()) if len(seg) else 0.0
+        return float(self.obstacle_speeds(np.array([t0]), np.array([t1]))[0])
+
+    def obstacle_speeds(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """(E,) `obstacle_speed` of E intervals [t0, t1] at once."""
+        br, speed = self._breaks, self._speed
+        i0 = np.maximum(np.searchsorted(br, t0, side="right") - 1, 0)
+        i1 = np.minimum(np.maximum(np.searchsorted(br, t1, side="left"), i0 + 1), len(speed))
+        out = np.zeros(len(i0))
+        some = i0 < len(speed)  # an interval after the last breakpoint: nothing moves
+        if some.any():
+            # max over speed[i0:i1] of each: reduceat over (start, end) pairs, ends padded
+            bounds = np.column_stack([i0[some], i1[some]]).ravel()
+            out[some] = np.maximum.reduceat(np.append(speed, 0.0), bounds)[::2]
+        return out
 
     def time_grid(self, t0: float, t1: float) -> np.ndarray:
         """Instants in [t0, t1], both included, with no obstacle joint moving more than the
@@ -284,8 +297,10 @@ class SoloWorld:
             poses = np.broadcast_to(self.poses, (len(q),) + self.poses.shape).copy()
             holder = np.full((len(q), len(self.poses)), -1, np.int64)
             if self.carried >= 0:
-                poses[:, self.carried] = self.arm.tcp_pose(q) @ self.grasp
+                lp = self.arm.fk(q)  # for the carried object and the checker alike
+                poses[:, self.carried] = lp[:, self.arm.tcp_link] @ self.grasp
                 holder[:, self.carried] = 0
+                return WorldBatch((q,), poses, holder, (lp,))
         return WorldBatch((q,), poses, holder)
 
     def motions_free(self, qa, ta, qb, tb) -> np.ndarray:

@@ -94,12 +94,14 @@ class Plan:
         """Per arm, (T, n_r) joint positions at `times` (T,)."""
         return tuple(tr.at(np.atleast_1d(times)) for tr in self.trajectories)
 
-    def objects_at(self, times: np.ndarray, q: tuple[np.ndarray, ...] | None = None
+    def objects_at(self, times: np.ndarray, q: tuple[np.ndarray, ...] | None = None,
+                   link_poses: tuple[np.ndarray, ...] | None = None
                    ) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
         """Object poses (T, M, 4, 4) and holders (T, M) (-1 resting) at `times`.
 
         Args:
             q: per arm (T, n_r) positions at those times if the caller already has them.
+            link_poses: per arm (T, L_r, 4, 4) link poses at those times, likewise.
         """
         M = len(self.objects)
         if M == 0:
@@ -116,7 +118,9 @@ class Plan:
                 after = times >= c.t_place
                 poses[after, m] = c.place_pose
                 if held.any():
-                    if c.arm not in tcp_cache:
+                    if c.arm not in tcp_cache and link_poses is not None:
+                        tcp_cache[c.arm] = link_poses[c.arm][:, self.scene.arms[c.arm].tcp_link]
+                    elif c.arm not in tcp_cache:
                         qa = q[c.arm] if q is not None else self.trajectories[c.arm].at(times)
                         tcp_cache[c.arm] = self.scene.arms[c.arm].tcp_pose(qa)
                     poses[held, m] = tcp_cache[c.arm][held] @ c.grasp_in_tcp
