@@ -22,6 +22,7 @@ from core.io import authoring as au
 from core.io.scenario import Scenario, builtin_names, from_dict, resolve
 from core.io.stipple import picture_dots, word_image
 from core.model.errors import CoreError
+from core.model.tasks import stroke_problem
 from core.planning.reachability import Reachability, analyse
 
 state = st.session_state
@@ -127,23 +128,35 @@ def editor(scenario: Scenario) -> None:
     data = state["problem"]
     rev = state.get("rev", 0)
     reach = reachability(scenario)
-    stippling = any(t.get("type") == "stipple" for t in data["tasks"])
+    stippling = any(t.get("type") in ("stipple", "stroke") for t in data.get("tasks", [])) or bool(
+        data.get("strokes"))
+    pen = state.setdefault("pen_points", [])
     left, right = st.columns([3, 2])
     with right:
         if stippling:
-            mode = st.radio("A click on the table", ["adds a dot", "deletes dots (click, box or lasso)"],
+            mode = st.radio("A click on the table", ["adds a dot", "adds a stroke point",
+                                                     "deletes dots and strokes (click, box or lasso)"],
                             key="click_mode", horizontal=True)
+            if mode.startswith("adds a stroke"):
+                _stroke_tools(data, pen)
             targets: list[str] = []
         else:
             names = [r["object"] for r in au.object_rows(data)]
             targets = [f"start of {n}" for n in names] + [f"goal of {n}" for n in names]
             mode = st.selectbox("A click on the table places the", targets, key="click_target")
     with left:
-        fig = table_view(scenario, reach, clickable=True)
+        fig = table_view(scenario, reach, clickable=True, pending=pen)
         event = st.plotly_chart(fig, key=f"canvas-{rev}", on_select="rerun",
                                 selection_mode=("points", "box", "lasso"), config={"displaylogo": False})
         points = [dict(p) for p in (event.selection.points if event and event.selection else [])]
-        if points:
+        if points and mode.startswith("adds a stroke"):
+            grid = [p for p in points if p.get("curve_number") == fig.layout.meta.get("grid")]
+            if len(points) == 1 and len(grid) == 1:
+                xy = [round(float(grid[0]["x"]), 3), round(float(grid[0]["y"]), 3)]
+                if not pen or xy != pen[-1]:
+                    pen.append(xy)
+                    st.rerun()
+        elif points:
             new = apply_selection(data, mode, points, fig.layout.meta)
             if new is not None:
                 _apply(new)
@@ -185,9 +198,16 @@ def apply_selection(data: dict, mode: str, points: list[dict], meta: dict) -> di
         return au.with_dots(data, np.vstack([dots, xy]))
     if mode.startswith("deletes"):
         gone = {int(p.get("customdata", p.get("point_index"))) for p in picked}
-        if not gone or len(gone) >= len(dots):
+        named = meta.get("strokes") or {}
+        cut = {named[str(p.get("curve_number"))] for p in points if str(p.get("curve_number")) in named}
+        lines = au.stroke_lines(data)
+        keep = [ln for k, ln in enumerate(lines) if f"stroke-{k}" not in cut]
+        others = [t for t in data.get("tasks", []) if t.get("type") == "stroke" and t.get("name") not in cut]
+        if (not gone and not cut) or len(dots) - len(gone) + len(keep) + len(others) < 1:
             return None  # a scenario needs at least one task
-        return au.with_dots(data, np.delete(dots, sorted(gone), axis=0))
+        out = au.with_strokes(data, keep)
+        out["tasks"] = [t for t in out.get("tasks", []) if not (t.get("type") == "stroke" and t.get("name") in cut)]
+        return au.with_dots(out, np.delete(dots, sorted(gone), axis=0)) if gone else out
     if mode.startswith(("start of ", "goal of ")):
         if not one_click:
             return None
@@ -199,6 +219,25 @@ def apply_selection(data: dict, mode: str, points: list[dict], meta: dict) -> di
                 r[keys[0]], r[keys[1]] = round(float(grid[0]["x"]), 3), round(float(grid[0]["y"]), 3)
         return au.with_objects(data, rows)
     return None
+
+
+def _stroke_tools(data: dict, pen: list) -> None:
+    """The stroke being drawn: how many points it has, and finishing or dropping it."""
+    st.caption(f"Click points of a stroke on the table, then finish it: {len(pen)} so far." if pen else
+               "Click the points of a stroke on the table, one after the other; then finish it.")
+    a, b = st.columns(2)
+    if a.button("Finish the stroke", key="stroke-finish", disabled=len(pen) < 2):
+        line = np.array(pen, float)
+        why = stroke_problem(np.column_stack([line, np.zeros(len(line))]))
+        if why:
+            state["edit_error"] = f"The stroke you drew {why}; it was not added."
+        else:
+            pen.clear()
+            state["edit_error"] = ""
+            _apply(au.with_strokes(data, au.stroke_lines(data) + [line]))
+    if b.button("Drop it", key="stroke-drop", disabled=not pen):
+        pen.clear()
+        st.rerun()
 
 
 def _apply(data: dict) -> None:

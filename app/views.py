@@ -67,13 +67,15 @@ def _box_outline(size, pose) -> tuple[list[float], list[float]]:
     return w[:, 0].tolist(), w[:, 1].tolist()
 
 
-def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 480) -> go.Figure:
+def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 480, pending=None) -> go.Figure:
     """Top view of the table: obstacles, arm bases with heading and reach, the tasks (dots,
     or objects with their goals); tasks no arm reaches in red. With `clickable`, a faint
     1 cm grid over the table turns clicks anywhere into selectable points.
 
     `layout.meta` gives the trace numbers of the click grid ('grid') and the dots ('dots',
-    whose points carry the dot's number as customdata), to read a selection back."""
+    whose points carry the dot's number as customdata), and the stroke of each stroke's
+    trace ('strokes': trace number as a string -> task name), to read a selection back.
+    `pending` (P, 2): the points of a stroke being drawn, dashed."""
     from core.io.animation import ARM_COLOURS, OBJECT_COLOUR
 
     scene = scenario.scene
@@ -134,6 +136,21 @@ def table_view(scenario, reach=None, *, clickable: bool = False, height: int = 4
                         symbol=["x" if b else "circle" for b in bad]),
             customdata=list(range(len(dots))), text=[f"{tk.name}: {who(i)}" for i, tk in dots],
             hovertemplate="%{text}<br>(%{x:.3f}, %{y:.3f}) m<extra></extra>", showlegend=False))
+    meta["strokes"] = {}
+    for i, tk in ((i, tk) for i, tk in enumerate(scenario.tasks) if tk.kind == "stroke"):
+        bad = reach is not None and not reach.arms_for(i)
+        p = np.asarray(tk.points, float)
+        meta["strokes"][str(len(fig.data))] = tk.name
+        fig.add_trace(go.Scatter(x=p[:, 0], y=p[:, 1], mode="lines+markers",
+                                 line=dict(color="#d62728" if bad else "#111", width=3, dash="dot" if bad else "solid"),
+                                 marker=dict(size=4, color="#d62728" if bad else "#111"),
+                                 text=[f"{tk.name}: {who(i)}, {tk.length_m * 1000:.0f} mm"] * len(p), hoverinfo="text",
+                                 showlegend=False))
+    if pending is not None and len(pending):
+        p = np.asarray(pending, float).reshape(-1, 2)
+        fig.add_trace(go.Scatter(x=p[:, 0], y=p[:, 1], mode="lines+markers", name="stroke being drawn",
+                                 line=dict(color="#1f77b4", width=2, dash="dash"), marker=dict(size=7),
+                                 hoverinfo="skip", showlegend=False))
     picks = [(i, tk) for i, tk in enumerate(scenario.tasks) if tk.kind == "pick_place"]
     for i, tk in picks:
         s, g = tk.start[:2, 3], tk.goal[:2, 3]

@@ -11,7 +11,7 @@ from core.model.tasks import PickPlace, Stipple
 
 from .conftest import ROOT, cli
 
-BUILTIN = ["bin-2", "grid-2", "grid-4", "logo-large", "logo-small"]
+BUILTIN = ["bin-2", "grid-2", "grid-4", "logo-large", "logo-small", "strokes-2", "svg-2"]
 
 
 def test_builtin_scenarios_load():
@@ -23,6 +23,8 @@ def test_builtin_scenarios_load():
         "grid-4": (4, 16),
         "logo-large": (2, 31),
         "logo-small": (2, 31),
+        "strokes-2": (2, 10),
+        "svg-2": (2, 3),
     }
 
 

@@ -25,8 +25,8 @@ def test_round_robin_prefix_plans_smooths_and_verifies(name):
     paths = StaticPaths(sc.scene, seed=0)
     plan, rng, t_lb, done = Plan.initial(sc.scene), np.random.default_rng(0), 0.0, []
     R = len(sc.scene.arms)
-    for k in range(4):
-        i = (k * 5) % len(sc.tasks)
+    picks = list(dict.fromkeys((k * 5) % len(sc.tasks) for k in range(4 * len(sc.tasks))))[:4]  # distinct tasks
+    for k, i in enumerate(picks):
         arms = reach.arms_for(i)
         a = arms[k % len(arms)] if (k % R) not in arms else k % R
         out = plan_task(plan, chk, sc.tasks[i], reach.goals[(i, a)], a, rng=rng, t_min=t_lb, paths=paths,

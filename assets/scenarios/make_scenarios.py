@@ -1,4 +1,4 @@
-"""Writes the five built-in scenarios as YAML (the geometry of the reference setup).
+"""Writes the built-in scenarios as YAML (the geometry of the reference setup).
 
     python assets/scenarios/make_scenarios.py
 
@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 import numpy as np
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(os.path.dirname(HERE)))
+from core.io.stroke_sources import svg_strokes, text_strokes  # noqa: E402
+
 READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # the Panda's folded "ready" pose
 
 
@@ -85,7 +89,26 @@ def scenarios() -> dict[str, dict]:
         "tasks": dots(logo(3.75) + np.array([0.0, 0.33])),
     }
     out["bin-2"] = bin2()
+    out["strokes-2"] = {
+        "name": "strokes-2",
+        "description": "Two pens write ROBOT, 0.4 m wide, in single strokes of a Hershey font.",
+        "robots": TWO_ARMS,
+        "obstacles": [TABLE_TWO],
+        "strokes": strokes(text_strokes("ROBOT", width_m=0.4, centre=(0.0, 0.3))),
+    }
+    out["svg-2"] = {
+        "name": "svg-2",
+        "description": "Two pens draw assets/drawings/wave.svg (a wave, a sun, a house), 0.4 m wide.",
+        "robots": TWO_ARMS,
+        "obstacles": [TABLE_TWO],
+        "strokes": strokes(svg_strokes(os.path.join(HERE, "..", "drawings", "wave.svg"), width_m=0.4,
+                                       centre=(0.0, 0.3))),
+    }
     return out
+
+
+def strokes(lines) -> list[list[list[float]]]:
+    return [[[round(float(x), 4), round(float(y), 4)] for x, y in ln] for ln in lines]
 
 
 def bin_walls(name: str, cx: float, cy: float, size: float = 0.5, height: float = 0.1, t: float = 0.01) -> list[dict]:

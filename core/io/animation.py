@@ -22,11 +22,14 @@ from scipy.spatial.transform import Rotation
 
 from core.model.collision_shapes import CollisionShape
 from core.model.plan import Plan
+from core.model.polyline import nearest_on
 
 ARM_COLOURS = (0x4C72B0, 0xDD8452, 0x55A868, 0xC44E52)
 """One colour per arm (the same order as the app's plots)."""
 OBJECT_COLOUR = 0xE8B931
 DOT_RADIUS_M = 0.006
+INK_PIECE_M = 0.005
+"""A stroke's ink appears in pieces this long as the pen draws them [m]."""
 _VIEWER_JS = os.path.join(os.path.dirname(__import__("meshcat").__file__), "viewer", "dist", "main.min.js")
 
 
@@ -86,8 +89,8 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
     Args:
         plan: the plan to show.
         tasks: the scenario's tasks (a list, or a dict by name): stipple dots are drawn as
-            grey marks that turn black when the pen touches them, pick-place goals as
-            outlines.
+            grey marks that turn black when the pen touches them, strokes as grey lines
+            inked as the pen draws them, pick-place goals as outlines.
         fps: animation keyframes per second of plan time.
         tail_s: plan time shown after the last arm is parked [s].
     """
@@ -149,6 +152,8 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
                     "visible", "boolean", [0.0, ft, frames[-1]], [False, True, True]
                 )
                 anim.clips[ink.path] = clip
+        elif task.kind == "stroke":
+            _stroke_ink(anim, root, plan, task, frames, fps)
         elif task.kind == "pick_place":
             goal = root["goals"][task.name]
             goal.set_object(g.Box((np.asarray(task.size) * 1.02).tolist()),
@@ -160,6 +165,45 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
     Visualizer.view_into(window, Path(("Axes",))).set_property("visible", False)
     root.set_animation(anim, play=True, repetitions=1)
     return root.static_html()
+
+
+def _stroke_ink(anim: Animation, root, plan, task, frames: np.ndarray, fps: float) -> None:
+    """A stroke's line, faint, and its ink in pieces of about `INK_PIECE_M`, each shown from
+    the frame the pen tip has drawn it."""
+    line = np.asarray(task.points, float) + [0, 0, 0.0003]
+    root["targets"][task.name].set_object(g.Line(g.PointsGeometry(line.T), g.LineBasicMaterial(color=0xBBBBBB)))
+    rec = next((r for r in plan.tasks if r.task == task.name), None)
+    if rec is None:
+        return
+    times = dict(rec.events)
+    arm_index = plan.scene.arm_index(rec.robot)
+    arm = plan.scene.arms[arm_index]
+    t = np.arange(times["touch"], times["lift"] + 1.0 / fps, 1.0 / fps)
+    tip = arm.tcp_pose(plan.configurations_at(t)[arm_index])[:, :3, 3]
+    drawn = min(task.directions(), key=lambda p: float(np.linalg.norm(p[0] - tip[0])))
+    _, along = nearest_on(tip, drawn)
+    reached = np.maximum.accumulate(along)
+    pts, s = _resampled(drawn, INK_PIECE_M)
+    for k in range(len(pts) - 1):
+        seg = np.vstack([pts[k], pts[k + 1]]) + [0, 0, 0.0006]
+        node = root["ink"][task.name][str(k)]
+        node.set_object(g.Line(g.PointsGeometry(seg.T), g.LineBasicMaterial(color=0x111111, linewidth=3)))
+        i = int(np.searchsorted(reached, s[k + 1] - 1e-4))
+        ft = float(t[min(i, len(t) - 1)] * fps)
+        clip = AnimationClip(fps=fps)
+        clip.tracks["visible"] = AnimationTrack("visible", "boolean", [0.0, ft, float(frames[-1])], [False, True, True])
+        anim.clips[node.path] = clip
+
+
+def _resampled(line: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points along the polyline (P, 3) at most `step` apart, its vertices kept, and their
+    arc lengths."""
+    out = [line[:1]]
+    for a, b in zip(line[:-1], line[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    pts = np.vstack(out)
+    return pts, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
 
 
 def _pose_track(anim: Animation, path, frames: np.ndarray, poses: np.ndarray, fps: float) -> None:

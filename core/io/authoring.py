@@ -109,8 +109,26 @@ def stipple_points(data: dict) -> np.ndarray:
     return np.asarray(pts, float).reshape(-1, 2)
 
 
+def stroke_lines(data: dict) -> list[np.ndarray]:
+    """(P, 2) polylines [m] of the short-form strokes (`strokes:`), in order."""
+    return [np.asarray([p[:2] for p in pts], float).reshape(-1, 2) for pts in data.get("strokes", [])]
+
+
+def with_strokes(data: dict, lines: list[np.ndarray]) -> dict:
+    """The short-form strokes replaced by `lines` (each (P, 2) [m]); dots stay, objects go."""
+    out = copy.deepcopy(data)
+    out["strokes"] = [[[round(float(x), 4), round(float(y), 4)] for x, y in np.asarray(ln)] for ln in lines]
+    if not out["strokes"]:
+        out.pop("strokes")
+    out["tasks"] = [t for t in out.get("tasks", []) if t.get("type") != "pick_place"]
+    out.pop("objects", None)
+    out.pop("precedence", None)
+    return out
+
+
 def with_dots(data: dict, points: np.ndarray, *, dwell_s: float | None = None) -> dict:
-    """Replace every task by one stipple per point (named dot-00, dot-01, ...).
+    """Replace every dot and pick-place task by one stipple per point (named dot-00,
+    dot-01, ...); strokes stay.
 
     Points keep a height only if the old dots had one (paper on a raised board)."""
     out = copy.deepcopy(data)
@@ -119,9 +137,10 @@ def with_dots(data: dict, points: np.ndarray, *, dwell_s: float | None = None) -
     if dwell_s is None:
         dwell_s = old[0].get("dwell_s", 0.0) if old else 0.0
     width = max(2, len(str(len(points) - 1)))
-    out["tasks"] = [{"type": "stipple", "name": f"dot-{i:0{width}d}",
-                     "point": [round(float(x), 4), round(float(y), 4)] + ([z] if z is not None else []),
-                     **({"dwell_s": dwell_s} if dwell_s else {})} for i, (x, y) in enumerate(np.asarray(points))]
+    out["tasks"] = [t for t in data.get("tasks", []) if t.get("type") == "stroke"] + [
+        {"type": "stipple", "name": f"dot-{i:0{width}d}",
+         "point": [round(float(x), 4), round(float(y), 4)] + ([z] if z is not None else []),
+         **({"dwell_s": dwell_s} if dwell_s else {})} for i, (x, y) in enumerate(np.asarray(points))]
     out.pop("objects", None)
     out.pop("precedence", None)
     return out

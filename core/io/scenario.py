@@ -21,7 +21,7 @@ from core.model.errors import CoreError, ScenarioError, URDFError
 from core.model.limits import build_limits, read_limits_file, resolve_limits_entry
 from core.model.robot_model import RobotModel
 from core.model.scene import Arm, Box, Scene
-from core.model.tasks import PickPlace, Stipple, Task
+from core.model.tasks import DRAW_SPEED_M_S, PickPlace, Stipple, Stroke, Task, stroke_problem
 from core.model.transforms import pose
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -106,8 +106,8 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     v = _Validator(source)
     if not isinstance(data, dict):
         v.fail("(top level)", f"expected a mapping, got {type(data).__name__}")
-    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "precedence",
-                                  "clearance_mm"})
+    v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "strokes",
+                                  "precedence", "clearance_mm"})
     name = v.string(data, "name", "name")
     description = v.string(data, "description", "description", default="")
     base_dir = os.path.dirname(os.path.abspath(source)) if os.path.exists(source) else os.getcwd()
@@ -126,8 +126,12 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     scene = Scene(tuple(arms), obstacles, objects)
 
     tasks = []
-    for i, t in enumerate(v.list(data, "tasks", "tasks", min_len=1)):
+    strokes = v.list(data, "strokes", "strokes", default=[])
+    listed = v.list(data, "tasks", "tasks", default=[]) if strokes else v.list(data, "tasks", "tasks", min_len=1)
+    for i, t in enumerate(listed):
         tasks.append(_task(v, t, f"tasks[{i}]", i, scene))
+    for i, pts in enumerate(strokes):  # the short form: a list of point lists
+        tasks.append(_stroke(v, {"points": pts}, f"strokes[{i}]", f"stroke-{i}", scene))
     _unique(v, [t.name for t in tasks], "tasks", "task")
     names = [t.name for t in tasks]
     precedence = []
@@ -308,8 +312,34 @@ def _task(v: _Validator, t: Any, field: str, index: int, scene: Scene) -> Task:
         return PickPlace(
             v.string(t, "name", f"{field}.name", default=f"move-{obj_name}"), obj_name, obj.pose, goal, obj.size, dwell
         )
-    v.fail(f"{field}.type", f"unknown task type '{kind}'; choose 'stipple' or 'pick_place'")
+    if kind == "stroke":
+        v.known(t, field, {"type", "name", "points", "draw_speed", "either_way", "dwell_s"})
+        return _stroke(v, t, field, v.string(t, "name", f"{field}.name", default=f"stroke-{index}"), scene, dwell)
+    v.fail(f"{field}.type", f"unknown task type '{kind}'; choose 'stipple', 'stroke' or 'pick_place'")
     raise AssertionError
+
+
+def _stroke(v: _Validator, t: dict, field: str, name: str, scene: Scene, dwell: float = 0.0) -> Stroke:
+    """A stroke from its points ([x, y] on the table, or [x, y, z]) and options."""
+    raw = v.get(t, "points", f"{field}.points")
+    if not isinstance(raw, list) or len(raw) < 2:
+        v.fail(f"{field}.points", f"stroke '{name}' needs a list of at least two points")
+    pts = []
+    for k, p in enumerate(raw):
+        if isinstance(p, list) and len(p) == 2:
+            p = list(p) + [0.0]
+        pts.append(v.vector({"p": p}, "p", f"{field}.points[{k}]", 3))
+    points = np.array(pts)
+    why = stroke_problem(points)
+    if why:
+        v.fail(f"{field}.points", f"stroke '{name}' {why}")
+    speed = v.number(t, "draw_speed", f"{field}.draw_speed", default=DRAW_SPEED_M_S)
+    if speed <= 0:
+        v.fail(f"{field}.draw_speed", f"stroke '{name}': the drawing speed must be positive, got {speed:g} m/s")
+    either = t.get("either_way", True)
+    if not isinstance(either, bool):
+        v.fail(f"{field}.either_way", f"stroke '{name}': expected true or false, got {either!r}")
+    return Stroke(name, points, speed, either, dwell)
 
 
 def _unique(v: _Validator, names: list[str], field: str, what: str) -> None:

@@ -104,6 +104,11 @@ def surfaces_under(scene: Scene, point: np.ndarray) -> tuple[int, ...]:
     return tuple(out)
 
 
+def surfaces_under_all(scene: Scene, points: np.ndarray) -> tuple[int, ...]:
+    """Indices of the static boxes any of `points` (P, 3) lies on."""
+    return tuple(sorted({k for p in np.atleast_2d(points) for k in surfaces_under(scene, p)}))
+
+
 def supports_of(scene: Scene, obj: int, pose: np.ndarray, resting: Sequence[np.ndarray | None] = ()
                 ) -> tuple[tuple[str, int], ...]:
     """What object `obj` rests on at `pose`: static boxes and resting objects (`resting`:

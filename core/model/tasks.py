@@ -15,6 +15,13 @@ from core.model.transforms import rot_z
 
 GRASP_DEPTH_M = 0.02
 """How far below an object's top face the grasp centre sits (fingers hold the top part)."""
+DRAW_SPEED_M_S = 0.1
+"""How fast the pen tip moves along a stroke unless the scenario says otherwise [m/s]
+(where the arm cannot do that within its joint limits it draws slower)."""
+STROKE_TOL_M = 0.001
+"""While drawing, the pen tip stays within this of its stroke [m]."""
+PEN_TILT_TOL_RAD = 0.01
+"""While drawing, the pen stays within this of perpendicular to the paper [rad]."""
 
 
 @dataclass(frozen=True)
@@ -53,17 +60,14 @@ class Stipple:
         p = np.asarray(self.point, float)[:2]
         return np.array([p, p])
 
+    def paper_points(self) -> np.ndarray:
+        """(P, 3) where the pen touches the paper."""
+        return np.asarray(self.point, float)[None]
+
     def contacts_in(self, plan, rec, arm: int, spans: dict) -> list:
         """Its designed contacts in a plan (`contacts.designed_contacts`): the pen's touch
         links on the surfaces under the dot, for the touch span."""
-        from core.model.contacts import DesignedContact, surfaces_under
-
-        if "touch" not in spans:
-            return []
-        s = spans["touch"]
-        links = plan.scene.arms[arm].touch_links
-        return [DesignedContact("pen-on-paper", self.name, arm, links, -1, ("static", k), s.t0, s.t1)
-                for k in surfaces_under(plan.scene, self.point)]
+        return _pen_contacts(self, plan, arm, spans)
 
     def targets(self) -> list[list[ToolTarget]]:
         """Alternatives, each a list of poses to reach in order (here: one pose)."""
@@ -143,4 +147,86 @@ class PickPlace:
         return invert(pick_tcp) @ self.start
 
 
-Task = Stipple | PickPlace
+@dataclass(frozen=True)
+class Stroke:
+    """Draw a polyline on the paper: the pen goes down at one end, its tip follows the line
+    to the other end while touching the paper, pen perpendicular to the paper (yaw free),
+    and comes back up there."""
+
+    name: str
+    points: np.ndarray
+    """(P, 3) world positions of the polyline's vertices, P >= 2 [m]."""
+    draw_speed: float = DRAW_SPEED_M_S
+    """Tip speed along the line [m/s], or slower where the joint limits ask for it."""
+    either_way: bool = True
+    """False: drawn from the first point to the last, never backwards."""
+    dwell_s: float = 0.0
+    """Time the pen rests on the paper before it sets off and again at the end [s]."""
+
+    kind: ClassVar[str] = "stroke"
+    label: ClassVar[str] = "strokes"
+    events: ClassVar[tuple[str, ...]] = ("touch", "lift")
+    """The pen touches down at the first end; it lifts at the other."""
+    object: ClassVar[None] = None
+
+    @property
+    def length_m(self) -> float:
+        return float(np.linalg.norm(np.diff(np.asarray(self.points, float), axis=0), axis=1).sum())
+
+    def directions(self) -> list[np.ndarray]:
+        """The polyline (P, 3) in each direction it may be drawn, forwards first."""
+        p = np.asarray(self.points, float)
+        return [p, p[::-1].copy()] if self.either_way else [p]
+
+    def table_points(self) -> np.ndarray:
+        """(2, 2) where the stroke starts and where it ends (x, y)."""
+        p = np.asarray(self.points, float)
+        return np.array([p[0, :2], p[-1, :2]])
+
+    def paper_points(self) -> np.ndarray:
+        """(P, 3) where the pen touches the paper (the vertices)."""
+        return np.asarray(self.points, float)
+
+    def contacts_in(self, plan, rec, arm: int, spans: dict) -> list:
+        """The pen's touch links on the surfaces under the stroke, from the way down at its
+        first end until back up at the other (`contacts.designed_contacts`)."""
+        return _pen_contacts(self, plan, arm, spans)
+
+    def targets(self) -> list[list[ToolTarget]]:
+        """Alternatives (forwards, and backwards unless fixed), each the pose where the pen
+        touches down and the one where it lifts."""
+        down = np.diag([1.0, -1.0, -1.0])
+        return [[ToolTarget(p[0], down, free_yaw=True), ToolTarget(p[-1], down, free_yaw=True)]
+                for p in self.directions()]
+
+
+def stroke_problem(points: np.ndarray) -> str | None:
+    """What is wrong with a polyline (P, 3) as a stroke, or None: fewer than two points,
+    no length, or a line that crosses or retraces itself."""
+    from shapely.geometry import LineString
+
+    p = np.asarray(points, float)
+    if p.ndim != 2 or len(p) < 2:
+        return "needs at least two points"
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    if float(step.sum()) <= 1e-6:
+        return "has zero length (all its points are the same)"
+    p = p[np.concatenate([[True], step > 1e-9])]
+    if len(p) > 2 and not LineString(p[:, :2]).is_simple:
+        return "crosses itself (split it into strokes that do not)"
+    return None
+
+
+def _pen_contacts(task, plan, arm: int, spans: dict) -> list:
+    """The pen's touch links on the surfaces under the task's paper points, for its touch span."""
+    from core.model.contacts import DesignedContact, surfaces_under_all
+
+    if "touch" not in spans:
+        return []
+    s = spans["touch"]
+    links = plan.scene.arms[arm].touch_links
+    return [DesignedContact("pen-on-paper", task.name, arm, links, -1, ("static", k), s.t0, s.t1)
+            for k in surfaces_under_all(plan.scene, task.paper_points())]
+
+
+Task = Stipple | PickPlace | Stroke

@@ -22,16 +22,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from core.collision.checker import NO_EXEMPT, CollisionChecker, WorldBatch
-from core.model.contacts import ZONE_M, approach_height, supports_of, surfaces_under
+from core.model.contacts import ZONE_M, approach_height, supports_of, surfaces_under_all
 from core.model.errors import UnreachableError
 from core.model.inverse_kinematics import solve_target
 from core.model.scene import Arm, Scene
 from core.model.tasks import Task, ToolTarget
+from core.planning.stroke_path import StrokePath, trace
 
 OPTION_SEPARATION_RAD = 0.4
 """An option differs from every goal kept before it by at least this in some joint of some pose."""
 OPTION_EXTRA_S = 0.5
 """An option's home -> task -> home chain is at most this slower than the best one's."""
+STROKE_STARTS = 4
+"""Distinct IK solutions at a stroke's first end its path is traced from."""
 APPROACH_TRIES = 4
 """Approach heights tried per pose: `approach_height`, then 2, 3 and 4 times it, until the
 approach pose keeps the clearance."""
@@ -53,6 +56,9 @@ class TaskGoal:
     approaches: tuple[np.ndarray, ...] = ()
     """Per pose, the (n,) configuration of its approach pose (empty: the task is done
     without approaching, as a bare move to each pose)."""
+    stroke: StrokePath | None = None
+    """A stroke's way from its first pose to its second, pen down (`configurations` are
+    its ends)."""
 
     def choices(self) -> tuple[TaskGoal, ...]:
         """This goal, then its options."""
@@ -60,7 +66,14 @@ class TaskGoal:
 
     def chain(self) -> tuple[tuple[np.ndarray, ...], tuple[bool, ...]]:
         """The configurations the arm goes through, in order, and for each whether it is a
-        task pose (where the dwell is spent): approach, pose, approach again, per pose."""
+        task pose (where the dwell is spent): approach, pose, approach again, per pose. A
+        stroke: its first approach, its path's knots (`StrokePath.knots`), its last approach."""
+        if self.stroke is not None:
+            knots = self.stroke.knots()
+            inner = (True,) + (False,) * (len(knots) - 2) + (True,)
+            if not self.approaches:
+                return knots, inner
+            return (self.approaches[0],) + knots + (self.approaches[-1],), (False,) + inner + (False,)
         if not self.approaches:
             return self.configurations, (True,) * len(self.configurations)
         confs, poses = [], []
@@ -74,8 +87,18 @@ class TaskGoal:
         `move(k, a, b)`, and a dwell at every task pose (the one place this sum is written:
         the bound, the estimate and the planner's checks all time tasks with it)."""
         confs, poses = self.chain()
-        t = sum(move(k, confs[k], confs[k + 1]) for k in range(len(confs) - 1))
+        drawn = self._drawn()
+        t = sum(move(k, confs[k], confs[k + 1]) for k in range(len(confs) - 1) if k not in drawn)
+        if self.stroke is not None:
+            t += self.stroke.duration_s
         return t + dwell_s * sum(poses)
+
+    def _drawn(self) -> range:
+        """Indices of the chain's moves along a stroke (timed as the drawing, not as moves)."""
+        if self.stroke is None:
+            return range(0)
+        first = 1 if self.approaches else 0
+        return range(first, first + len(self.stroke.knots()) - 1)
 
 
 def reach_bound(arm: Arm) -> tuple[np.ndarray, float]:
@@ -146,7 +169,11 @@ class TaskSolver:
                     )
         found, reasons = [], []  # (cost, alternative, chain) of every solution
         vel = arm.velocity_limits
+        strokes: dict[int, StrokePath] = {}  # id(chain) -> its path, for a stroke
         for alt, poses in enumerate(alternatives):
+            if task.kind == "stroke":
+                found += self._strokes(task, arm_index, alt, seeds, home, strokes, reasons)
+                continue
             sols = []
             for k, t in enumerate(poses):
                 Q = solve_target(arm, t, seeds)
@@ -193,8 +220,43 @@ class TaskSolver:
             kept.append((f[0], f[1], f[2], approaches))
         if not kept:
             raise UnreachableError(task.name, arm.name, _summarize(reasons))
-        goals = [TaskGoal(task.name, arm.name, chain, alt, approaches=app) for _, alt, chain, app in kept]
+        goals = [TaskGoal(task.name, arm.name, chain, alt, approaches=app, stroke=strokes.get(id(chain)))
+                 for _, alt, chain, app in kept]
         return replace(goals[0], options=tuple(goals[1:]))
+
+    def _strokes(self, task, arm_index, alt, seeds, home, strokes, reasons) -> list:
+        """(cost, alternative, chain) of every way to draw the stroke in direction `alt`:
+        from each distinct collision-free solution at its first end (at most
+        `STROKE_STARTS`), the path traced along it (`stroke_path.trace`) that keeps the
+        clearance all the way, pen on the paper; its path is put in `strokes`."""
+        arm = self.scene.arms[arm_index]
+        line = task.directions()[alt]
+        Q = solve_target(arm, task.targets()[alt][0], seeds)
+        if len(Q) == 0:
+            reasons.append("no IK solution within the joint limits")
+            return []
+        Q = self._collision_free(task, arm_index, Q, 0, alt, reasons)
+        vel = arm.velocity_limits
+        out, tried = [], []
+        for q0 in Q:
+            if len(tried) >= STROKE_STARTS:
+                break
+            if any(np.abs(q0 - t).max() <= OPTION_SEPARATION_RAD for t in tried):
+                continue
+            tried.append(q0)
+            path = trace(arm, line, q0, task.draw_speed)
+            if isinstance(path, str):
+                reasons.append(path)
+                continue
+            if len(self._collision_free(task, arm_index, path.q, 0, alt, [])) < len(path.q):
+                reasons.append("the arm collides while drawing the stroke")
+                continue
+            chain = (path.q[0], path.q[-1])
+            cost = (float(np.max(np.abs(chain[0] - home) / vel)) + path.duration_s
+                    + float(np.max(np.abs(chain[1] - home) / vel)))
+            strokes[id(chain)] = path
+            out.append((cost, alt, chain))
+        return out
 
     def _approaches(self, task, arm_index, alt, chain, reasons) -> tuple[np.ndarray, ...] | None:
         """The approach configuration of every pose of a goal, or None (with the reason)
@@ -252,7 +314,7 @@ class TaskSolver:
             if grasped_at is None:
                 links = scene.arms[arm_index].touch_links
                 exempt = frozenset().union(*[checker.exempt_pairs(arm=0, links=links, target=("static", k))
-                                             for k in surfaces_under(scene, task.point)])
+                                             for k in surfaces_under_all(scene, task.paper_points())])
             return [(WorldBatch((Q,), rest, free), exempt)]
         m = scene.object_index(task.object)
         where = task.start if pose_index == 0 else task.goal

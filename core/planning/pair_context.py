@@ -10,6 +10,8 @@ from core.collision.checker import NO_EXEMPT, CollisionChecker, Exempt
 from core.collision.worlds import CERTIFY_STEP_M, DEFAULT_RESOLUTION_M, FINAL_RESOLUTION_M
 from core.model.plan import Carry, Plan, TaskRecord
 from core.model.tasks import Task
+from core.model.timing import min_duration, rest_to_rest
+from core.model.trajectory import Trajectory
 from core.motion.static_paths import StaticPaths
 from core.motion.static_planner import StaticSettings
 from core.motion.strrt import STRRTSettings
@@ -83,16 +85,31 @@ class Segment:
     q: np.ndarray
     hold_s: float
     kind: str
-    """'touch' | 'pick' | 'place' (a task pose), 'approach' or 'retreat' (its approach pose)."""
+    """'touch' | 'pick' | 'place' | 'lift' (a task pose), 'approach' or 'retreat' (its
+    approach pose)."""
     carried: bool
     straight: bool = False
     """Down to a task pose or back up: one straight move (after a wait), nothing else."""
     exempt: Exempt = NO_EXEMPT
     """The designed contacts in force on the way and while there."""
+    path: Trajectory | None = None
+    """A fixed leg's own way there instead of the straight move (a stroke's drawing), from
+    rest at t = 0."""
 
     @property
     def event(self) -> bool:
-        return self.kind in ("touch", "pick", "place")
+        return self.kind in ("touch", "pick", "place", "lift")
+
+    def fixed_move(self, q_from: np.ndarray, t0: float, limits) -> Trajectory:
+        """A fixed leg as the arm makes it from `q_from` at t0: its path, or the quickest
+        straight move."""
+        if self.path is not None:
+            p = self.path
+            return Trajectory(p.times - p.start_time + t0, p.positions, p.velocities, p.accelerations)
+        d = float(min_duration(self.q - q_from, limits))
+        if d <= 0:
+            return Trajectory.hold(self.q, t0)
+        return rest_to_rest(np.array([t0, t0 + d]), np.vstack([q_from, self.q]), limits)
 
 
 @dataclass

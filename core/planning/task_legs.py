@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from core.collision.checker import CollisionChecker, Exempt
-from core.model.contacts import ContactSpan, supports_of, surfaces_under
+from core.model.contacts import ContactSpan, supports_of, surfaces_under_all
 from core.model.plan import Plan
 from core.model.timing import rest_to_rest
 from core.model.trajectory import Trajectory
@@ -43,10 +43,18 @@ def task_legs(checker: CollisionChecker, task, goal: TaskGoal, arm: int, plan: P
                  Segment(q_place, task.dwell_s, "place", True, True, lower),
                  Segment(pre_place, 0.0, "retreat", False, True, hand)], obj, grasp)
     q = goal.configurations[0]
+    pen = frozenset().union(*[checker.exempt_pairs(arm=arm, links=a.touch_links, target=("static", k))
+                              for k in surfaces_under_all(checker.scene, task.paper_points())])
+    if goal.stroke is not None:  # down at one end, along the line, up at the other
+        q_end = goal.configurations[-1]
+        draw = Segment(q_end, task.dwell_s, "lift", False, True, pen, goal.stroke.motion)
+        if not goal.approaches:
+            return [Segment(q, task.dwell_s, "touch", False), draw], None, None
+        pre, post = goal.approaches[0], goal.approaches[-1]
+        return ([Segment(pre, 0.0, "approach", False), Segment(q, task.dwell_s, "touch", False, True, pen), draw,
+                 Segment(post, 0.0, "retreat", False, True, pen)], None, None)
     if not goal.approaches:
         return [Segment(q, task.dwell_s, "touch", False)], None, None
-    pen = frozenset().union(*[checker.exempt_pairs(arm=arm, links=a.touch_links, target=("static", k))
-                              for k in surfaces_under(checker.scene, task.point)])
     pre = goal.approaches[0]
     return ([Segment(pre, 0.0, "approach", False), Segment(q, task.dwell_s, "touch", False, True, pen),
              Segment(pre, 0.0, "retreat", False, True, pen)], None, None)
@@ -83,7 +91,7 @@ def walk_legs(ctx: PairContext, work: Plan, traj, t_cur: float, q_cur: np.ndarra
         piece = found if isinstance(found, Trajectory) else rest_to_rest(*found, a.limits)
         if seg is not None and seg.event:
             events.append((seg.kind, piece.end_time))
-            if seg.straight:  # the way down: the pose's designed contacts begin
+            if seg.straight and down is None:  # the way down: the pose's designed contacts begin
                 down = (seg.kind, piece.start_time)
             if seg.hold_s > 0:
                 piece = piece.then(Trajectory.hold(piece.end, piece.end_time, piece.end_time + seg.hold_s))

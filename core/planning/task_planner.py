@@ -25,12 +25,12 @@ from core.collision.worlds import PlanWorld
 from core.model.errors import PlanningError
 from core.model.plan import Plan, TaskRecord
 from core.model.tasks import Task
-from core.model.timing import min_duration, rest_to_rest
+from core.model.timing import min_duration
 from core.model.trajectory import Trajectory
 from core.motion.static_paths import StaticPaths
 from core.planning.fallback import certify_escapes, plan_fallback
 from core.planning.ik import TaskGoal
-from core.planning.motion_solve import back_along_escape, certified_motion, nonstop, solve_motion, timed_found
+from core.planning.motion_solve import back_along_escape, certified_motion, nonstop, solve_motion
 from core.planning.pair_context import (
     Counts,
     Motion,
@@ -119,15 +119,16 @@ def _plan_motions(ctx: PairContext, extra: list[float], tree: bool):
                     _what(seg), carry, straight=seg.straight, then=then, memo={})
         if seg.straight:
             # at once, as the approach's arrival was chosen for (`_dip`); else after a wait
-            d = float(min_duration(seg.q - q_cur, a.limits))
-            now = (np.array([t_cur, t_cur + d]), np.vstack([q_cur, seg.q]))
+            now = seg.fixed_move(q_cur, t_cur, a.limits)
             proven = ctx.counts.proven.pop((k, t_cur), None)
-            if proven is None and d > 0 and t_cur + d >= m.t_min:
+            if proven is None and now.end_time > t_cur and now.end_time >= m.t_min:
                 proven = _certified_dip(ctx, world, k, now, m.hold_s)
             if proven:
                 ctx.counts.motions += 1
                 ctx.counts.direct += 1
                 return now
+            if seg.path is not None:  # a stroke is drawn as it was traced, or not at all
+                raise MotionFailed(f"{m.what}: blocked")
             found = solve_motion(ctx, world, m, tree=False, midway=False)
             if found is None:
                 raise MotionFailed(f"{m.what}: blocked")
@@ -160,20 +161,18 @@ def _escape(ctx: PairContext, world: PlanWorld, t_cur: float, q_cur: np.ndarray,
     raise MotionFailed("the escape to the rest pose: no direct motion")
 
 
-def _certified_dip(ctx: PairContext, world: PlanWorld, k: int, now, hold_s: float) -> bool:
-    """Certify the straight leg k going at once (`now`) and its hold; when the next leg is
-    the straight way back up in the same world (a stipple), that one too, in one check,
-    remembered for it."""
+def _certified_dip(ctx: PairContext, world: PlanWorld, k: int, down: Trajectory, hold_s: float) -> bool:
+    """Certify the fixed leg k going at once (`down`) and its hold; when the next leg is
+    fixed too in the same world (a stipple's way back up, a stroke's drawing), that one
+    too, in one check, remembered for it."""
     segs, a = ctx.segs, ctx.a
-    down = timed_found(ctx, now)
     nxt = segs[k + 1] if k + 1 < len(segs) else None
     if nxt is None or not nxt.straight or nxt.exempt != segs[k].exempt or nxt.carried != segs[k].carried:
         return certified_motion(ctx, world, down, hold_s)
     dwell = segs[k].hold_s  # what the arm spends there (hold_s may ask the pose to stay free longer)
     t_up = down.end_time + dwell
-    d = float(min_duration(nxt.q - segs[k].q, a.limits))
     whole = down.then(Trajectory.hold(down.end, down.end_time, t_up)) if dwell > 0 else down
-    whole = whole.then(rest_to_rest(np.array([t_up, t_up + d]), np.vstack([segs[k].q, nxt.q]), a.limits))
+    whole = whole.then(nxt.fixed_move(segs[k].q, t_up, a.limits))
     if not certified_motion(ctx, world, whole, 0.0):
         return certified_motion(ctx, world, down, hold_s)
     ctx.counts.proven[(k + 1, t_up)] = True
@@ -197,9 +196,9 @@ def _dip(ctx: PairContext, k: int, work: Plan, extra: list[float]):
     q_prev, tail = segs[k].q, 0.0
     for i in range(k + 1, j):
         seg = segs[i]
-        d = float(min_duration(seg.q - q_prev, a.limits))
+        piece = seg.fixed_move(q_prev, 0.0, a.limits)
+        d = piece.end_time
         hold = seg.hold_s + extra[i]
-        piece = rest_to_rest(np.array([0.0, d]), np.vstack([q_prev, seg.q]), a.limits)
         ts = np.linspace(0.0, d + hold, max(2, int(np.ceil((d + hold) / _DIP_STEP_S)) + 1))
         plan = work
         if ctx.obj is not None and not seg.carried and any(s.kind == "place" for s in segs[k + 1:i]):

@@ -25,6 +25,7 @@ import fcl
 import numpy as np
 
 from core.model.contacts import ZONE_M, designed_contacts
+from core.model.polyline import polyline_distance
 from core.verify.report import ClearanceRecord, Violation
 from core.verify.shapes import Shape, World, candidate_pairs, lower_bounds, pair_names, scene_shapes
 
@@ -196,14 +197,20 @@ def _checked(a, b, holder, T, mid, exempt_spans) -> tuple[np.ndarray, np.ndarray
     return at, iv
 
 
+APPROACH_REACH_M = 0.2
+"""How far above a stroke's ends its allowed zone reaches along the tool axis [m] (more than
+any approach height: the span ends at the approach poses)."""
+
+
 def _exemptions(plan, tasks, shapes, positions, out) -> dict[tuple[int, int], list[tuple[float, float]]]:
     """Per shape pair, the spans its designed contacts exempt it for: those whose tool kept
     to its approach axis (the others are reported and not exempt)."""
     scene = plan.scene
     valid = {}
+    by_name = {t.name: t for t in tasks}
     for rec in plan.tasks:
         for span in rec.contacts:
-            valid[(rec.task, span.event)] = _on_axis(plan, rec, span, positions, out)
+            valid[(rec.task, span.event)] = _on_axis(plan, rec, span, positions, out, by_name.get(rec.task))
     robot_of = {(sh.index, sh.link): [] for sh in shapes if sh.owner == "robot"}
     for s, sh in enumerate(shapes):
         if sh.owner == "robot":
@@ -229,9 +236,11 @@ def _exemptions(plan, tasks, shapes, positions, out) -> dict[tuple[int, int], li
     return spans
 
 
-def _on_axis(plan, rec, span, positions, out, step_s: float = 0.002) -> bool:
+def _on_axis(plan, rec, span, positions, out, task=None, step_s: float = 0.002) -> bool:
     """Whether the tool centre point stays within `ZONE_M` of its approach axis (the tool's
-    axis at the task pose) throughout a designed-contact span; reported when it does not."""
+    axis at the task pose) throughout a designed-contact span; reported when it does not.
+    A stroke's span allows its line too: down the axis at one end, along the line, up the
+    axis at the other (`_stroke_zone`)."""
     scene = plan.scene
     r = scene.arm_index(rec.robot)
     arm = scene.arms[r]
@@ -243,17 +252,35 @@ def _on_axis(plan, rec, span, positions, out, step_s: float = 0.002) -> bool:
         return False
     T = arm.tcp_pose(positions(np.array([t_event]))[r])[0]
     ts = np.linspace(span.t0, span.t1, max(2, int(np.ceil((span.t1 - span.t0) / step_s)) + 1))
-    p = arm.tcp_pose(positions(ts)[r])[:, :3, 3] - T[:3, 3]
-    axis = T[:3, 2]
-    off = np.linalg.norm(p - (p @ axis)[:, None] * axis, axis=1)
+    tcp = arm.tcp_pose(positions(ts)[r])[:, :3, 3]
+    if task is not None and task.kind == "stroke":
+        off = _stroke_zone(arm, rec, task, positions, r, tcp)
+        what = "stroke's line and its ends' approach axes"
+    else:
+        p = tcp - T[:3, 3]
+        axis = T[:3, 2]
+        off = np.linalg.norm(p - (p @ axis)[:, None] * axis, axis=1)
+        what = "approach axis"
     # between samples the tool moves at most its speed bound times the step
     if off.max() > ZONE_M:
         k = int(np.argmax(off))
         out.violations.append(Violation("contact", float(ts[k]), f"{rec.task}: {rec.robot}'s tool leaves its "
-                                        f"approach axis by {off[k] * 1000:.1f} mm during the {span.event}'s designed "
+                                        f"{what} by {off[k] * 1000:.1f} mm during the {span.event}'s designed "
                                         f"contact (at most {ZONE_M * 1000:.1f} mm)", (rec.robot,)))
         return False
     return True
+
+
+def _stroke_zone(arm, rec, task, positions, r, tcp: np.ndarray) -> np.ndarray:
+    """(T,) distances of the tool centre points tcp (T, 3) from where a stroke's pen may be
+    during its span: the tool axis above where it touched down, the line in the direction
+    it was drawn, the tool axis above where it lifted."""
+    times = dict(rec.events)
+    ends = arm.tcp_pose(positions(np.array([times.get("touch", 0.0), times.get("lift", 0.0)]))[r])
+    line = min(task.directions(), key=lambda p: float(np.linalg.norm(p[0] - ends[0][:3, 3])))
+    up = APPROACH_REACH_M
+    path = np.vstack([ends[0][:3, 3] - up * ends[0][:3, 2], line, ends[1][:3, 3] - up * ends[1][:3, 2]])
+    return polyline_distance(tcp, path)
 
 
 def _violation(scene, a, b, cls, t, d, need) -> Violation:

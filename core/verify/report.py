@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 class Violation:
     kind: str
     """'collision' | 'clearance' | 'contact' | 'joint-limit' | 'velocity-limit' |
-    'acceleration-limit' | 'jerk-limit' | 'task' | 'object' | 'file'."""
+    'acceleration-limit' | 'jerk-limit' | 'task' | 'stroke' | 'object' | 'file'."""
     time_s: float | None
     what: str
     robots: tuple[str, ...] = ()

@@ -7,6 +7,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from core.model.polyline import nearest_on
+from core.model.tasks import PEN_TILT_TOL_RAD, STROKE_TOL_M
 from core.verify.report import Violation
 
 Positions = Callable[[np.ndarray], tuple[np.ndarray, ...]]
@@ -41,6 +43,8 @@ def check_tasks(plan, tasks, out, pos_tol, ang_tol, positions: Positions, at_res
                                  f"pose(s) within {pos_tol * 1000:.1f} mm / {np.degrees(ang_tol):.1f} deg", who))
         else:
             _held(arm, r, task, rec, positions, tcp, pos_tol, out, at_rest)
+            if task.kind == "stroke":
+                _drawn(arm, r, task, rec, positions, tcp, out)
         if rec.finish_s < rec.events[-1][1] - 1e-9:
             out.append(Violation("task", rec.finish_s, f"{task.name}: finishes before its last event", who))
         if task.object is not None:
@@ -68,6 +72,44 @@ def _held(arm, r, task, rec, positions, tcp, pos_tol, out, at_rest: bool) -> Non
             if np.abs(v).max() > REST_SPEED_TOL:
                 out.append(Violation("task", t_e, f"{task.name}: {rec.robot} is not at rest at the {kind} pose "
                                      f"(joint speed {np.abs(v).max():.3g} rad/s)", (rec.robot,)))
+
+
+def _drawn(arm, r, task, rec, positions, tcp, out, step_s: float = 0.002) -> None:
+    """A stroke is drawn whole, once, on its line: from touch-down to lift the pen tip stays
+    within `STROKE_TOL_M` of the line (between samples too: less what the tip can move in
+    half a step), the pen within `PEN_TILT_TOL_RAD` of perpendicular, and its place along
+    the line runs from one end to the other without going back or skipping."""
+    who = (rec.robot,)
+    t0, t1 = rec.events[0][1] + task.dwell_s, rec.events[1][1]
+    line = min(task.directions(), key=lambda p: float(np.linalg.norm(p[0] - tcp[0][:3, 3])))
+    length = task.length_m
+    ts = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / step_s)) + 1))
+    T = arm.tcp_pose(positions(ts)[r])
+    tip = T[:, :3, 3]
+    dist, along = nearest_on(tip, line)
+    moved = np.linalg.norm(np.diff(tip, axis=0), axis=1)
+    slack = float(moved.max(initial=0.0)) / 2  # the farthest a point between two samples can be from both
+    k = int(np.argmax(dist))
+    if dist[k] + slack > STROKE_TOL_M:
+        out.append(Violation("stroke", float(ts[k]), f"{task.name}: {rec.robot}'s pen tip is {dist[k] * 1000:.2f} mm "
+                             f"off the line (at most {STROKE_TOL_M * 1000:.1f} mm, {slack * 1000:.2f} mm of it "
+                             f"between samples)", who))
+    tilt = np.arccos(np.clip(-T[:, 2, 2], -1.0, 1.0))
+    k = int(np.argmax(tilt))
+    if tilt[k] > PEN_TILT_TOL_RAD:
+        out.append(Violation("stroke", float(ts[k]), f"{task.name}: {rec.robot}'s pen tilts "
+                             f"{np.degrees(tilt[k]):.2f} deg from perpendicular while drawing (at most "
+                             f"{np.degrees(PEN_TILT_TOL_RAD):.2f} deg)", who))
+    back = np.maximum.accumulate(along) - along
+    gap = np.diff(along).max(initial=0.0)
+    if along[0] > STROKE_TOL_M or along[-1] < length - STROKE_TOL_M or gap > 2 * STROKE_TOL_M + slack:
+        out.append(Violation("stroke", float(t1), f"{task.name}: drawn only from {along[0] * 1000:.1f} to "
+                             f"{along[-1] * 1000:.1f} mm of its {length * 1000:.1f} mm"
+                             + (f", skipping {gap * 1000:.1f} mm" if gap > 2 * STROKE_TOL_M + slack else ""), who))
+    elif back.max() > STROKE_TOL_M:
+        k = int(np.argmax(back))
+        out.append(Violation("stroke", float(ts[k]), f"{task.name}: the pen goes back {back[k] * 1000:.1f} mm along "
+                             "the line", who))
 
 
 def _pose_ok(T, target, pos_tol, ang_tol) -> bool:

@@ -1,0 +1,119 @@
+"""Strokes from things people draw with: text in a single-stroke (Hershey) font and the
+paths of an SVG file, each fitted to a width on the table.
+
+Both give lists of polylines (P, 2) in metres. A source line that crosses itself is cut
+into pieces that do not (`simple_pieces`), since a stroke may not (`tasks.stroke_problem`);
+points closer than `MIN_STEP_M` are merged.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from core.model.errors import CoreError
+
+CURVE_STEP_M = 0.004
+"""Curves of an SVG path are sampled at most this far apart once fitted [m]."""
+MIN_STEP_M = 0.0005
+"""Consecutive points closer than this are one point [m]."""
+DEFAULT_FONT = "futural"
+"""The Hershey font text is written in (a plain sans-serif of single lines)."""
+
+
+def text_strokes(text: str, *, width_m: float, centre: tuple[float, float], font: str = DEFAULT_FONT
+                 ) -> list[np.ndarray]:
+    """The strokes of `text` in a Hershey font, `width_m` wide, centred at `centre`."""
+    from HersheyFonts import HersheyFonts
+
+    if not text.strip():
+        raise CoreError("the text to write is empty")
+    f = HersheyFonts()
+    if font not in f.default_font_names:
+        raise CoreError(f"no Hershey font '{font}'; fonts: {', '.join(sorted(f.default_font_names))}")
+    f.load_default_font(font)
+    f.normalize_rendering(1.0)
+    lines = [np.array(s, float) for s in f.strokes_for_text(text) if len(s) >= 2]
+    if not lines:
+        raise CoreError(f"the text {text!r} has nothing to draw in font '{font}'")
+    return _fitted(lines, width_m, centre, flip_y=False)
+
+
+def svg_strokes(path: str, *, width_m: float, centre: tuple[float, float]) -> list[np.ndarray]:
+    """The paths (and lines, polylines, shapes) of the SVG file `path` as strokes,
+    `width_m` wide, centred at `centre` (SVG's y axis points down; the table's up)."""
+    import svgelements
+
+    try:
+        svg = svgelements.SVG.parse(path)
+    except (OSError, ValueError, SyntaxError) as exc:
+        raise CoreError(f"{path}: cannot read the SVG: {exc}") from exc
+    shapes = [e for e in svg.elements() if isinstance(e, svgelements.Shape)]
+    boxes = np.array([b for b in (sh.bbox() for sh in shapes) if b is not None], float).reshape(-1, 4)
+    if not len(boxes):
+        raise CoreError(f"{path}: the SVG has no paths or shapes to draw")
+    span = max(float(boxes[:, 2].max() - boxes[:, 0].min()), 1e-12)
+    step = span / width_m * CURVE_STEP_M if width_m > 0 else None  # in the SVG's units
+    lines = []
+    for shape in shapes:
+        for sub in svgelements.Path(shape).as_subpaths():
+            lines += _sampled_subpath(svgelements.Path(sub), svgelements, step)
+    lines = [ln for ln in lines if len(ln) >= 2 and np.ptp(ln, axis=0).max() > 0]
+    if not lines:
+        raise CoreError(f"{path}: the SVG has no paths or shapes to draw")
+    return _fitted(lines, width_m, centre, flip_y=True)
+
+
+def _sampled_subpath(sub, svgelements, step: float | None = None) -> list[np.ndarray]:
+    """A subpath as polylines: straight segments by their ends, curves every `step` (in the
+    SVG's units; None: 16 points a curve); a Move starts a new polyline."""
+    out: list[list[complex]] = []
+    for seg in sub:
+        if isinstance(seg, svgelements.Move):
+            out.append([complex(seg.end)])
+            continue
+        if not out:
+            out.append([complex(seg.start)])
+        if isinstance(seg, (svgelements.Line, svgelements.Close)):
+            out[-1].append(complex(seg.end))
+            continue
+        n = 16 if step is None else max(2, int(np.ceil(seg.length() / max(step, 1e-12))))
+        out[-1] += [complex(seg.point(t)) for t in np.linspace(0, 1, n + 1)[1:]]
+    return [np.array([[z.real, z.imag] for z in line]) for line in out]
+
+
+def _fitted(lines: list[np.ndarray], width_m: float, centre, flip_y: bool) -> list[np.ndarray]:
+    """The polylines scaled to `width_m` across, centred at `centre`, merged where points
+    coincide, and cut where they cross themselves."""
+    if width_m <= 0:
+        raise CoreError(f"the width must be positive, got {width_m:g} m")
+    pts = np.vstack(lines)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    scale = width_m / max(float(hi[0] - lo[0]), 1e-12)
+    mid = (lo + hi) / 2
+    out = []
+    for ln in lines:
+        p = (ln - mid) * scale
+        if flip_y:
+            p[:, 1] = -p[:, 1]
+        p = p + np.asarray(centre, float)
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > MIN_STEP_M])
+        p = p[keep]
+        if len(p) >= 2:
+            out += simple_pieces(p)
+    return out
+
+
+def simple_pieces(points: np.ndarray) -> list[np.ndarray]:
+    """The polyline (P, 2) cut into consecutive pieces, each as long as it can be without
+    crossing itself (a closed outline stays whole)."""
+    from shapely.geometry import LineString
+
+    out, start = [], 0
+    k = 2
+    while k <= len(points):
+        piece = points[start:k]
+        if len(piece) > 2 and not LineString(piece).is_simple:
+            out.append(points[start:k - 1])
+            start = k - 2
+        k += 1
+    out.append(points[start:])
+    return [p for p in out if len(p) >= 2]

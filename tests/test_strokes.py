@@ -1,0 +1,155 @@
+"""Stroke tasks: read from a scenario, traced and timed along the line, planned among the
+other arms, and checked by the verifier on the line, whole and pen down."""
+import copy
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import yaml
+
+from core import SolveSettings, solve
+from core.io.scenario import from_dict, resolve
+from core.model.errors import CoreError, ScenarioError
+from core.model.inverse_kinematics import solve_target
+from core.model.polyline import nearest_on
+from core.model.tasks import ToolTarget
+from core.planning.stroke_path import sampled, trace
+from core.verify.verifier import verify
+
+DOWN = np.diag([1.0, -1.0, -1.0])
+
+
+def _grid2() -> dict:
+    with open(resolve("grid-2")) as f:
+        return yaml.safe_load(f)
+
+
+def _with_strokes(strokes, tasks=None) -> dict:
+    data = _grid2()
+    data["name"] = "strokes-test"
+    data["tasks"] = tasks if tasks is not None else []
+    data["strokes"] = strokes
+    return data
+
+
+STROKES = [[[-0.25, 0.1], [-0.1, 0.1], [-0.1, 0.25]],  # an L: one sharp corner
+           [[0.1, 0.1], [0.2, 0.15], [0.25, 0.25], [0.2, 0.35]],
+           [[-0.05, 0.45], [0.05, 0.45]]]
+
+
+def test_strokes_are_read_in_both_forms():
+    data = _with_strokes(STROKES[:1], tasks=[{"type": "stroke", "name": "line", "points": [[0, 0.3], [0.1, 0.3]],
+                                              "draw_speed": 0.05, "either_way": False}])
+    sc = from_dict(data)
+    line, l_shape = sc.tasks
+    assert (line.name, line.draw_speed, line.either_way) == ("line", 0.05, False)
+    assert l_shape.name == "stroke-0" and l_shape.either_way
+    np.testing.assert_allclose(l_shape.points[:, 2], 0.0)
+    assert l_shape.length_m == pytest.approx(0.3)
+    assert len(line.targets()) == 1 and len(l_shape.targets()) == 2
+
+
+@pytest.mark.parametrize("points, why", [
+    ([[0.0, 0.3], [0.0, 0.3]], "zero length"),
+    ([[0.0, 0.3], [0.1, 0.3], [0.1, 0.4], [0.05, 0.2]], "crosses itself"),
+    ([[0.0, 0.3]], "at least two points"),
+])
+def test_a_bad_stroke_is_named_with_what_is_wrong(points, why):
+    with pytest.raises(ScenarioError) as err:
+        from_dict(_with_strokes(STROKES[:1] + [points]))
+    assert "strokes[1].points" in str(err.value) and "stroke-1" in str(err.value) and why in str(err.value)
+
+
+def test_a_stroke_no_arm_reaches_whole_is_named():
+    far = [[-0.1, 0.3], [-0.1, 1.6]]  # runs off both arms' reach
+    data = _with_strokes(STROKES[:1] + [far])
+    data["obstacles"][0]["size"] = [1.8, 3.0, 0.05]
+    with pytest.raises(CoreError, match="stroke-1"):
+        solve(from_dict(data), SolveSettings(method="greedy", baselines=False, smooth=False, shortcut=False))
+
+
+def test_sampled_keeps_vertices_and_finds_sharp_corners():
+    pts, s, corners = sampled(np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0.11, 0.2, 0.0]]))
+    assert np.diff(s).max() <= 0.005 + 1e-12
+    assert corners == (20,)  # the right angle at (0.1, 0); the 5.7 deg bend at (0.1, 0.1) is passed
+    np.testing.assert_allclose(pts[20], [0.1, 0, 0])
+
+
+def _traced(grid2_sc, line, speed=0.1, limits=None):
+    arm = grid2_sc.scene.arms[0]
+    if limits is not None:
+        arm = replace(arm, limits=limits)
+    q0 = solve_target(arm, ToolTarget(line[0], DOWN, free_yaw=True), np.vstack([arm.rest] * 4), enough=1)[0]
+    return arm, trace(arm, line, q0, speed)
+
+
+def test_the_drawing_follows_the_line_within_the_joint_limits(grid2):
+    u = np.linspace(0.0, 1.0, 60)
+    line = np.stack([-0.3 + 0.2 * u, 0.3 + 0.05 * np.sin(6 * u), np.zeros_like(u)], axis=1)
+    arm, path = _traced(grid2, line)
+    m = path.motion
+    for peak, lim in ((m.peak_speed(), arm.limits.velocity), (m.peak_acceleration(), arm.limits.acceleration),
+                      (m.peak_jerk(), arm.limits.jerk)):
+        assert np.all(peak <= lim * (1 + 1e-9))
+    ts = np.linspace(m.start_time, m.end_time, 4000)
+    tip = arm.tcp_pose(m.at(ts))[:, :3, 3]
+    dist, along = nearest_on(tip, line)
+    assert dist.max() < 0.3e-3
+    assert along[0] < 2e-4 and along[-1] == pytest.approx(path.s[-1], abs=2e-4)  # IK: 0.1 mm
+    speed = np.linalg.norm(np.diff(tip, axis=0), axis=1) / np.diff(ts)
+    assert speed.max() <= 0.1 * 1.05
+    assert m.at_rest(m.start_time) and m.at_rest(m.end_time)
+
+
+def test_tight_joint_limits_slow_the_drawing_down_not_off_the_line(grid2):
+    line = np.array([[-0.3, 0.3, 0.0], [-0.1, 0.3, 0.0]])
+    arm, quick = _traced(grid2, line)
+    slow_limits = replace(arm.limits, velocity=arm.limits.velocity * 0.05)
+    arm_slow, slow = _traced(grid2, line, limits=slow_limits)
+    assert slow.duration_s > 2 * quick.duration_s
+    assert np.all(slow.motion.peak_speed() <= slow_limits.velocity * (1 + 1e-9))
+    tip = arm.tcp_pose(slow.motion.at(np.linspace(0, slow.duration_s, 2000)))[:, :3, 3]
+    assert nearest_on(tip, line)[0].max() < 0.3e-3
+
+
+@pytest.fixture(scope="module")
+def stroke_plan():
+    data = _with_strokes(STROKES, tasks=[{"type": "stipple", "name": "dot", "point": [0.0, 0.2]}])
+    sc = from_dict(data)
+    r = solve(sc, SolveSettings(method="greedy", seed=0, smooth=False, shortcut=False, baselines=False))
+    return sc, r
+
+
+def test_strokes_and_dots_plan_together_and_verify(stroke_plan):
+    sc, r = stroke_plan
+    assert r.verified, r.report.violations[:3]
+    recs = {rec.task: rec for rec in r.plan.tasks}
+    assert set(recs) == {"dot", "stroke-0", "stroke-1", "stroke-2"}
+    for t in sc.tasks[1:]:
+        rec = recs[t.name]
+        assert [k for k, _ in rec.events] == ["touch", "lift"]
+        (touch, t0), (_, t1) = rec.events
+        assert t1 - t0 >= t.length_m / t.draw_speed  # never faster than the drawing speed
+
+
+def test_the_verifier_names_a_stroke_drawn_off_its_line(stroke_plan):
+    sc, r = stroke_plan
+    tasks = list(sc.tasks)
+    bent = copy.deepcopy(tasks[2])
+    pts = bent.points.copy()
+    pts[1, 1] += 0.004  # the line asked for runs 4 mm beside the one drawn
+    tasks[2] = replace(bent, points=pts)
+    rep = verify(r.plan, tasks, clearance_m=sc.clearance())
+    what = [v for v in rep.violations if v.kind == "stroke"]
+    assert what and "stroke-1" in what[0].what and "off the line" in what[0].what
+    assert not [v for v in verify(r.plan, list(sc.tasks), clearance_m=sc.clearance()).violations]
+
+
+def test_the_verifier_names_a_stroke_drawn_only_in_part(stroke_plan):
+    sc, r = stroke_plan
+    tasks = list(sc.tasks)
+    longer = tasks[3]
+    pts = np.vstack([longer.points, longer.points[-1] + [0.03, 0.0, 0.0]])  # 3 cm more asked than drawn
+    tasks[3] = replace(longer, points=pts)
+    rep = verify(r.plan, tasks, clearance_m=sc.clearance())
+    assert any(v.kind in ("stroke", "task") and "stroke-2" in v.what for v in rep.violations)
