@@ -1,6 +1,7 @@
 """The app in a real headless browser (Debian's chromium driven by Playwright) against a
-running `streamlit run`: draw 2 dots on grid-2 with the mouse, run a short search, wait
-for the 3D animation, download the CSV, and save screenshots under test-output/browser/."""
+running `streamlit run`: draw 2 dots and 2 strokes on grid-2 with the mouse, run a short
+search, wait for the 3D animation and its ink, download the CSV, and save screenshots under
+test-output/browser/."""
 import os
 import socket
 import subprocess
@@ -55,6 +56,14 @@ def page(server):
         browser.close()
 
 
+_TO_PIXELS = """([x, y]) => {
+    const gd = document.querySelector('.js-plotly-plot'), r = gd.getBoundingClientRect();
+    const xa = gd._fullLayout.xaxis, ya = gd._fullLayout.yaxis;
+    return [r.left + xa._offset + xa.d2p(x), r.top + ya._offset + ya.d2p(y)];
+}"""
+"""Table coordinates [m] -> page pixels of the top view (plotly's own axis mapping)."""
+
+
 def test_draw_dots_run_watch_and_download(page, tmp_path):
     os.makedirs(OUTPUT, exist_ok=True)
     page.get_by_text("top view: 16 tasks").wait_for()
@@ -71,6 +80,24 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
         page.wait_for_timeout(500)
         area = page.locator(".js-plotly-plot .nsewdrag").first.bounding_box()
     assert page.get_by_text("No arm can reach").count() == 0
+
+    # draw 2 strokes: clicks at table coordinates (plotly's own axis mapping), then finish each
+    page.get_by_text("adds a stroke point").click()
+    page.get_by_text("Click the points of a stroke on the table").wait_for()
+    strokes = [[(-0.16, 0.08), (-0.06, 0.08), (-0.06, 0.01)], [(0.05, 0.01), (0.12, 0.06), (0.2, 0.06)]]
+    for n, line in enumerate(strokes):
+        for k, xy in enumerate(line):
+            x, y = page.evaluate(_TO_PIXELS, list(xy))
+            page.mouse.move(x, y)
+            page.wait_for_timeout(300)
+            page.mouse.click(x, y)
+            page.get_by_text(f"then finish it: {k + 1} so far.").wait_for()
+            page.wait_for_timeout(500)
+        page.get_by_role("button", name="Finish the stroke").click()
+        page.get_by_text(f"top view: {19 + n} tasks").wait_for()
+        page.wait_for_timeout(500)
+    assert page.get_by_text("No arm can reach").count() == 0
+    assert page.get_by_text("was not added").count() == 0
 
     # a short search: descent, 5 s budget (the slider thumb moved with the keyboard)
     thumb = page.get_by_test_id("stSidebar").get_by_role("slider").first
@@ -93,6 +120,11 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => "
                            "f.contentDocument && f.contentDocument.body.dataset.ready === 'true')")
     page.wait_for_timeout(3000)  # let the arms move a little
+    anim = next(f for f in page.frames if f.evaluate("() => !!(document.body && document.body.dataset.ready)"))
+    inked = anim.evaluate("() => { const s = new Set(); viewer.scene.traverse(o => { if (o.parent && "
+                          "o.parent.parent && o.parent.parent.name === 'ink') s.add(o.parent.name); }); "
+                          "return s.size; }")
+    assert inked == 2  # both strokes have their ink, shown piece by piece as the pens draw
     page.get_by_text("The arms in 3D").evaluate("e => e.scrollIntoView({block: 'start'})")
     page.wait_for_timeout(500)
     page.screenshot(path=os.path.join(OUTPUT, "03-result-3d.png"))

@@ -11,7 +11,7 @@ from core import SolveSettings, solve
 from core.io.scenario import from_dict, resolve
 from core.model.errors import CoreError, ScenarioError
 from core.model.inverse_kinematics import solve_target
-from core.model.polyline import nearest_on
+from core.model.polyline import drawn_along, nearest_on
 from core.model.tasks import ToolTarget
 from core.planning.stroke_path import sampled, trace
 from core.verify.verifier import verify
@@ -153,3 +153,22 @@ def test_the_verifier_names_a_stroke_drawn_only_in_part(stroke_plan):
     tasks[3] = replace(longer, points=pts)
     rep = verify(r.plan, tasks, clearance_m=sc.clearance())
     assert any(v.kind in ("stroke", "task") and "stroke-2" in v.what for v in rep.violations)
+
+
+def test_progress_along_a_closed_line_runs_a_whole_lap_either_way():
+    square = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0], [0, 0, 0]], float)
+    u = np.linspace(0.0, 0.4, 401)
+    forwards = np.array([_on_square(x) for x in u])
+    for pts, ways in ((forwards, [square, square[::-1]]), (forwards[::-1], [square, square[::-1]])):
+        line, dist, along = drawn_along(pts, ways)
+        assert dist.max() < 1e-9
+        assert along[0] == pytest.approx(0.0, abs=1e-9) and along[-1] == pytest.approx(0.4, abs=1e-9)
+        assert np.all(np.diff(along) > -1e-12)
+
+
+def _on_square(x: float) -> list[float]:
+    """The point x along the 0.1 m square's outline from (0, 0), counter-clockwise."""
+    side, f = divmod(x, 0.1)
+    if side >= 4:
+        side, f = 3, 0.1
+    return [[f, 0, 0], [0.1, f, 0], [0.1 - f, 0.1, 0], [0, 0.1 - f, 0]][int(side)]

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from core.model.collision_shapes import CollisionShape
 from core.model.plan import Plan
-from core.model.polyline import nearest_on
+from core.model.polyline import drawn_along
 
 ARM_COLOURS = (0x4C72B0, 0xDD8452, 0x55A868, 0xC44E52)
 """One colour per arm (the same order as the app's plots)."""
@@ -180,8 +180,7 @@ def _stroke_ink(anim: Animation, root, plan, task, frames: np.ndarray, fps: floa
     arm = plan.scene.arms[arm_index]
     t = np.arange(times["touch"], times["lift"] + 1.0 / fps, 1.0 / fps)
     tip = arm.tcp_pose(plan.configurations_at(t)[arm_index])[:, :3, 3]
-    drawn = min(task.directions(), key=lambda p: float(np.linalg.norm(p[0] - tip[0])))
-    _, along = nearest_on(tip, drawn)
+    drawn, _, along = drawn_along(tip, task.directions())
     reached = np.maximum.accumulate(along)
     pts, s = _resampled(drawn, INK_PIECE_M)
     for k in range(len(pts) - 1):

@@ -25,3 +25,23 @@ def nearest_on(points: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.nda
 def polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     """(T,) distance of each point (T, 3) from the polyline `path` (P, 3) [m]."""
     return nearest_on(points, path)[0]
+
+
+def progress_along(points: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`nearest_on` for points (T, 3) that move along the polyline `path` in order: on a
+    closed one (first and last points within a tenth of a millimetre) the arc length is
+    continued past the end instead of starting again at 0 (unwrapped as an angle)."""
+    dist, along = nearest_on(points, path)
+    p = np.atleast_2d(np.asarray(path, float))
+    if len(p) > 2 and float(np.linalg.norm(p[0] - p[-1])) <= 1e-4:
+        length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        along = np.unwrap(along / length * 2 * np.pi) * length / (2 * np.pi)
+        along -= np.round(along[0] / length) * length  # starting at the start, not a lap on
+    return dist, along
+
+
+def drawn_along(points: np.ndarray, paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Of the candidate `paths` (one line in each direction it may be drawn), the one the
+    points (T, 3) progress along furthest, with `progress_along` of the points on it."""
+    found = [(p,) + progress_along(points, p) for p in paths]
+    return max(found, key=lambda f: float(f[2][-1] - f[2][0]) - float(np.linalg.norm(points[0] - f[0][0])))

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from core.model.polyline import nearest_on
+from core.model.polyline import drawn_along
 from core.model.tasks import PEN_TILT_TOL_RAD, STROKE_TOL_M
 from core.verify.report import Violation
 
@@ -81,12 +81,11 @@ def _drawn(arm, r, task, rec, positions, tcp, out, step_s: float = 0.002) -> Non
     the line runs from one end to the other without going back or skipping."""
     who = (rec.robot,)
     t0, t1 = rec.events[0][1] + task.dwell_s, rec.events[1][1]
-    line = min(task.directions(), key=lambda p: float(np.linalg.norm(p[0] - tcp[0][:3, 3])))
     length = task.length_m
     ts = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / step_s)) + 1))
     T = arm.tcp_pose(positions(ts)[r])
     tip = T[:, :3, 3]
-    dist, along = nearest_on(tip, line)
+    _, dist, along = drawn_along(tip, task.directions())
     moved = np.linalg.norm(np.diff(tip, axis=0), axis=1)
     slack = float(moved.max(initial=0.0)) / 2  # the farthest a point between two samples can be from both
     k = int(np.argmax(dist))
