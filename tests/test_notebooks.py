@@ -36,6 +36,8 @@ CLAIMS = {
     "06_from_a_picture_to_a_drawing.py": [r"'HI' as 14 dots", r"verified: True",
                                           r"within 1\.02x of every limit: True"],
     "07_hundreds_of_dots.py": [r"96 dots; best sweep: arms left\+right", r"sweep planned at [\d.]+ s against greedy's"],
+    "08_writing_with_strokes.py": [r"'HELLO' as \d+ strokes", r"verified: True",
+                                   r"tip within 0\.\d+ mm of its line on every stroke, each drawn end to end"],
 }
 
 
