@@ -9,7 +9,10 @@ some tasks (to the approach pose) is solved again by the tree search alone and b
 in a SpaceTimeStateSpace, on the same frozen queries. Writes the tables to RESULTS.md.
 
     .venv/bin/python -m benchmarks.bench_planner [--seeds 20] [--scenarios grid-2 grid-4 bin-2 logo-small logo-large]
-        [--base REV [--side-seeds 5]]
+        [--base REV [--side-seeds 5]] [--strokes]
+
+With `--strokes`, only a table of the scenarios' strokes against dots at their first points
+(the same reach), planned from cold in the same sequences.
 
 With `--base`, first a side-by-side table: the greedy sequence and `--side-seeds` random
 round-robin sequences of each scenario, each planned from a cold static-path cache, by
@@ -21,6 +24,7 @@ import argparse
 import shutil
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -33,7 +37,8 @@ from core.motion.ompl_bridge import plan_space_time_ompl
 from core.motion.query import SpaceTimeQuery
 from core.motion.strrt import STRRTSettings, STRRTStar
 from core.planning.task_planner import PlannerSettings
-from core.search.descent import random_round_robin
+from core.search.baselines import greedy_sequence
+from core.search.moves import random_round_robin
 from core.search.sequence import PrefixCache, Problem, evaluate
 from core.verify.verifier import verify
 
@@ -106,6 +111,43 @@ def side_by_side(base: str, scenarios, seeds: int) -> list[str]:
     return lines + [""]
 
 
+def strokes_vs_dots(scenarios, seeds: int) -> list[str]:
+    """Table rows: per scenario with strokes, the cold per-pair planning time of its strokes
+    beside that of dots at the strokes' first points (the same reach), over the greedy
+    sequence and `seeds` random round-robin sequences (the same pairs in both), and the
+    goal-solving time per task (IK; a stroke's path traced and timed too)."""
+    from core.model.tasks import Stipple
+
+    lines = ["Strokes against dots of the same reach: each stroke replaced by a dot at its first point, "
+             f"the greedy sequence and {seeds} random round-robin sequences of the stroke scenario planned "
+             "from cold in both (the same pairs), after an untimed run that compiles the numba kernels.", "",
+             "| scenario | tasks | goals per task [s] strokes / dots | per pair median [s] strokes | dots | ratio | "
+             "p90 strokes | dots |", "|---|---|---|---|---|---|---|---|"]
+    for name in scenarios:
+        sc = load(name)
+        if not any(t.kind == "stroke" for t in sc.tasks):
+            continue
+        dots = replace(sc, tasks=tuple(Stipple(t.name, t.points[0]) if t.kind == "stroke" else t for t in sc.tasks))
+        times, builds, problems = {}, {}, {}
+        for label, s in (("strokes", sc), ("dots", dots)):
+            t0 = time.perf_counter()
+            problems[label] = Problem.build(s, seed=0, settings=PlannerSettings(clearance_m=s.clearance()))
+            builds[label] = (time.perf_counter() - t0) / len(s.tasks)
+        first = problems["strokes"]
+        seqs = [greedy_sequence(first)] + [random_round_robin(first, np.random.default_rng(k)) for k in range(seeds)]
+        for label, pb in problems.items():
+            evaluate(pb.with_fresh_paths(), seqs[0])  # compile, untimed
+            times[label] = np.array([x.seconds for seq in seqs
+                                     for x in evaluate(pb.with_fresh_paths(), seq).task_stats])
+        med = {k: float(np.median(v)) for k, v in times.items()}
+        row = (f"| {name} | {len(sc.tasks)} | {builds['strokes']:.3f} / {builds['dots']:.3f} | {med['strokes']:.3f} | "
+               f"{med['dots']:.3f} | {med['strokes'] / med['dots']:.2f} | {pct(times['strokes'], 90):.3f} | "
+               f"{pct(times['dots'], 90):.3f} |")
+        print(row, flush=True)
+        lines.append(row)
+    return lines + [""]
+
+
 def pct(x, p):
     return float(np.percentile(x, p)) if len(x) else float("nan")
 
@@ -118,7 +160,13 @@ def main():
     ap.add_argument("--base", help="a revision to plan beside this code first (side-by-side table)")
     ap.add_argument("--side-seeds", type=int, default=5, help="random sequences per scenario in the side-by-side")
     ap.add_argument("--side-only", action="store_true", help="only the side-by-side table")
+    ap.add_argument("--strokes", action="store_true",
+                    help="only the table of strokes against dots of the same reach (scenarios with strokes)")
     args = ap.parse_args()
+    if args.strokes:
+        how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
+        write_section("bench_planner strokes", how.strip(), strokes_vs_dots(args.scenarios, args.side_seeds))
+        return
     side = side_by_side(args.base, args.scenarios, args.side_seeds) if args.base else []
     if args.side_only:
         how = "python -m benchmarks.bench_planner " + " ".join(sys.argv[1:])
