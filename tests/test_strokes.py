@@ -172,3 +172,20 @@ def _on_square(x: float) -> list[float]:
     if side >= 4:
         side, f = 3, 0.1
     return [[f, 0, 0], [0.1, f, 0], [0.1 - f, 0.1, 0], [0, 0.1 - f, 0]][int(side)]
+
+
+def test_the_exported_csv_draws_every_stroke_on_its_line(stroke_plan, tmp_path):
+    from core.io.export import write_trajectories_csv
+    from core.verify.verifier import verify_csv
+
+    sc, r = stroke_plan
+    path = str(tmp_path / "trajectories.csv")
+    write_trajectories_csv(path, r.plan)
+    rep = verify_csv(path, r.plan, list(sc.tasks), clearance_m=sc.clearance())
+    assert rep.ok, rep.violations[:3]
+    bent = list(sc.tasks)
+    pts = bent[1].points.copy()
+    pts[1, 0] += 0.003  # the L's corner asked 3 mm to the side of where the CSV draws it
+    bent[1] = replace(bent[1], points=pts)
+    what = [v for v in verify_csv(path, r.plan, bent, clearance_m=sc.clearance()).violations if v.kind == "stroke"]
+    assert what and "stroke-0" in what[0].what
