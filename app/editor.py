@@ -169,13 +169,18 @@ def editor(scenario: Scenario) -> None:
         for c in reach.rest_conflicts:
             st.warning(c)
     with right:
-        tabs = st.tabs(["Dots" if stippling else "Objects", "Arms", "Dots from a picture"])
+        tabs = st.tabs(["Dots" if stippling else "Objects", "Strokes", "Arms", "Dots from a picture",
+                        "Strokes from text, SVG or a picture"])
         with tabs[0]:
             (_dots_table if stippling else _objects_table)(data, rev)
         with tabs[1]:
-            _arms_table(data, rev)
+            _strokes_table(data, rev)
         with tabs[2]:
+            _arms_table(data, rev)
+        with tabs[3]:
             _from_picture(data, rev)
+        with tabs[4]:
+            _strokes_from(data, rev)
     if state.get("edit_error"):
         st.error(state["edit_error"])
 
@@ -260,6 +265,72 @@ def _dots_table(data: dict, rev: int) -> None:
         _apply(au.with_dots(data, new))
     if st.button("Clear all but the first dot", key=f"clear-{rev}") and len(pts) > 1:
         _apply(au.with_dots(data, pts[:1]))
+
+
+def _strokes_table(data: dict, rev: int) -> None:
+    """The strokes' points, one row each: edit a cell to move a point, delete rows to drop
+    points (a stroke left with fewer than two goes), add rows to extend a stroke."""
+    lines = au.stroke_lines(data)
+    rows = [{"stroke": k, "x [m]": float(x), "y [m]": float(y)} for k, ln in enumerate(lines) for x, y in ln]
+    num = st.column_config.NumberColumn
+    edited = st.data_editor(rows, key=f"strokes-{rev}", num_rows="dynamic", hide_index=True, height=260,
+                            column_config={"stroke": num(format="%d", step=1, min_value=0),
+                                           "x [m]": num(format="%.3f", step=0.005),
+                                           "y [m]": num(format="%.3f", step=0.005)})
+    st.caption(f"{len(lines)} strokes, {len(rows)} points, in drawing order per stroke. Draw one on the table "
+               "with *adds a stroke point*.")
+    if edited != rows:
+        new: dict[int, list] = {}
+        for r in edited:
+            if None not in (r.get("stroke"), r.get("x [m]"), r.get("y [m]")):
+                new.setdefault(int(r["stroke"]), []).append([r["x [m]"], r["y [m]"]])
+        _apply(au.with_strokes(data, [np.array(v, float) for _, v in sorted(new.items()) if len(v) >= 2]))
+    if lines and st.button("Delete every stroke", key=f"strokes-clear-{rev}"):
+        _apply(au.with_strokes(data, []))
+
+
+def _strokes_from(data: dict, rev: int) -> None:
+    """Strokes made from text in a single-line font, an SVG file's paths, or a picture's
+    outlines or centre lines, added to the problem."""
+    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+
+    kind = st.radio("Make strokes from", ["text", "an SVG file", "a picture's outlines", "a picture's centre lines"],
+                    horizontal=True, key="strokes_kind")
+    up = None
+    if kind == "text":
+        text = st.text_input("Text", "HELLO", key="strokes_text")
+    else:
+        types = ["svg"] if kind == "an SVG file" else ["png", "jpg", "jpeg", "gif", "bmp", "webp"]
+        up = st.file_uploader("SVG file" if kind == "an SVG file" else "Image", type=types, key=f"strokes_file_{kind}")
+    centre, _ = au.table_box(data)
+    c1, c2, c3 = st.columns(3)
+    width = c1.number_input("Width [m]", 0.05, 1.5, 0.3, step=0.05, key="strokes_width")
+    cx = c2.number_input("Centre x [m]", -2.0, 2.0, float(round(centre[0], 2)), step=0.05, key="strokes_cx")
+    cy = c3.number_input("Centre y [m]", -2.0, 2.0, float(round(centre[1], 2)), step=0.05, key="strokes_cy")
+    if st.button("Add these strokes", key="strokes_go"):
+        at = dict(width_m=float(width), centre=(float(cx), float(cy)))
+        tmp = None  # an uploaded SVG's temporary file, named as the upload in messages
+        try:
+            if kind == "text":
+                new = text_strokes(text, **at)
+            elif up is None:
+                raise CoreError("upload a file first")
+            elif kind == "an SVG file":
+                with tempfile.NamedTemporaryFile(suffix=".svg") as f:
+                    f.write(up.getvalue())
+                    f.flush()
+                    tmp = f.name
+                    new = svg_strokes(f.name, **at)
+            else:
+                new = picture_strokes(Image.open(io.BytesIO(up.getvalue())), kind="outline" if "outline" in kind
+                                      else "centre", **at)
+        except (CoreError, ValueError, UnidentifiedImageError, OSError) as exc:
+            why = str(exc).replace(tmp, up.name) if tmp and up is not None else str(exc)
+            state["edit_error"] = f"No strokes made: {why}"
+            return
+        _apply(au.with_strokes(data, au.stroke_lines(data) + new))
+    st.caption("Text in a Hershey single-line font; an SVG's paths and shapes; a picture's dark shapes as outlines "
+               "or centre lines. Added to the tasks there are.")
 
 
 def _objects_table(data: dict, rev: int) -> None:

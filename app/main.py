@@ -9,6 +9,7 @@ to them (`editor.py` for the problem, `job.py` for the background search, `views
 from __future__ import annotations
 
 import os
+from collections import Counter
 
 import streamlit as st
 
@@ -226,8 +227,8 @@ except CoreError as exc:  # a problem that validated once but no longer loads (e
 search_settings(scenario)
 
 if scenario is not None:
-    kinds = sorted({t.label for t in scenario.tasks})
-    with st.expander(f"**1 · Problem: {scenario.name}**: {len(scenario.tasks)} {', '.join(kinds)}, "
+    kinds = Counter(t.label for t in scenario.tasks)
+    with st.expander(f"**1 · Problem: {scenario.name}**: {', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))}, "
                      f"{len(scenario.scene.arms)} arms", expanded=True):
         if scenario.description:
             st.caption(scenario.description)

@@ -97,6 +97,33 @@ def test_arms_and_dots_from_a_word():
     assert not at.exception and "24 dots" in at.expander[0].label
 
 
+def test_strokes_load_draw_delete_and_come_from_text():
+    at = fresh()
+    at.sidebar.selectbox(key="scenario").set_value("strokes-2").run()
+    assert not at.exception and "10 strokes" in at.expander[0].label
+    assert not at.warning  # every stroke of strokes-2 is drawn whole by some arm
+    # strokes made from text are added to the dots of grid-2
+    at.sidebar.selectbox(key="scenario").set_value("grid-2").run()
+    at.text_input(key="strokes_text").set_value("HI")
+    at.button(key="strokes_go").click().run()
+    assert not at.exception and "16 dots, 4 strokes" in at.expander[0].label
+    n = len(at.session_state["problem"]["strokes"])
+    assert n == 4  # H: three lines, I: one
+    # a stroke clicked on the top view while deleting goes; the dots stay
+    d = at.session_state["problem"]
+    meta = table_view(from_dict(d), clickable=True).layout.meta
+    trace = next(int(k) for k, name in meta["strokes"].items() if name == "stroke-1")
+    gone = apply_selection(d, "deletes dots and strokes", [{"curve_number": trace, "x": 0, "y": 0}], meta)
+    assert len(gone["strokes"]) == n - 1 and len(au.stipple_points(gone)) == 16
+    # a drawn stroke that crosses itself is a message, and nothing changes
+    at.radio(key="click_mode").set_value("adds a stroke point").run()
+    at.session_state["pen_points"] = [[0.0, 0.3], [0.1, 0.3], [0.1, 0.4], [0.05, 0.2]]
+    at.run()
+    at.button(key="stroke-finish").click().run()
+    assert not at.exception and any("crosses itself" in e.value for e in at.error)
+    assert len(at.session_state["problem"]["strokes"]) == n
+
+
 def test_bad_uploads_give_a_message_and_lose_nothing():
     data, err = parse_upload("x.yaml", b"robots: [unclosed")
     assert data is None and "x.yaml is not valid YAML" in err

@@ -189,3 +189,43 @@ def test_the_exported_csv_draws_every_stroke_on_its_line(stroke_plan, tmp_path):
     bent[1] = replace(bent[1], points=pts)
     what = [v for v in verify_csv(path, r.plan, bent, clearance_m=sc.clearance()).violations if v.kind == "stroke"]
     assert what and "stroke-0" in what[0].what
+
+
+def test_sources_give_simple_lines_fitted_to_the_width(tmp_path):
+    from core.io.stipple import word_image
+    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+    from core.model.tasks import stroke_problem
+
+    svg = tmp_path / "z.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+                   '<path d="M 10 10 L 90 90 L 10 90 L 90 10" fill="none" stroke="black"/>'
+                   '<circle cx="50" cy="50" r="20"/></svg>')
+    made = {"text": text_strokes("HI", width_m=0.2, centre=(0.0, 0.3)),
+            "svg": svg_strokes(str(svg), width_m=0.2, centre=(0.0, 0.3)),
+            "outline": picture_strokes(word_image("HI"), width_m=0.2, centre=(0.0, 0.3)),
+            "centre": picture_strokes(word_image("HI"), width_m=0.2, centre=(0.0, 0.3), kind="centre")}
+    assert len(made["text"]) == 4 and len(made["outline"]) == 2  # H: 3 lines, I: 1; their 2 outlines
+    assert len(made["svg"]) == 3  # the Z-path cut where it crosses itself, and the circle
+    for kind, lines in made.items():
+        pts = np.vstack(lines)
+        assert np.ptp(pts[:, 0]) == pytest.approx(0.2, abs=0.01), kind
+        assert pts.mean(axis=0) == pytest.approx([0.0, 0.3], abs=0.03), kind
+        assert all(stroke_problem(np.column_stack([ln, np.zeros(len(ln))])) is None for ln in lines), kind
+    # centre lines run inside the shapes: shorter than their outlines
+    length = {k: sum(np.linalg.norm(np.diff(ln, axis=0), axis=1).sum() for ln in v) for k, v in made.items()}
+    assert length["centre"] < length["outline"]
+
+
+def test_a_source_with_nothing_to_draw_says_so(tmp_path):
+    from PIL import Image
+
+    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+
+    empty = tmp_path / "empty.svg"
+    empty.write_text('<svg xmlns="http://www.w3.org/2000/svg"><text x="1" y="1">hi</text></svg>')
+    with pytest.raises(CoreError, match="empty.svg: the SVG has no paths"):
+        svg_strokes(str(empty), width_m=0.2, centre=(0, 0))
+    with pytest.raises(CoreError, match="nothing dark"):
+        picture_strokes(Image.new("L", (50, 50), 255), width_m=0.2, centre=(0, 0))
+    with pytest.raises(CoreError, match="empty"):
+        text_strokes("  ", width_m=0.2, centre=(0, 0))

@@ -1,5 +1,6 @@
-"""Strokes from things people draw with: text in a single-stroke (Hershey) font and the
-paths of an SVG file, each fitted to a width on the table.
+"""Strokes from things people draw with: text in a single-stroke (Hershey) font, the paths
+of an SVG file, and the outlines or centre lines of a picture, each fitted to a width on
+the table.
 
 Both give lists of polylines (P, 2) in metres. A source line that crosses itself is cut
 into pieces that do not (`simple_pieces`), since a stroke may not (`tasks.stroke_problem`);
@@ -15,6 +16,10 @@ CURVE_STEP_M = 0.004
 """Curves of an SVG path are sampled at most this far apart once fitted [m]."""
 MIN_STEP_M = 0.0005
 """Consecutive points closer than this are one point [m]."""
+MIN_STROKE_M = 0.003
+"""Lines shorter than this once fitted are dropped (specks of a picture) [m]."""
+SIMPLIFY_M = 0.0005
+"""A picture's traced lines are simplified to within this of the pixels' path [m]."""
 DEFAULT_FONT = "futural"
 """The Hershey font text is written in (a plain sans-serif of single lines)."""
 
@@ -60,6 +65,78 @@ def svg_strokes(path: str, *, width_m: float, centre: tuple[float, float]) -> li
     if not lines:
         raise CoreError(f"{path}: the SVG has no paths or shapes to draw")
     return _fitted(lines, width_m, centre, flip_y=True)
+
+
+def picture_strokes(image, *, width_m: float, centre: tuple[float, float], kind: str = "outline"
+                    ) -> list[np.ndarray]:
+    """Strokes of a picture (a PIL image; dark is ink), `width_m` wide, centred at `centre`:
+    `kind` 'outline' traces the borders of its dark shapes (scikit-image's contours),
+    'centre' their centre lines (its skeleton, cut into lines at the junctions)."""
+    from shapely.geometry import LineString
+
+    from core.io.stipple import darkness
+
+    ink = darkness(image)  # (H, W) in [0, 1]
+    if kind == "outline":
+        from skimage.measure import find_contours
+
+        lines = [c[:, ::-1] for c in find_contours(np.pad(ink, 1), 0.5)]  # (col, row), closed
+    elif kind == "centre":
+        from skimage.morphology import skeletonize
+
+        lines = [ln[:, ::-1].astype(float) for ln in _skeleton_lines(skeletonize(ink > 0.5))]
+    else:
+        raise CoreError(f"a picture's strokes are its 'outline' or its 'centre' lines, not {kind!r}")
+    lines = [ln for ln in lines if len(ln) >= 2]
+    if not lines:
+        raise CoreError("the picture has nothing dark to draw")
+    fitted = _fitted(lines, width_m, centre, flip_y=True)
+    out = []
+    for ln in fitted:
+        simple = np.asarray(LineString(ln).simplify(SIMPLIFY_M).coords)
+        if len(simple) >= 2 and np.linalg.norm(np.diff(simple, axis=0), axis=1).sum() >= MIN_STROKE_M:
+            out += simple_pieces(simple)
+    if not out:
+        raise CoreError("the picture's lines are all shorter than "
+                        f"{MIN_STROKE_M * 1000:g} mm at {width_m:g} m wide")
+    return out
+
+
+def _skeleton_lines(skeleton: np.ndarray) -> list[np.ndarray]:
+    """The pixel paths (K, 2) (row, col) of a one-pixel-wide skeleton between its ends and
+    junctions (pixels with other than two neighbours), and its loops."""
+    pix = {(int(r), int(c)) for r, c in np.argwhere(skeleton)}
+
+    def around(p):
+        return [(p[0] + dr, p[1] + dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)
+                if (dr or dc) and (p[0] + dr, p[1] + dc) in pix]
+
+    nodes = {p for p in pix if len(around(p)) != 2}
+    used: set[frozenset] = set()
+    out = []
+
+    def walk(a, b):
+        path = [a, b]
+        used.add(frozenset((a, b)))
+        while path[-1] not in nodes:
+            nxt = [q for q in around(path[-1]) if frozenset((path[-1], q)) not in used]
+            if not nxt:
+                break
+            used.add(frozenset((path[-1], nxt[0])))
+            path.append(nxt[0])
+            if nxt[0] == path[0]:
+                break
+        return np.array(path)
+
+    for a in sorted(nodes):
+        for b in around(a):
+            if frozenset((a, b)) not in used:
+                out.append(walk(a, b))
+    for a in sorted(pix):  # loops: no end, no junction
+        for b in around(a):
+            if frozenset((a, b)) not in used:
+                out.append(walk(a, b))
+    return out
 
 
 def _sampled_subpath(sub, svgelements, step: float | None = None) -> list[np.ndarray]:
