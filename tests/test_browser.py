@@ -82,7 +82,7 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     assert page.get_by_text("No arm can reach").count() == 0
 
     # draw 2 strokes: clicks at table coordinates (plotly's own axis mapping), then finish each
-    page.get_by_text("adds a stroke point").click()
+    page.get_by_role("radiogroup", name="A click on the table").get_by_text("adds a stroke point").click()
     page.get_by_text("Click the points of a stroke on the table").wait_for()
     strokes = [[(-0.16, 0.08), (-0.06, 0.08), (-0.06, 0.01)], [(0.05, 0.01), (0.12, 0.06), (0.2, 0.06)]]
     for n, line in enumerate(strokes):
