@@ -45,20 +45,27 @@ def follow_path(q: np.ndarray, s: np.ndarray, stops: np.ndarray, speed: float, l
     q = np.atleast_2d(np.asarray(q, float))
     s = np.asarray(s, float)
     cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
-    out: Trajectory | None = None
+    parts = []
     t = float(t0)
     for i, j in zip(cut[:-1], cut[1:]):
-        piece = _piece(q[i:j + 1], s[i:j + 1], speed, limits, t)
-        out = piece if out is None else out.then(piece)
-        t = out.end_time
-    return out if out is not None else Trajectory.hold(q[0], t0)
+        piece = _piece(q[i:j + 1], s[i:j + 1], speed, limits)
+        if piece is None:  # no length: nothing to time
+            continue
+        times, pos, vel, acc = piece
+        parts.append((times + t if not parts else times[1:] + t, pos if not parts else pos[1:],
+                      vel if not parts else vel[1:], acc if not parts else acc[1:]))
+        t += float(times[-1])
+    if not parts:
+        return Trajectory.hold(q[0], t0)
+    return Trajectory(*(np.concatenate([p[k] for p in parts]) for k in range(4)))
 
 
-def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits, t0: float) -> Trajectory:
-    """One stretch between two stops, from rest to rest."""
+def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits):
+    """One stretch between two stops, from rest to rest from t = 0: knot times, positions,
+    velocities and accelerations, or None when it has no length."""
     length = float(s[-1] - s[0])
     if length <= 0:
-        return Trajectory.hold(q[0], t0)
+        return None
     spline = make_interp_spline(s - s[0], q, k=min(3, len(q) - 1))
     law = follow(np.array([[0.0], [length]]), JointLimits(np.array([speed]), np.array([TIP_ACCELERATION]),
                                                           np.array([TIP_JERK])))
@@ -76,10 +83,8 @@ def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits, t0: 
     peak = max(float(np.max(traj.peak_speed() / limits.velocity)),
                math.sqrt(float(np.max(traj.peak_acceleration() / limits.acceleration))),
                float(np.max(traj.peak_jerk() / limits.jerk)) ** (1 / 3))
-    if peak > 1.0:  # slower, the same path
-        k = peak * (1 + 1e-9)
-        traj = Trajectory(traj.times * k, traj.positions, traj.velocities / k, traj.accelerations / k ** 2)
-    return Trajectory(traj.times + t0, traj.positions, traj.velocities, traj.accelerations)
+    k = peak * (1 + 1e-9) if peak > 1.0 else 1.0  # slower, the same path
+    return traj.times * k, traj.positions, traj.velocities / k, traj.accelerations / k ** 2
 
 
 def _joined(ts: np.ndarray, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> Trajectory:

@@ -170,10 +170,10 @@ class TaskSolver:
         found, reasons = [], []  # (cost, alternative, chain) of every solution
         vel = arm.velocity_limits
         strokes: dict[int, StrokePath] = {}  # id(chain) -> its path, for a stroke
+        if task.kind == "stroke":
+            found += self._strokes(task, arm_index, seeds, home, strokes, reasons)
+            alternatives = []
         for alt, poses in enumerate(alternatives):
-            if task.kind == "stroke":
-                found += self._strokes(task, arm_index, alt, seeds, home, strokes, reasons)
-                continue
             sols = []
             for k, t in enumerate(poses):
                 Q = solve_target(arm, t, seeds)
@@ -224,19 +224,41 @@ class TaskSolver:
                  for _, alt, chain, app in kept]
         return replace(goals[0], options=tuple(goals[1:]))
 
-    def _strokes(self, task, arm_index, alt, seeds, home, strokes, reasons) -> list:
-        """(cost, alternative, chain) of every way to draw the stroke in direction `alt`:
-        from each distinct collision-free solution at its first end (at most
-        `STROKE_STARTS`), the path traced along it (`stroke_path.trace`) that keeps the
-        clearance all the way, pen on the paper; its path is put in `strokes`."""
+    def _strokes(self, task, arm_index, seeds, home, strokes, reasons) -> list:
+        """(cost, alternative, chain) of every way to draw the stroke: from each distinct
+        collision-free IK solution at its first end (at most `STROKE_STARTS`), the path
+        traced along it (`stroke_path.trace`) that keeps the clearance all the way, pen on
+        the paper, and, where the stroke may be drawn either way, the same path backwards
+        (when no path starts at the first end, those traced from the last end, turned
+        round). Each chain's path is put in `strokes`."""
         arm = self.scene.arms[arm_index]
-        line = task.directions()[alt]
-        Q = solve_target(arm, task.targets()[alt][0], seeds)
+        vel = arm.velocity_limits
+        ways = task.directions()
+        paths = []
+        for end in range(len(ways)):
+            paths = self._traced(task, arm_index, ways[end], task.targets()[end][0], seeds, reasons)
+            if paths:
+                paths = [p if end == 0 else p.reversed() for p in paths]  # forwards, whichever end they came from
+                break
+        out = []
+        for path in paths:
+            for alt, way in enumerate([path, path.reversed()][:len(ways)]):
+                chain = (way.q[0], way.q[-1])
+                cost = (float(np.max(np.abs(chain[0] - home) / vel)) + way.duration_s
+                        + float(np.max(np.abs(chain[1] - home) / vel)))
+                strokes[id(chain)] = way
+                out.append((cost, alt, chain))
+        return out
+
+    def _traced(self, task, arm_index, line, target, seeds, reasons) -> list[StrokePath]:
+        """The paths along `line` from the distinct collision-free solutions at `target`
+        (its first point) that keep the clearance from the static scene, pen on the paper."""
+        arm = self.scene.arms[arm_index]
+        Q = solve_target(arm, target, seeds)
         if len(Q) == 0:
             reasons.append("no IK solution within the joint limits")
             return []
-        Q = self._collision_free(task, arm_index, Q, 0, alt, reasons)
-        vel = arm.velocity_limits
+        Q = self._collision_free(task, arm_index, Q, 0, 0, reasons)
         out, tried = [], []
         for q0 in Q:
             if len(tried) >= STROKE_STARTS:
@@ -247,15 +269,10 @@ class TaskSolver:
             path = trace(arm, line, q0, task.draw_speed)
             if isinstance(path, str):
                 reasons.append(path)
-                continue
-            if len(self._collision_free(task, arm_index, path.q, 0, alt, [])) < len(path.q):
+            elif len(self._collision_free(task, arm_index, path.q, 0, 0, [])) < len(path.q):
                 reasons.append("the arm collides while drawing the stroke")
-                continue
-            chain = (path.q[0], path.q[-1])
-            cost = (float(np.max(np.abs(chain[0] - home) / vel)) + path.duration_s
-                    + float(np.max(np.abs(chain[1] - home) / vel)))
-            strokes[id(chain)] = path
-            out.append((cost, alt, chain))
+            else:
+                out.append(path)
         return out
 
     def _approaches(self, task, arm_index, alt, chain, reasons) -> tuple[np.ndarray, ...] | None:

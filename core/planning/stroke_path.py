@@ -51,6 +51,15 @@ class StrokePath:
     def duration_s(self) -> float:
         return float(self.motion.end_time - self.motion.start_time)
 
+    def reversed(self) -> StrokePath:
+        """The same path drawn from its other end (the drawing played backwards: within the
+        same limits)."""
+        K, m = len(self.q), self.motion
+        t = m.start_time + m.end_time - m.times[::-1]
+        back = Trajectory(t, m.positions[::-1], -m.velocities[::-1], m.accelerations[::-1])
+        return StrokePath(self.points[::-1].copy(), self.s[-1] - self.s[::-1], self.q[::-1].copy(),
+                          tuple(sorted(K - 1 - i for i in self.stops)), back)
+
     def knots(self) -> tuple[np.ndarray, ...]:
         """A few configurations along the path, the ends and the stops among them, about
         `KNOT_M` apart (what the search's footprints and conflict estimates go through)."""
