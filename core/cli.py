@@ -257,6 +257,48 @@ def _cmd_execute(args) -> int:
     return 0
 
 
+def _cmd_draw(args) -> int:
+    import yaml
+
+    from core.io import authoring
+    from core.io import scenario as S
+    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+
+    with open(S.resolve(args.on)) as f:
+        data = yaml.safe_load(f)
+    centre = tuple(args.centre) if args.centre else tuple(float(c) for c in authoring.table_box(data)[0])
+    at = dict(width_m=args.width, centre=centre)
+    if args.text is not None:
+        lines = text_strokes(args.text, font=args.font, **at)
+    elif args.svg is not None:
+        lines = svg_strokes(args.svg, **at)
+    else:
+        from PIL import Image, UnidentifiedImageError
+
+        try:
+            image = Image.open(args.picture)
+        except (OSError, UnidentifiedImageError) as exc:
+            raise CoreError(f"{args.picture}: cannot read the picture: {exc}") from exc
+        lines = picture_strokes(image, kind="centre" if args.centre_lines else "outline", **at)
+    if not args.keep_tasks:
+        data["tasks"] = []
+        data.pop("objects", None)
+        data.pop("precedence", None)
+    data = authoring.with_strokes(data, authoring.stroke_lines(data) + lines)
+    if args.speed is not None:  # the short form has no options: every stroke written out in full
+        data["tasks"] = data.get("tasks", []) + [
+            {"type": "stroke", "name": f"stroke-{k}", "points": pts, "draw_speed": args.speed}
+            for k, pts in enumerate(data.pop("strokes"))]
+    data["name"] = args.name or os.path.splitext(os.path.basename(args.out))[0]
+    sc = S.from_dict(data)  # what is written loads
+    with open(args.out, "w") as f:
+        f.write(authoring.to_yaml(data))
+    total = sum(t.length_m for t in sc.tasks if t.kind == "stroke")
+    print(f"wrote {args.out}: {sum(t.kind == 'stroke' for t in sc.tasks)} strokes ({total:.2f} m of line) "
+          f"for the {len(sc.scene.arms)} arms of {args.on}; next: python -m core solve {args.out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m core", description="Multi-arm task allocation and space-time planning."
@@ -310,6 +352,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-ros2", action="store_true", help="skip ros2_bag/ (the plan as ROS 2 messages, MCAP)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_solve)
+    p = sub.add_parser("draw", help="write a scenario whose tasks are strokes: text in a single-line font, an SVG's "
+                                    "paths or a picture's lines, on the arms and table of a scenario")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--text", help="the text to write (a Hershey font)")
+    what.add_argument("--svg", metavar="FILE", help="an SVG file whose paths and shapes to draw")
+    what.add_argument("--picture", metavar="FILE", help="a picture whose dark shapes to draw (outlines)")
+    p.add_argument("--centre-lines", action="store_true", help="with --picture: the shapes' centre lines instead")
+    p.add_argument("--on", default="grid-2", help="the scenario whose arms and table to use (default grid-2)")
+    p.add_argument("--keep-tasks", action="store_true", help="keep that scenario's dots (default: strokes only)")
+    p.add_argument("--width", type=float, default=0.4, help="width of the drawing on the table [m] (default 0.4)")
+    p.add_argument("--centre", type=float, nargs=2, metavar=("X", "Y"), help="its centre [m] (default: the table's)")
+    p.add_argument("--font", default="futural", help="Hershey font of --text (default futural)")
+    p.add_argument("--speed", type=float, default=None, help="drawing speed [m/s] (default 0.1)")
+    p.add_argument("--name", default=None, help="the scenario's name (default: the file's)")
+    p.add_argument("--out", required=True, help="the scenario file to write (.yaml)")
+    p.set_defaults(func=_cmd_draw)
     p = sub.add_parser("verify", help="re-run the independent verifier on a directory written by solve")
     p.add_argument("dir")
     p.add_argument("--resolution", type=float, default=0.005, help="time step of the check [s]")

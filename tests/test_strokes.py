@@ -229,3 +229,19 @@ def test_a_source_with_nothing_to_draw_says_so(tmp_path):
         picture_strokes(Image.new("L", (50, 50), 255), width_m=0.2, centre=(0, 0))
     with pytest.raises(CoreError, match="empty"):
         text_strokes("  ", width_m=0.2, centre=(0, 0))
+
+
+def test_the_cli_draws_text_onto_a_scenario_and_names_a_bad_source(tmp_path):
+    from .conftest import cli
+
+    out = tmp_path / "hello.yaml"
+    r = cli("draw", "--text", "HELLO", "--on", "grid-2", "--speed", "0.05", "--out", str(out))
+    assert r.returncode == 0 and "12 strokes" in r.stdout
+    sc = from_dict(yaml.safe_load(out.read_text()))
+    assert len(sc.tasks) == 12 and {t.draw_speed for t in sc.tasks} == {0.05}
+    assert len(sc.scene.arms) == 2 and sc.scene.obstacles[0].name == "table"
+    empty = tmp_path / "empty.svg"
+    empty.write_text('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
+    r = cli("draw", "--svg", str(empty), "--out", str(tmp_path / "no.yaml"))
+    assert r.returncode == 2 and "empty.svg: the SVG has no paths" in r.stderr
+    assert not (tmp_path / "no.yaml").exists()
