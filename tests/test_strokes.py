@@ -245,3 +245,26 @@ def test_the_cli_draws_text_onto_a_scenario_and_names_a_bad_source(tmp_path):
     r = cli("draw", "--svg", str(empty), "--out", str(tmp_path / "no.yaml"))
     assert r.returncode == 2 and "empty.svg: the SVG has no paths" in r.stderr
     assert not (tmp_path / "no.yaml").exists()
+
+
+def test_a_stroke_is_started_at_the_end_its_arm_reaches_sooner():
+    from core.model.plan import Plan
+    from core.planning.pair_planner import sooner_end, time_through
+    from core.search.sequence import Problem
+
+    sc = from_dict(_with_strokes(STROKES))
+    pb = Problem.build(sc, seed=0)
+    plan = Plan.initial(sc.scene)
+    picked = {}
+    for (i, a), goal in pb.reach.goals.items():
+        turned = goal.options[0]  # either way: the other end is always an option
+        assert turned.alternative == 1 - goal.alternative
+        np.testing.assert_array_equal(turned.stroke.q, goal.stroke.q[::-1])
+        assert turned.stroke.duration_s == pytest.approx(goal.stroke.duration_s)
+        arm = sc.scene.arms[a]
+        times = [time_through(g, arm.limits, 0.0, arm.rest[None])[0] for g in (goal, turned)]
+        got = sooner_end(goal, plan, a, 0.0)
+        assert got.alternative == (goal, turned)[int(np.argmin(times))].alternative
+        assert any(o.alternative != got.alternative for o in got.options)  # the other end stays an option
+        picked[(i, a)] = got.alternative
+    assert set(picked.values()) == {0, 1}  # some strokes are turned round, some not

@@ -60,6 +60,12 @@ class TaskGoal:
     """A stroke's way from its first pose to its second, pen down (`configurations` are
     its ends)."""
 
+    def turned(self) -> TaskGoal:
+        """A stroke's goal drawn from its other end: the same path backwards, the task's
+        other alternative, without options."""
+        return TaskGoal(self.task, self.arm, self.configurations[::-1], 1 - self.alternative,
+                        approaches=self.approaches[::-1], stroke=self.stroke.reversed())
+
     def choices(self) -> tuple[TaskGoal, ...]:
         """This goal, then its options."""
         return (self,) + self.options
@@ -222,6 +228,11 @@ class TaskSolver:
             raise UnreachableError(task.name, arm.name, _summarize(reasons))
         goals = [TaskGoal(task.name, arm.name, chain, alt, approaches=app, stroke=strokes.get(id(chain)))
                  for _, alt, chain, app in kept]
+        first = goals[0]
+        if task.kind == "stroke" and len(task.directions()) == 2 and not any(
+                g.alternative != first.alternative and np.array_equal(g.configurations[0], first.configurations[-1])
+                for g in goals):
+            goals.insert(1, first.turned())  # either end first: the planner takes the one it reaches sooner
         return replace(goals[0], options=tuple(goals[1:]))
 
     def _strokes(self, task, arm_index, seeds, home, strokes, reasons) -> list:

@@ -11,6 +11,7 @@ their escapes by then.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -69,6 +70,8 @@ def plan_pair(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
         serial: the sequence's serial rule (`Problem.serial`); without it a pair that puts
             an object down is checked against the arms still at work.
     """
+    if goal.stroke is not None:
+        goal = sooner_end(goal, plan, arm, task.dwell_s)
     out = _to_goal(plan, checker, task, goal, arm, rng, t_min, paths, settings, serial)
     if not goal.options:
         return out
@@ -86,6 +89,23 @@ def plan_pair(plan: Plan, checker: CollisionChecker, task: Task, goal: TaskGoal,
             if other.record.finish_s + back < best - 1e-9:
                 out, best = other, other.record.finish_s + back
     return out
+
+
+def sooner_end(goal: TaskGoal, plan: Plan, arm: int, dwell_s: float) -> TaskGoal:
+    """A stroke's goal, or the same stroke from its other end (`TaskGoal.turned`, one of its
+    options) when the arm, from where it sets off, can be through that one sooner (its
+    quickest motions; the drawing takes as long either way): the pen starts at the nearer
+    end. The goal not taken becomes an option."""
+    turned = next((o for o in goal.options if o.stroke is not None and o.alternative != goal.alternative
+                   and np.array_equal(o.configurations[0], goal.configurations[-1])), None)
+    if turned is None:
+        return goal
+    _, q = set_off(plan, arm)
+    limits = plan.scene.arms[arm].limits
+    if time_through(turned, limits, dwell_s, q[None])[0] < time_through(goal, limits, dwell_s, q[None])[0] - 1e-9:
+        rest = tuple(o for o in goal.options if o is not turned)
+        return replace(turned, options=rest + (replace(goal, options=()),))
+    return goal
 
 
 def _to_goal(plan, checker, task, goal, arm, rng, t_min, paths, settings, serial) -> TaskOutcome:
