@@ -285,6 +285,13 @@ def _strokes_table(data: dict, rev: int) -> None:
             if None not in (r.get("stroke"), r.get("x [m]"), r.get("y [m]")):
                 new.setdefault(int(r["stroke"]), []).append([r["x [m]"], r["y [m]"]])
         _apply(au.with_strokes(data, [np.array(v, float) for _, v in sorted(new.items()) if len(v) >= 2]))
+    split = st.checkbox("Cut long strokes so that another arm can share them", value="split_strokes_m" in data,
+                        key=f"strokes-split-{rev}", help="Strokes longer than the drawing's length over twice the "
+                        "number of arms are drawn in pieces, each by whichever arm the search gives it.")
+    if split != ("split_strokes_m" in data):
+        new_data = dict(data, split_strokes_m="auto") if split else {k: x for k, x in data.items()
+                                                                      if k != "split_strokes_m"}
+        _apply(new_data)
     if lines and st.button("Delete every stroke", key=f"strokes-clear-{rev}"):
         _apply(au.with_strokes(data, []))
 

@@ -289,6 +289,8 @@ def _cmd_draw(args) -> int:
         data["tasks"] = data.get("tasks", []) + [
             {"type": "stroke", "name": f"stroke-{k}", "points": pts, "draw_speed": args.speed}
             for k, pts in enumerate(data.pop("strokes"))]
+    if args.split is not None:
+        data["split_strokes_m"] = args.split if args.split == "auto" else float(args.split)
     data["name"] = args.name or os.path.splitext(os.path.basename(args.out))[0]
     sc = S.from_dict(data)  # what is written loads
     with open(args.out, "w") as f:
@@ -365,6 +367,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--centre", type=float, nargs=2, metavar=("X", "Y"), help="its centre [m] (default: the table's)")
     p.add_argument("--font", default="futural", help="Hershey font of --text (default futural)")
     p.add_argument("--speed", type=float, default=None, help="drawing speed [m/s] (default 0.1)")
+    p.add_argument("--split", default=None, metavar="M|auto",
+                   help="cut strokes longer than M metres into pieces any arm can draw ('auto': longer than the "
+                        "drawing's length over twice the number of arms)")
     p.add_argument("--name", default=None, help="the scenario's name (default: the file's)")
     p.add_argument("--out", required=True, help="the scenario file to write (.yaml)")
     p.set_defaults(func=_cmd_draw)

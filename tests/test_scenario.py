@@ -24,7 +24,7 @@ def test_builtin_scenarios_load():
         "logo-large": (2, 31),
         "logo-small": (2, 31),
         "strokes-2": (2, 10),
-        "svg-2": (2, 3),
+        "svg-2": (2, 5),
     }
 
 

@@ -268,3 +268,34 @@ def test_a_stroke_is_started_at_the_end_its_arm_reaches_sooner():
         assert any(o.alternative != got.alternative for o in got.options)  # the other end stays an option
         picked[(i, a)] = got.alternative
     assert set(picked.values()) == {0, 1}  # some strokes are turned round, some not
+
+
+def test_a_long_stroke_is_cut_into_equal_pieces_that_meet():
+    from core.model.tasks import Stroke
+
+    line = Stroke("wave", np.array([[0, 0, 0], [0.3, 0, 0], [0.3, 0.1, 0]], float), 0.05, False)
+    pieces = line.pieces(0.15)
+    assert [p.name for p in pieces] == ["wave.1", "wave.2", "wave.3"]
+    assert [p.length_m for p in pieces] == pytest.approx([0.4 / 3] * 3)
+    for a, b in zip(pieces, pieces[1:]):
+        np.testing.assert_allclose(a.points[-1], b.points[0])  # one line of ink
+    assert all(p.draw_speed == 0.05 and not p.either_way for p in pieces)
+    assert line.pieces(0.5) == [line]
+    drawn = np.vstack([pieces[0].points] + [p.points[1:] for p in pieces[1:]])
+    assert nearest_on(drawn, line.points)[0].max() < 1e-12  # on the original line, vertices kept
+    assert any(np.allclose(q, [0.3, 0, 0]) for q in drawn)
+
+
+def test_split_strokes_auto_cuts_only_what_is_a_large_share():
+    data = _with_strokes([[[-0.25, 0.1], [0.25, 0.1]], [[-0.1, 0.4], [-0.05, 0.4]], [[0.05, 0.4], [0.1, 0.4]]])
+    data["split_strokes_m"] = "auto"  # 0.6 m of line over 2 x 2 arms: pieces of at most 0.15 m
+    sc = from_dict(data)
+    assert [t.name for t in sc.tasks] == ["stroke-0.1", "stroke-0.2", "stroke-0.3", "stroke-0.4", "stroke-1",
+                                          "stroke-2"]
+    data["split_strokes_m"] = -1
+    with pytest.raises(ScenarioError, match="split_strokes_m"):
+        from_dict(data)
+    data["split_strokes_m"] = 0.2
+    data["precedence"] = [["stroke-0", "stroke-1"]]
+    with pytest.raises(ScenarioError, match="stroke 'stroke-0' would be split, but the precedence names it"):
+        from_dict(data)

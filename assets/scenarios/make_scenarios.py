@@ -98,9 +98,11 @@ def scenarios() -> dict[str, dict]:
     }
     out["svg-2"] = {
         "name": "svg-2",
-        "description": "Two pens draw assets/drawings/wave.svg (a wave, a sun, a house), 0.4 m wide.",
+        "description": "Two pens draw assets/drawings/wave.svg (a wave, a sun, a house), 0.4 m wide; the long "
+        "wave is cut in pieces that either pen can draw.",
         "robots": TWO_ARMS,
         "obstacles": [TABLE_TWO],
+        "split_strokes_m": "auto",
         "strokes": strokes(svg_strokes(os.path.join(HERE, "..", "drawings", "wave.svg"), width_m=0.4,
                                        centre=(0.0, 0.3))),
     }

@@ -107,7 +107,7 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
     if not isinstance(data, dict):
         v.fail("(top level)", f"expected a mapping, got {type(data).__name__}")
     v.known(data, "(top level)", {"name", "description", "robots", "obstacles", "objects", "tasks", "strokes",
-                                  "precedence", "clearance_mm"})
+                                  "split_strokes_m", "precedence", "clearance_mm"})
     name = v.string(data, "name", "name")
     description = v.string(data, "description", "description", default="")
     base_dir = os.path.dirname(os.path.abspath(source)) if os.path.exists(source) else os.getcwd()
@@ -132,6 +132,8 @@ def from_dict(data: Any, *, source: str = "<scenario>") -> Scenario:
         tasks.append(_task(v, t, f"tasks[{i}]", i, scene))
     for i, pts in enumerate(strokes):  # the short form: a list of point lists
         tasks.append(_stroke(v, {"points": pts}, f"strokes[{i}]", f"stroke-{i}", scene))
+    if "split_strokes_m" in data:
+        tasks = _split(v, data, tasks, len(arms))
     _unique(v, [t.name for t in tasks], "tasks", "task")
     names = [t.name for t in tasks]
     precedence = []
@@ -317,6 +319,28 @@ def _task(v: _Validator, t: Any, field: str, index: int, scene: Scene) -> Task:
         return _stroke(v, t, field, v.string(t, "name", f"{field}.name", default=f"stroke-{index}"), scene, dwell)
     v.fail(f"{field}.type", f"unknown task type '{kind}'; choose 'stipple', 'stroke' or 'pick_place'")
     raise AssertionError
+
+
+def _split(v: _Validator, data: dict, tasks: list[Task], n_arms: int) -> list[Task]:
+    """Strokes longer than `split_strokes_m` cut into pieces (`Stroke.pieces`); 'auto': longer
+    than the drawing's length over twice the number of arms (a stroke that is a large share
+    of one arm's work, so that another arm can take part of it)."""
+    raw = data["split_strokes_m"]
+    strokes = [t for t in tasks if t.kind == "stroke"]
+    if raw == "auto":
+        longest = sum(t.length_m for t in strokes) / (2 * n_arms) if strokes else math.inf
+    else:
+        longest = v.number(data, "split_strokes_m", "split_strokes_m")
+        if longest <= 0:
+            v.fail("split_strokes_m", f"expected a positive length [m] or 'auto', got {raw!r}")
+    named = {x for pair in data.get("precedence", []) if isinstance(pair, list) for x in pair}
+    out: list[Task] = []
+    for t in tasks:
+        pieces = t.pieces(longest) if t.kind == "stroke" else [t]
+        if len(pieces) > 1 and t.name in named:
+            v.fail("split_strokes_m", f"stroke '{t.name}' would be split, but the precedence names it")
+        out += pieces
+    return out
 
 
 def _stroke(v: _Validator, t: dict, field: str, name: str, scene: Scene, dwell: float = 0.0) -> Stroke:

@@ -6,7 +6,8 @@ A task does not know which arm will do it; `ik.solve_task` turns it into joint g
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
@@ -191,6 +192,29 @@ class Stroke:
         """The pen's touch links on the surfaces under the stroke, from the way down at its
         first end until back up at the other (`contacts.designed_contacts`)."""
         return _pen_contacts(self, plan, arm, spans)
+
+    def pieces(self, longest_m: float) -> list[Stroke]:
+        """This stroke cut into the fewest pieces of near-equal length no longer than
+        `longest_m`, each a stroke of its own named `<name>.<k>` (one piece: the stroke
+        itself). Neighbouring pieces share their cut point, so the ink is one line; each
+        can go to another arm."""
+        p = np.asarray(self.points, float)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        n = max(1, math.ceil(s[-1] / longest_m - 1e-9))
+        if n == 1:
+            return [self]
+        cuts = s[-1] * np.arange(1, n) / n
+        pts = [p[0]]
+        out = []
+        for a, b, sa, sb in zip(p[:-1], p[1:], s[:-1], s[1:]):
+            for c in cuts[(cuts > sa) & (cuts <= sb)]:
+                q = a + (b - a) * (c - sa) / (sb - sa)
+                out.append(np.array(pts + [q]))
+                pts = [q]
+            if not np.allclose(b, pts[-1]):
+                pts.append(b)
+        out.append(np.array(pts))
+        return [replace(self, name=f"{self.name}.{k + 1}", points=piece) for k, piece in enumerate(out)]
 
     def targets(self) -> list[list[ToolTarget]]:
         """Alternatives (forwards, and backwards unless fixed), each the pose where the pen
