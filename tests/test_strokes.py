@@ -232,7 +232,7 @@ def test_a_source_with_nothing_to_draw_says_so(tmp_path):
 
 
 def test_the_cli_draws_text_onto_a_scenario_and_names_a_bad_source(tmp_path):
-    from .conftest import cli
+    from .conftest import ROOT, cli
 
     out = tmp_path / "hello.yaml"
     r = cli("draw", "--text", "HELLO", "--on", "grid-2", "--speed", "0.05", "--out", str(out))
@@ -240,6 +240,11 @@ def test_the_cli_draws_text_onto_a_scenario_and_names_a_bad_source(tmp_path):
     sc = from_dict(yaml.safe_load(out.read_text()))
     assert len(sc.tasks) == 12 and {t.draw_speed for t in sc.tasks} == {0.05}
     assert len(sc.scene.arms) == 2 and sc.scene.obstacles[0].name == "table"
+    wave = tmp_path / "wave.yaml"
+    r = cli("draw", "--svg", f"{ROOT}/assets/drawings/wave.svg", "--split", "auto", "--out", str(wave))
+    assert r.returncode == 0 and "5 strokes" in r.stdout  # the wave in three pieces, the sun, the house
+    assert [t.name for t in from_dict(yaml.safe_load(wave.read_text())).tasks][:3] == [
+        "stroke-0.1", "stroke-0.2", "stroke-0.3"]
     empty = tmp_path / "empty.svg"
     empty.write_text('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
     r = cli("draw", "--svg", str(empty), "--out", str(tmp_path / "no.yaml"))
