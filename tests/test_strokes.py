@@ -107,6 +107,8 @@ def test_tight_joint_limits_slow_the_drawing_down_not_off_the_line(grid2):
     slow_limits = replace(arm.limits, velocity=arm.limits.velocity * 0.05)
     arm_slow, slow = _traced(grid2, line, limits=slow_limits)
     assert slow.duration_s > 2 * quick.duration_s
+    assert quick.quickest_s == pytest.approx(quick.duration_s, rel=1e-6)  # the tip's own law: no joint slows it
+    assert slow.quickest_s == pytest.approx(quick.quickest_s) and slow.quickest_s < slow.duration_s
     assert np.all(slow.motion.peak_speed() <= slow_limits.velocity * (1 + 1e-9))
     tip = arm.tcp_pose(slow.motion.at(np.linspace(0, slow.duration_s, 2000)))[:, :3, 3]
     assert nearest_on(tip, line)[0].max() < 0.3e-3

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from core.model.limits import JointLimits
-from core.model.timing import follow
+from core.model.timing import follow, min_duration
 from core.model.trajectory import Trajectory
 
 STEP_S = 0.02
@@ -60,6 +60,34 @@ def follow_path(q: np.ndarray, s: np.ndarray, stops: np.ndarray, speed: float, l
     return Trajectory(*(np.concatenate([p[k] for p in parts]) for k in range(4)))
 
 
+def tip_duration(lengths: np.ndarray, speed: float) -> float:
+    """Total time of the tip's own rest-to-rest law over pieces of these lengths [m] (what a
+    drawing takes when no joint limit slows it)."""
+    lengths = np.asarray(lengths, float)
+    lengths = lengths[lengths > 0]
+    if not len(lengths):
+        return 0.0
+    return float(min_duration(lengths[:, None], _tip_limits(speed)).sum())
+
+
+def path_between(q: np.ndarray, s: np.ndarray, stops, per: int = 4) -> np.ndarray:
+    """(M, n) the splines the timing follows between stops, at `per` points per sample
+    interval (to check them against the position limits before timing)."""
+    cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
+    out = [q[:1]]
+    for i, j in zip(cut[:-1], cut[1:]):
+        if s[j] <= s[i]:
+            continue
+        spline = make_interp_spline(s[i:j + 1] - s[i], q[i:j + 1], k=min(3, j - i))
+        u = np.linspace(0.0, s[j] - s[i], per * (j - i) + 1)[1:]
+        out.append(spline(u))
+    return np.vstack(out)
+
+
+def _tip_limits(speed: float) -> JointLimits:
+    return JointLimits(np.array([speed]), np.array([TIP_ACCELERATION]), np.array([TIP_JERK]))
+
+
 def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits):
     """One stretch between two stops, from rest to rest from t = 0: knot times, positions,
     velocities and accelerations, or None when it has no length."""
@@ -67,8 +95,7 @@ def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits):
     if length <= 0:
         return None
     spline = make_interp_spline(s - s[0], q, k=min(3, len(q) - 1))
-    law = follow(np.array([[0.0], [length]]), JointLimits(np.array([speed]), np.array([TIP_ACCELERATION]),
-                                                          np.array([TIP_JERK])))
+    law = follow(np.array([[0.0], [length]]), _tip_limits(speed))
     T = law.end_time
     ts = np.linspace(0.0, T, max(2, math.ceil(T / STEP_S) + 1))
     u = np.clip(law.at(ts)[:, 0], 0.0, length)

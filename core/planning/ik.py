@@ -255,7 +255,7 @@ class TaskSolver:
         for path in paths:
             for alt, way in enumerate([path, path.reversed()][:len(ways)]):
                 chain = (way.q[0], way.q[-1])
-                cost = (float(np.max(np.abs(chain[0] - home) / vel)) + way.duration_s
+                cost = (float(np.max(np.abs(chain[0] - home) / vel)) + way.quickest_s  # timed once kept
                         + float(np.max(np.abs(chain[1] - home) / vel)))
                 strokes[id(chain)] = way
                 out.append((cost, alt, chain))

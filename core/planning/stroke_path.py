@@ -9,13 +9,15 @@ vertex where the line turns by more than `CORNER_DEG` (pen down), and passes the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from core.model.inverse_kinematics import solve_target
+from core.model.limits import JointLimits
 from core.model.scene import Arm
-from core.model.stroke_timing import follow_path
+from core.model.stroke_timing import follow_path, path_between, tip_duration
 from core.model.tasks import ToolTarget
 from core.model.trajectory import Trajectory
 
@@ -34,7 +36,9 @@ _DOWN = np.diag([1.0, -1.0, -1.0])
 
 @dataclass(frozen=True)
 class StrokePath:
-    """One arm's way along a stroke, in the direction it draws it."""
+    """One arm's way along a stroke, in the direction it draws it. Its timing (`motion`) is
+    made when first asked for: of the paths traced for a stroke only the ones kept as goals
+    are ever timed."""
 
     points: np.ndarray
     """(K, 3) the samples of the line [m]."""
@@ -44,21 +48,37 @@ class StrokePath:
     """(K, n) the joint configuration at each sample."""
     stops: tuple[int, ...]
     """Sample indices the arm stops at (the ends and the sharp corners)."""
-    motion: Trajectory
-    """The drawing, from rest at the first sample at t = 0 to rest at the last."""
+    speed: float
+    """The tip's speed along the line at most [m/s]."""
+    limits: JointLimits = field(repr=False, compare=False)
+    reverse_of: StrokePath | None = field(default=None, repr=False, compare=False)
+    """The path this one is the other way round of (its drawing played backwards)."""
+
+    @cached_property
+    def motion(self) -> Trajectory:
+        """The drawing, from rest at the first sample at t = 0 to rest at the last."""
+        if self.reverse_of is not None:
+            m = self.reverse_of.motion
+            t = m.start_time + m.end_time - m.times[::-1]
+            return Trajectory(t, m.positions[::-1], -m.velocities[::-1], m.accelerations[::-1])
+        return follow_path(self.q, self.s, np.array(self.stops, int), self.speed, self.limits)
 
     @property
     def duration_s(self) -> float:
         return float(self.motion.end_time - self.motion.start_time)
 
+    @property
+    def quickest_s(self) -> float:
+        """The drawing's duration were the joints never the limit: the tip's own law, piece
+        by piece between stops (a lower bound on `duration_s`, without timing the path)."""
+        return tip_duration(np.diff(self.s[list(self.stops)]), self.speed)
+
     def reversed(self) -> StrokePath:
         """The same path drawn from its other end (the drawing played backwards: within the
         same limits)."""
-        K, m = len(self.q), self.motion
-        t = m.start_time + m.end_time - m.times[::-1]
-        back = Trajectory(t, m.positions[::-1], -m.velocities[::-1], m.accelerations[::-1])
+        K = len(self.q)
         return StrokePath(self.points[::-1].copy(), self.s[-1] - self.s[::-1], self.q[::-1].copy(),
-                          tuple(sorted(K - 1 - i for i in self.stops)), back)
+                          tuple(sorted(K - 1 - i for i in self.stops)), self.speed, self.limits, self)
 
     def knots(self) -> tuple[np.ndarray, ...]:
         """A few configurations along the path, the ends and the stops among them, about
@@ -101,10 +121,11 @@ def trace(arm: Arm, points: np.ndarray, q0: np.ndarray, speed: float) -> StrokeP
     near = np.flatnonzero(((q < lo) | (q > hi)).any(axis=1))
     if len(near):  # the spline between samples must not cross a limit the samples touch
         return f"a joint comes within {LIMIT_MARGIN_RAD:g} rad of its limit {s[near[0]] * 1000:.0f} mm along the stroke"
-    motion = follow_path(q, s, np.array(corners, int), speed, arm.limits)
-    if (motion.positions < arm.model.lower).any() or (motion.positions > arm.model.upper).any():
+    stops = tuple(sorted({0, len(q) - 1, *corners}))
+    dense = path_between(q, s, stops)  # the spline between samples, which the timing follows
+    if (dense < arm.model.lower).any() or (dense > arm.model.upper).any():
         return "the drawing would leave the joint limits"
-    return StrokePath(pts, s, q, tuple(sorted({0, len(q) - 1, *corners})), motion)
+    return StrokePath(pts, s, q, stops, float(speed), arm.limits)
 
 
 def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
