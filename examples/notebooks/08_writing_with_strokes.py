@@ -40,7 +40,7 @@ from core.io.scenario import from_dict, resolve
 from core.io.stroke_sources import text_strokes
 from core.model.polyline import drawn_along
 
-WORD, WIDTH_M, FONT, BUDGET_S, SEED = "HELLO", 0.4, "futural", 15, 0
+WORD, WIDTH_M, FONT, BUDGET_S, SEED = "HELLO", 0.4, "futural", 8, 0
 
 # %% [markdown]
 # ## The word becomes strokes on the table
