@@ -161,7 +161,10 @@ def animation_html(plan: Plan, tasks: dict | list = (), *, fps: float = 25.0, ta
             goal.set_transform(np.asarray(task.goal))
 
     cam = Visualizer.view_into(window, Path(("Cameras", "default", "rotated", "<object>")))
-    cam.set_property("position", [0.0, 0.8, -1.3])  # three.js frame (y up, z = -world y): across the table
+    if any(t.kind == "stroke" for t in tasks):  # above the bases' side, so that writing reads the right way up
+        cam.set_property("position", [0.0, 1.5, 0.9])
+    else:
+        cam.set_property("position", [0.0, 0.8, -1.3])  # three.js frame (y up, z = -world y): across the table
     Visualizer.view_into(window, Path(("Axes",))).set_property("visible", False)
     root.set_animation(anim, play=True, repetitions=1)
     return root.static_html()
