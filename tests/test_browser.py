@@ -117,8 +117,8 @@ def test_draw_dots_run_watch_and_download(page, tmp_path):
     page.get_by_text("verified: collision-free").wait_for(timeout=240_000)
     frame = page.frame_locator("iframe").first
     frame.locator("canvas").first.wait_for()
-    page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => "
-                           "f.contentDocument && f.contentDocument.body && f.contentDocument.body.dataset.ready === 'true')")
+    page.wait_for_function("() => [...document.querySelectorAll('iframe')].some(f => f.contentDocument && "
+                           "f.contentDocument.body && f.contentDocument.body.dataset.ready === 'true')")
     page.wait_for_timeout(3000)  # let the arms move a little
     anim = next(f for f in page.frames if f.evaluate("() => !!(document.body && document.body.dataset.ready)"))
     inked = anim.evaluate("() => { const s = new Set(); viewer.scene.traverse(o => { if (o.parent && "

@@ -6,12 +6,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core import SolveSettings, solve
 from core.io.scenario import from_dict, resolve
 from core.model.errors import CoreError, ScenarioError
 from core.model.inverse_kinematics import solve_target
+from core.model.limits import JointLimits
 from core.model.polyline import drawn_along, nearest_on
+from core.model.stroke_timing import follow_path
 from core.model.tasks import ToolTarget
 from core.planning.stroke_path import sampled, trace
 from core.verify.verifier import verify
@@ -306,3 +310,32 @@ def test_split_strokes_auto_cuts_only_what_is_a_large_share():
     data["precedence"] = [["stroke-0", "stroke-1"]]
     with pytest.raises(ScenarioError, match="stroke 'stroke-0' would be split, but the precedence names it"):
         from_dict(data)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.02, 0.3), st.integers(0, 2))
+def test_any_smooth_joint_path_is_timed_within_the_limits_through_its_samples(seed, speed, corners):
+    """follow_path on random smooth joint paths (sines over 0.1-0.4 m of line, some stops):
+    within every limit, at rest at the ends and the stops, past every sample in order."""
+    rng = np.random.default_rng(seed)
+    K, n = int(rng.integers(5, 60)), 7
+    s = np.sort(rng.uniform(0.0, rng.uniform(0.1, 0.4), K))
+    s[0] = 0.0
+    s = np.maximum.accumulate(s + np.arange(K) * 1e-4)
+    amp, freq, phase = rng.uniform(0.05, 1.0, n), rng.uniform(1.0, 20.0, n), rng.uniform(0, 6.3, n)
+    q = np.sin(s[:, None] * freq + phase) * amp
+    stops = rng.choice(np.arange(1, K - 1), size=min(corners, K - 2), replace=False) if K > 2 else []
+    limits = JointLimits(rng.uniform(0.5, 2.5, n), rng.uniform(2.0, 15.0, n), rng.uniform(50.0, 5000.0, n))
+    m = follow_path(q, s, np.asarray(stops, int), speed, limits)
+    for peak, lim in ((m.peak_speed(), limits.velocity), (m.peak_acceleration(), limits.acceleration),
+                      (m.peak_jerk(), limits.jerk)):
+        assert np.all(peak <= lim * (1 + 1e-6))
+    for k in sorted({0, K - 1, *map(int, stops)}):
+        hits = np.flatnonzero(np.all(np.abs(m.positions - q[k]) < 1e-9, axis=1))
+        assert len(hits) and any(m.at_rest(m.times[h]) for h in hits)
+    # every sample is passed, in order (sampled every millisecond: within what a joint moves then)
+    ts = np.arange(m.start_time, m.end_time + 1e-3, 1e-3)
+    x = m.at(ts)
+    near = [int(np.argmin(np.abs(x - qk).max(axis=1))) for qk in q]
+    assert all(np.abs(x[i] - qk).max() < 1e-3 * limits.velocity.max() for i, qk in zip(near, q))
+    assert near == sorted(near)

@@ -39,9 +39,10 @@ _JERKS = np.linalg.inv(_GAPS).T
 
 def follow_path(q: np.ndarray, s: np.ndarray, stops: np.ndarray, speed: float, limits: JointLimits,
                 t0: float = 0.0) -> Trajectory:
-    """The quickest trajectory along the joint path q (K, n) at arc lengths s (K,) [m], from
-    rest at t0, the tip at most `speed` [m/s] along the line, stopping at the sample
-    indices `stops` (the first and last are always stops), within `limits`."""
+    """A trajectory along the joint path q (K, n) at arc lengths s (K,) [m], from rest at
+    t0, the tip at most `speed` [m/s] along the line on its jerk-limited law, stopping at the
+    sample indices `stops` (the first and last are always stops), within `limits` (each
+    piece between stops slowed down uniformly as far as its worst joint asks)."""
     q = np.atleast_2d(np.asarray(q, float))
     s = np.asarray(s, float)
     cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
