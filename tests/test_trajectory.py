@@ -135,3 +135,16 @@ def test_the_compiled_evaluation_is_the_numpy_one_to_the_bit(monkeypatch):
         slow = tr._eval(tt, order), tr._eval(float(tt[0]), order)
         monkeypatch.setattr(trajectory, "_COMPILED", True)
         assert all(np.array_equal(a, b) for a, b in zip(fast, slow)), order
+
+
+def test_shifted_and_reversed_keep_the_motion_and_its_limits():
+    lim = JointLimits(np.array([1.0, 2.0]), np.array([4.0, 6.0]), np.array([40.0, 90.0]))
+    tr = rest_to_rest(np.array([0.5, 1.5, 2.7]), np.array([[0.0, 0.0], [0.4, -0.3], [0.1, 0.5]]), lim)
+    later = tr.shifted(2.0)
+    ts = np.linspace(tr.start_time, tr.end_time, 57)
+    np.testing.assert_allclose(later.at(ts + 2.0), tr.at(ts))
+    back = tr.reversed()
+    assert (back.start_time, back.end_time) == pytest.approx((tr.start_time, tr.end_time))
+    np.testing.assert_allclose(back.at(tr.start_time + tr.end_time - ts), tr.at(ts), atol=1e-12)
+    for f in ("peak_speed", "peak_acceleration", "peak_jerk"):
+        np.testing.assert_allclose(getattr(back, f)(), getattr(tr, f)())

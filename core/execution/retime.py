@@ -106,7 +106,7 @@ class Retimed:
         out = Trajectory.hold(tr.start, 0.0)
         for s, e, new in zip(ps.starts, ps.ends, S):
             part = tr.since(float(s)).until(float(e))
-            out = out.then(Trajectory(part.times + (new - s), part.positions, part.velocities, part.accelerations))
+            out = out.then(part.shifted(new - s))
         return out
 
     def plan(self, plan: Plan) -> Plan:

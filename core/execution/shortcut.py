@@ -179,7 +179,7 @@ def _fitted(plan: Plan, tasks, r: int, s: float, e: float, motion: Trajectory, c
     head, tail = tr.until(s), tr.since(e)
     d = motion.end_time
     for start in (s, e - d):
-        moved = Trajectory(motion.times + start, motion.positions, motion.velocities, motion.accelerations)
+        moved = motion.shifted(start)
         new = head.then(moved).then(tail)
         candidate = replace(plan, trajectories=plan.trajectories[:r] + (new,) + plan.trajectories[r + 1:])
         if not collisions_within(candidate, tasks, s, e, clearance_m=clearance_m):

@@ -226,6 +226,16 @@ class Trajectory:
                           np.vstack([np.zeros((1, self.dof)), self.velocities[keep]]),
                           np.vstack([np.zeros((1, self.dof)), self.accelerations[keep]]))
 
+    def shifted(self, by: float) -> Trajectory:
+        """The same motion `by` seconds later."""
+        return Trajectory(self.times + by, self.positions, self.velocities, self.accelerations)
+
+    def reversed(self) -> Trajectory:
+        """The same path played backwards over the same span of time (velocities change
+        sign, accelerations keep theirs, jerks change sign: within the same limits)."""
+        t = self.start_time + self.end_time - self.times[::-1]
+        return Trajectory(t, self.positions[::-1], -self.velocities[::-1], self.accelerations[::-1])
+
     def then(self, other: Trajectory) -> Trajectory:
         """Append `other`, which must start where and no earlier than this one ends (both are
         at rest there, so the joined motion is as smooth as its parts)."""

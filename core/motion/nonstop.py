@@ -105,7 +105,7 @@ def _assemble(t, q, found, chosen, keep_times: bool, limits: JointLimits) -> Tra
     while k < len(t) - 1:
         if k in run_at:
             j, p = run_at[k]
-            parts.append(_shifted(p, now))
+            parts.append(p.shifted(now))
             now, k = now + p.end_time, j
             continue
         start = max(now, float(t[k])) if keep_times else now
@@ -117,13 +117,9 @@ def _assemble(t, q, found, chosen, keep_times: bool, limits: JointLimits) -> Tra
     return reduce(Trajectory.then, parts)
 
 
-def _shifted(p: Trajectory, t0: float) -> Trajectory:
-    return Trajectory(p.times + t0, p.positions, p.velocities, p.accelerations)
-
-
 def _delay(leg: Trajectory, by: float) -> Trajectory:
     """The leg leaving `by` seconds later (holding its start until then)."""
-    return Trajectory.hold(leg.start, leg.start_time, leg.start_time + by).then(_shifted(leg, by))
+    return Trajectory.hold(leg.start, leg.start_time, leg.start_time + by).then(leg.shifted(by))
 
 
 def _same(a: Trajectory, b: Trajectory) -> bool:

@@ -104,8 +104,7 @@ class Segment:
         """A fixed leg as the arm makes it from `q_from` at t0: its path, or the quickest
         straight move."""
         if self.path is not None:
-            p = self.path
-            return Trajectory(p.times - p.start_time + t0, p.positions, p.velocities, p.accelerations)
+            return self.path.shifted(t0 - self.path.start_time)
         d = float(min_duration(self.q - q_from, limits))
         if d <= 0:
             return Trajectory.hold(self.q, t0)

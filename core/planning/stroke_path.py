@@ -58,9 +58,7 @@ class StrokePath:
     def motion(self) -> Trajectory:
         """The drawing, from rest at the first sample at t = 0 to rest at the last."""
         if self.reverse_of is not None:
-            m = self.reverse_of.motion
-            t = m.start_time + m.end_time - m.times[::-1]
-            return Trajectory(t, m.positions[::-1], -m.velocities[::-1], m.accelerations[::-1])
+            return self.reverse_of.motion.reversed()
         return follow_path(self.q, self.s, np.array(self.stops, int), self.speed, self.limits)
 
     @property
