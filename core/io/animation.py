@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from core.model.collision_shapes import CollisionShape
 from core.model.plan import Plan
-from core.model.polyline import drawn_along
+from core.model.polyline import drawn_along, resampled
 
 ARM_COLOURS = (0x4C72B0, 0xDD8452, 0x55A868, 0xC44E52)
 """One colour per arm (the same order as the app's plots)."""
@@ -185,7 +185,7 @@ def _stroke_ink(anim: Animation, root, plan, task, frames: np.ndarray, fps: floa
     tip = arm.tcp_pose(plan.configurations_at(t)[arm_index])[:, :3, 3]
     drawn, _, along = drawn_along(tip, task.directions())
     reached = np.maximum.accumulate(along)
-    pts, s = _resampled(drawn, INK_PIECE_M)
+    pts, s, _ = resampled(drawn, INK_PIECE_M)
     for k in range(len(pts) - 1):
         seg = np.vstack([pts[k], pts[k + 1]]) + [0, 0, 0.0006]
         node = root["ink"][task.name][str(k)]
@@ -195,17 +195,6 @@ def _stroke_ink(anim: Animation, root, plan, task, frames: np.ndarray, fps: floa
         clip = AnimationClip(fps=fps)
         clip.tracks["visible"] = AnimationTrack("visible", "boolean", [0.0, ft, float(frames[-1])], [False, True, True])
         anim.clips[node.path] = clip
-
-
-def _resampled(line: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points along the polyline (P, 3) at most `step` apart, its vertices kept, and their
-    arc lengths."""
-    out = [line[:1]]
-    for a, b in zip(line[:-1], line[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
-    pts = np.vstack(out)
-    return pts, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
 
 
 def _pose_track(anim: Animation, path, frames: np.ndarray, poses: np.ndarray, fps: float) -> None:

@@ -22,6 +22,20 @@ def nearest_on(points: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.nda
     return d[rows, k], start[k] + u[rows, k] * seg[k]
 
 
+def resampled(path: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The polyline `path` (P, 3) with points inserted so that none is more than `step` from
+    the next, its vertices kept: the points (K, 3), their arc lengths (K,), and the index
+    in them of each vertex (P,)."""
+    p = np.atleast_2d(np.asarray(path, float))
+    out, at = [p[:1]], [0]
+    for a, b in zip(p[:-1], p[1:]):
+        n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+        at.append(at[-1] + n)
+    pts = np.vstack(out)
+    return pts, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]), np.array(at)
+
+
 def polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     """(T,) distance of each point (T, 3) from the polyline `path` (P, 3) [m]."""
     return nearest_on(points, path)[0]

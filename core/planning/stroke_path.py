@@ -16,6 +16,7 @@ import numpy as np
 
 from core.model.inverse_kinematics import solve_target
 from core.model.limits import JointLimits
+from core.model.polyline import resampled
 from core.model.scene import Arm
 from core.model.stroke_timing import follow_path, path_between, tip_duration
 from core.model.tasks import ToolTarget
@@ -91,15 +92,9 @@ def sampled(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]
     samples (K, 3), their arc lengths (K,), and the indices of the sharp corners."""
     p = np.asarray(points, float)
     p = p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])]  # no repeated points
-    out, corners = [p[:1]], []
-    for i in range(len(p) - 1):
-        n = max(1, math.ceil(float(np.linalg.norm(p[i + 1] - p[i])) / SAMPLE_M))
-        out.append(p[i] + (p[i + 1] - p[i]) * (np.arange(1, n + 1) / n)[:, None])
-        if 0 < i + 1 < len(p) - 1 and _turn_deg(p[i], p[i + 1], p[i + 2]) > CORNER_DEG:
-            corners.append(sum(len(o) for o in out) - 1)
-    pts = np.vstack(out)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    return pts, s, tuple(corners)
+    pts, s, at = resampled(p, SAMPLE_M)
+    corners = tuple(int(at[i]) for i in range(1, len(p) - 1) if _turn_deg(p[i - 1], p[i], p[i + 1]) > CORNER_DEG)
+    return pts, s, corners
 
 
 def trace(arm: Arm, points: np.ndarray, q0: np.ndarray, speed: float) -> StrokePath | str:
