@@ -45,14 +45,10 @@ def follow_path(q: np.ndarray, s: np.ndarray, stops: np.ndarray, speed: float, l
     piece between stops slowed down uniformly as far as its worst joint asks)."""
     q = np.atleast_2d(np.asarray(q, float))
     s = np.asarray(s, float)
-    cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
     parts = []
     t = float(t0)
-    for i, j in zip(cut[:-1], cut[1:]):
-        piece = _piece(q[i:j + 1], s[i:j + 1], speed, limits)
-        if piece is None:  # no length: nothing to time
-            continue
-        times, pos, vel, acc = piece
+    for i, j, spline in _splines(q, s, stops):
+        times, pos, vel, acc = _piece(spline, q[i], q[j], float(s[j] - s[i]), speed, limits)
         parts.append((times + t if not parts else times[1:] + t, pos if not parts else pos[1:],
                       vel if not parts else vel[1:], acc if not parts else acc[1:]))
         t += float(times[-1])
@@ -74,28 +70,29 @@ def tip_duration(lengths: np.ndarray, speed: float) -> float:
 def path_between(q: np.ndarray, s: np.ndarray, stops, per: int = 4) -> np.ndarray:
     """(M, n) the splines the timing follows between stops, at `per` points per sample
     interval (to check them against the position limits before timing)."""
-    cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
     out = [q[:1]]
-    for i, j in zip(cut[:-1], cut[1:]):
-        if s[j] <= s[i]:
-            continue
-        spline = make_interp_spline(s[i:j + 1] - s[i], q[i:j + 1], k=min(3, j - i))
-        u = np.linspace(0.0, s[j] - s[i], per * (j - i) + 1)[1:]
-        out.append(spline(u))
+    for i, j, spline in _splines(q, s, stops):
+        out.append(spline(np.linspace(0.0, s[j] - s[i], per * (j - i) + 1)[1:]))
     return np.vstack(out)
+
+
+def _splines(q: np.ndarray, s: np.ndarray, stops):
+    """(i, j, spline) per stretch between consecutive stops that has a length: the cubic
+    spline (or lower, on few samples) through q[i..j] over s - s[i], the path the timing
+    follows there."""
+    cut = sorted({0, len(q) - 1, *(int(k) for k in stops)})
+    for i, j in zip(cut[:-1], cut[1:]):
+        if s[j] > s[i]:
+            yield i, j, make_interp_spline(s[i:j + 1] - s[i], q[i:j + 1], k=min(3, j - i))
 
 
 def _tip_limits(speed: float) -> JointLimits:
     return JointLimits(np.array([speed]), np.array([TIP_ACCELERATION]), np.array([TIP_JERK]))
 
 
-def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits):
-    """One stretch between two stops, from rest to rest from t = 0: knot times, positions,
-    velocities and accelerations, or None when it has no length."""
-    length = float(s[-1] - s[0])
-    if length <= 0:
-        return None
-    spline = make_interp_spline(s - s[0], q, k=min(3, len(q) - 1))
+def _piece(spline, q_start: np.ndarray, q_end: np.ndarray, length: float, speed: float, limits: JointLimits):
+    """One stretch between two stops along `spline`, `length` long, from rest at q_start to
+    rest at q_end from t = 0: knot times, positions, velocities and accelerations."""
     law = follow(np.array([[0.0], [length]]), _tip_limits(speed))
     T = law.end_time
     ts = np.linspace(0.0, T, max(2, math.ceil(T / STEP_S) + 1))
@@ -104,7 +101,7 @@ def _piece(q: np.ndarray, s: np.ndarray, speed: float, limits: JointLimits):
     ud[[0, -1]] = udd[[0, -1]] = 0.0
     d1, d2 = spline(u, 1), spline(u, 2)
     Q = spline(u)
-    Q[0], Q[-1] = q[0], q[-1]
+    Q[0], Q[-1] = q_start, q_end
     V = d1 * ud[:, None]
     A = d2 * ud[:, None] ** 2 + d1 * udd[:, None]
     traj = _joined(ts, Q, V, A)
