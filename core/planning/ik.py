@@ -66,6 +66,11 @@ class TaskGoal:
         return TaskGoal(self.task, self.arm, self.configurations[::-1], 1 - self.alternative,
                         approaches=self.approaches[::-1], stroke=self.stroke.reversed())
 
+    def turns(self, other: TaskGoal) -> bool:
+        """Whether this is `other` stroke's goal from its other end (`turned`)."""
+        return (self.stroke is not None and self.alternative != other.alternative
+                and np.array_equal(self.configurations[0], other.configurations[-1]))
+
     def choices(self) -> tuple[TaskGoal, ...]:
         """This goal, then its options."""
         return (self,) + self.options
@@ -93,18 +98,14 @@ class TaskGoal:
         `move(k, a, b)`, and a dwell at every task pose (the one place this sum is written:
         the bound, the estimate and the planner's checks all time tasks with it)."""
         confs, poses = self.chain()
-        drawn = self._drawn()
-        t = sum(move(k, confs[k], confs[k + 1]) for k in range(len(confs) - 1) if k not in drawn)
+        moves = range(len(confs) - 1)
+        if self.stroke is not None:  # the moves along its knots are the drawing, timed as drawn
+            ends = 1 if self.approaches else 0
+            moves = [k for k in moves if k < ends or k >= len(confs) - 1 - ends]
+        t = sum(move(k, confs[k], confs[k + 1]) for k in moves)
         if self.stroke is not None:
             t += self.stroke.duration_s
         return t + dwell_s * sum(poses)
-
-    def _drawn(self) -> range:
-        """Indices of the chain's moves along a stroke (timed as the drawing, not as moves)."""
-        if self.stroke is None:
-            return range(0)
-        first = 1 if self.approaches else 0
-        return range(first, first + len(self.stroke.knots()) - 1)
 
 
 def reach_bound(arm: Arm) -> tuple[np.ndarray, float]:
@@ -229,9 +230,7 @@ class TaskSolver:
         goals = [TaskGoal(task.name, arm.name, chain, alt, approaches=app, stroke=strokes.get(id(chain)))
                  for _, alt, chain, app in kept]
         first = goals[0]
-        if task.kind == "stroke" and len(task.directions()) == 2 and not any(
-                g.alternative != first.alternative and np.array_equal(g.configurations[0], first.configurations[-1])
-                for g in goals):
+        if task.kind == "stroke" and len(task.directions()) == 2 and not any(g.turns(first) for g in goals):
             goals.insert(1, first.turned())  # either end first: the planner takes the one it reaches sooner
         return replace(goals[0], options=tuple(goals[1:]))
 

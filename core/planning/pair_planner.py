@@ -96,8 +96,7 @@ def sooner_end(goal: TaskGoal, plan: Plan, arm: int, dwell_s: float) -> TaskGoal
     options) when the arm, from where it sets off, can be through that one sooner (its
     quickest motions; the drawing takes as long either way): the pen starts at the nearer
     end. The goal not taken becomes an option."""
-    turned = next((o for o in goal.options if o.stroke is not None and o.alternative != goal.alternative
-                   and np.array_equal(o.configurations[0], goal.configurations[-1])), None)
+    turned = next((o for o in goal.options if o.turns(goal)), None)
     if turned is None:
         return goal
     _, q = set_off(plan, arm)
