@@ -299,7 +299,7 @@ def _strokes_table(data: dict, rev: int) -> None:
 def _strokes_from(data: dict, rev: int) -> None:
     """Strokes made from text in a single-line font, an SVG file's paths, or a picture's
     outlines or centre lines, added to the problem."""
-    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+    from core.io.stroke_sources import strokes_from
 
     kind = st.radio("Make strokes from", ["text", "an SVG file", "a picture's outlines", "a picture's centre lines"],
                     horizontal=True, key="strokes_kind")
@@ -319,7 +319,7 @@ def _strokes_from(data: dict, rev: int) -> None:
         tmp = None  # an uploaded SVG's temporary file, named as the upload in messages
         try:
             if kind == "text":
-                new = text_strokes(text, **at)
+                new = strokes_from("text", text, **at)
             elif up is None:
                 raise CoreError("upload a file first")
             elif kind == "an SVG file":
@@ -327,10 +327,10 @@ def _strokes_from(data: dict, rev: int) -> None:
                     f.write(up.getvalue())
                     f.flush()
                     tmp = f.name
-                    new = svg_strokes(f.name, **at)
+                    new = strokes_from("svg", f.name, **at)
             else:
-                new = picture_strokes(Image.open(io.BytesIO(up.getvalue())), kind="outline" if "outline" in kind
-                                      else "centre", **at)
+                new = strokes_from("outline" if "outline" in kind else "centre", Image.open(io.BytesIO(up.getvalue())),
+                                   **at)
         except (CoreError, ValueError, UnidentifiedImageError, OSError) as exc:
             why = str(exc).replace(tmp, up.name) if tmp and up is not None else str(exc)
             state["edit_error"] = f"No strokes made: {why}"

@@ -262,24 +262,14 @@ def _cmd_draw(args) -> int:
 
     from core.io import authoring
     from core.io import scenario as S
-    from core.io.stroke_sources import picture_strokes, svg_strokes, text_strokes
+    from core.io.stroke_sources import DEFAULT_FONT, strokes_from
 
     with open(S.resolve(args.on)) as f:
         data = yaml.safe_load(f)
     centre = tuple(args.centre) if args.centre else tuple(float(c) for c in authoring.table_box(data)[0])
-    at = dict(width_m=args.width, centre=centre)
-    if args.text is not None:
-        lines = text_strokes(args.text, font=args.font, **at)
-    elif args.svg is not None:
-        lines = svg_strokes(args.svg, **at)
-    else:
-        from PIL import Image, UnidentifiedImageError
-
-        try:
-            image = Image.open(args.picture)
-        except (OSError, UnidentifiedImageError) as exc:
-            raise CoreError(f"{args.picture}: cannot read the picture: {exc}") from exc
-        lines = picture_strokes(image, kind="centre" if args.centre_lines else "outline", **at)
+    kind, source = (("text", args.text) if args.text is not None else ("svg", args.svg) if args.svg is not None
+                    else ("centre" if args.centre_lines else "outline", args.picture))
+    lines = strokes_from(kind, source, width_m=args.width, centre=centre, font=args.font or DEFAULT_FONT)
     if not args.keep_tasks:
         data["tasks"] = []
         data.pop("objects", None)
@@ -365,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--keep-tasks", action="store_true", help="keep that scenario's dots (default: strokes only)")
     p.add_argument("--width", type=float, default=0.4, help="width of the drawing on the table [m] (default 0.4)")
     p.add_argument("--centre", type=float, nargs=2, metavar=("X", "Y"), help="its centre [m] (default: the table's)")
-    p.add_argument("--font", default="futural", help="Hershey font of --text (default futural)")
+    p.add_argument("--font", default=None, help="Hershey font of --text (default futural)")
     p.add_argument("--speed", type=float, default=None, help="drawing speed [m/s] (default 0.1)")
     p.add_argument("--split", default=None, metavar="M|auto",
                    help="cut strokes longer than M metres into pieces any arm can draw ('auto': longer than the "

@@ -24,6 +24,31 @@ DEFAULT_FONT = "futural"
 """The Hershey font text is written in (a plain sans-serif of single lines)."""
 
 
+KINDS = ("text", "svg", "outline", "centre")
+"""What `strokes_from` makes strokes of: text, an SVG file, a picture's outlines or centre lines."""
+
+
+def strokes_from(kind: str, source, *, width_m: float, centre: tuple[float, float], font: str = DEFAULT_FONT
+                 ) -> list[np.ndarray]:
+    """The one door to the sources: `source` is the text, the SVG file's path, or the
+    picture (a PIL image or its file's path) for `kind` of `KINDS`."""
+    at = dict(width_m=width_m, centre=centre)
+    if kind == "text":
+        return text_strokes(source, font=font, **at)
+    if kind == "svg":
+        return svg_strokes(source, **at)
+    if kind not in KINDS:
+        raise CoreError(f"strokes are made from {', '.join(KINDS)}, not {kind!r}")
+    if isinstance(source, str):
+        from PIL import Image, UnidentifiedImageError
+
+        try:
+            source = Image.open(source)
+        except (OSError, UnidentifiedImageError) as exc:
+            raise CoreError(f"{source}: cannot read the picture: {exc}") from exc
+    return picture_strokes(source, kind=kind, **at)
+
+
 def text_strokes(text: str, *, width_m: float, centre: tuple[float, float], font: str = DEFAULT_FONT
                  ) -> list[np.ndarray]:
     """The strokes of `text` in a Hershey font, `width_m` wide, centred at `centre`."""
