@@ -206,6 +206,8 @@ def apply_selection(data: dict, mode: str, points: list[dict], meta: dict) -> di
         named = meta.get("strokes") or {}
         cut = {named[str(p.get("curve_number"))] for p in points if str(p.get("curve_number")) in named}
         lines = au.stroke_lines(data)
+        whole = {f"stroke-{k}" for k in range(len(lines))} | {t.get("name") for t in data.get("tasks", [])}
+        cut = {n if n in whole else n.rsplit(".", 1)[0] for n in cut}  # a piece of a cut stroke: the stroke
         keep = [ln for k, ln in enumerate(lines) if f"stroke-{k}" not in cut]
         others = [t for t in data.get("tasks", []) if t.get("type") == "stroke" and t.get("name") not in cut]
         if (not gone and not cut) or len(dots) - len(gone) + len(keep) + len(others) < 1:

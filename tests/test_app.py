@@ -115,6 +115,12 @@ def test_strokes_load_draw_delete_and_come_from_text():
     trace = next(int(k) for k, name in meta["strokes"].items() if name == "stroke-1")
     gone = apply_selection(d, "deletes dots and strokes", [{"curve_number": trace, "x": 0, "y": 0}], meta)
     assert len(gone["strokes"]) == n - 1 and len(au.stipple_points(gone)) == 16
+    # with long strokes cut, a click on a piece deletes the stroke it is a piece of
+    w = data_of("svg-2")
+    wmeta = table_view(from_dict(w), clickable=True).layout.meta
+    piece = next(int(k) for k, name in wmeta["strokes"].items() if name == "stroke-0.2")
+    cut = apply_selection(w, "deletes dots and strokes", [{"curve_number": piece, "x": 0, "y": 0}], wmeta)
+    assert len(cut["strokes"]) == 2 and w["strokes"][0] not in cut["strokes"]  # the wave, whole, is gone
     # a drawn stroke that crosses itself is a message, and nothing changes
     at.radio(key="click_mode").set_value("adds a stroke point").run()
     at.session_state["pen_points"] = [[0.0, 0.3], [0.1, 0.3], [0.1, 0.4], [0.05, 0.2]]
