@@ -209,6 +209,8 @@ def simple_pieces(points: np.ndarray) -> list[np.ndarray]:
     crossing itself (a closed outline stays whole)."""
     from shapely.geometry import LineString
 
+    if len(points) <= 2 or LineString(points).is_simple:  # whole: every prefix of it is simple too
+        return [points] if len(points) >= 2 else []
     out, start = [], 0
     k = 2
     while k <= len(points):
