@@ -40,7 +40,7 @@ from core.io.scenario import from_dict, resolve
 from core.io.stroke_sources import text_strokes
 from core.model.polyline import drawn_along
 
-WORD, WIDTH_M, FONT, BUDGET_S, SEED = "HELLO", 0.4, "futural", 8, 0
+WORD, WIDTH_M, FONT, BUDGET_S, SEED = "HELLO", 0.4, "futural", 10, 0
 
 # %% [markdown]
 # ## The word becomes strokes on the table
@@ -64,8 +64,12 @@ table_view(sc, height=420).show()
 
 # %%
 result = solve(sc, SolveSettings(time_limit_s=BUDGET_S, seed=SEED, png=False))
-print(f"makespan {result.makespan:.2f} s (greedy {result.greedy_makespan:.2f} s, single arm "
-      f"{result.single_arm_makespan:.2f} s, lower bound {result.lower_bound:.2f} s), verified: {result.report.ok}")
+def seconds(x):  # a baseline the budget had no room for is None
+    return "skipped" if x is None else f"{x:.2f} s"
+
+
+print(f"makespan {result.makespan:.2f} s (greedy {seconds(result.greedy_makespan)}, single arm "
+      f"{seconds(result.single_arm_makespan)}, lower bound {result.lower_bound:.2f} s), verified: {result.report.ok}")
 for rec in sorted(result.plan.tasks, key=lambda r: r.start_s):
     (_, t0), (_, t1) = rec.events
     print(f"  {rec.robot:5s} {rec.task:9s} pen down {t0:5.2f} s, up {t1:5.2f} s")
