@@ -210,21 +210,41 @@ def test_batched_motions_match_one_by_one(grid2):
     assert 0 < batched.sum() < len(a)
 
 
-@pytest.mark.parametrize("name", ["grid-2", "grid-4", "bin-2"])
-def test_compiled_first_level_agrees_with_the_numpy_reference(name):
-    """The compiled loops pass on exactly the candidates the dense numpy level does: same
-    verdicts and the same named contacts, whole scene and one arm against the others."""
+@pytest.mark.parametrize("name,clearance", [("grid-2", 0.0), ("grid-4", 0.0), ("bin-2", 0.0), ("bin-2", 0.01)])
+def test_compiled_broad_phase_agrees_with_the_numpy_reference(name, clearance):
+    """The compiled broad phase (one loop over states and pairs) passes on exactly the
+    candidates the numpy levels do, with the same proven contacts: same verdicts and the same
+    named contacts, whole scene and one arm against the others, with a clearance
+    and with a designed contact exempted."""
     from core.io import scenario
 
     sc = scenario.load(name)
-    fast, ref = CollisionChecker(sc.scene), CollisionChecker(sc.scene, compiled=False)
+    fast = CollisionChecker(sc.scene, clearance_m=clearance)
+    ref = CollisionChecker(sc.scene, compiled=False, clearance_m=clearance)
     assert fast.compiled and not ref.compiled
     batch = _random_batch(sc.scene, 600, np.random.default_rng(21), objects=True)
+    exempts = [frozenset()]
+    if sc.scene.objects:
+        exempts.append(fast.exempt_pairs(arm=0, links=sc.scene.arms[0].touch_links, target=("object", 0)))
+    tables = fast._tables_for(None, frozenset())
     for focus in (None, 0):
-        np.testing.assert_array_equal(fast.check(batch, focus=focus), ref.check(batch, focus=focus))
-        assert set(fast.contacts(batch, focus=focus)) == set(ref.contacts(batch, focus=focus))
+        for exempt in exempts:
+            np.testing.assert_array_equal(fast.check(batch, focus=focus, exempt=exempt),
+                                          ref.check(batch, focus=focus, exempt=exempt))
+            assert sorted(map(repr, fast.contacts(batch, focus=focus, exempt=exempt))) == sorted(
+                map(repr, ref.contacts(batch, focus=focus, exempt=exempt)))
+        got = fast._candidates(batch, focus, frozenset(), clearance, True)[2]
+        want = ref._candidates(batch, focus, frozenset(), clearance, True)[2]
+        assert [len(c[1]) for c in got] == [len(c[1]) for c in want] and len(got) == len(want)
+        for (t, b, p, sure), (t_ref, b_ref, p_ref, sure_ref) in zip(got, want):
+            order, order_ref = np.lexsort((p, b)), np.lexsort((p_ref, b_ref))
+            np.testing.assert_array_equal(b[order], b_ref[order_ref])
+            np.testing.assert_array_equal(t.a[p[order]], t_ref.a[p_ref[order_ref]])
+            np.testing.assert_array_equal(sure[order], sure_ref[order_ref])
     hit = fast.check(batch)
     assert 0 < hit.sum() < len(hit)
+    assert len(tables["arm-arm"]) and any(c[3].any() for c in fast._candidates(batch, None, frozenset(), clearance,
+                                                                                True)[2])
 
 
 @pytest.mark.parametrize("name", ["grid-2", "bin-2"])

@@ -117,98 +117,54 @@ def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
     A = np.empty((3, 3))
     T = np.empty(3)
     for n in range(N):
-        for i in range(3):
-            t = 0.0
-            for j in range(3):
-                t += Ra[n, j, i] * (cb[n, j] - ca[n, j])
-            T[i] = t
-            for k in range(3):
-                s = 0.0
-                for j in range(3):
-                    s += Ra[n, j, i] * Rb[n, j, k]
-                R[i, k] = s
-                A[i, k] = abs(s)
-        best = -np.inf
-        for i in range(3):  # a's face normals
-            r = 0.0
-            for k in range(3):
-                r += A[i, k] * hb[n, k]
-            best = max(best, abs(T[i]) - ha[n, i] - r)
-        for k in range(3):  # b's face normals
-            p = 0.0
-            for j in range(3):
-                p += Rb[n, j, k] * (cb[n, j] - ca[n, j])
-            r = 0.0
-            for i in range(3):
-                r += A[i, k] * ha[n, i]
-            best = max(best, abs(p) - hb[n, k] - r)
-        for i in range(3):  # a's edge i crossed with b's edge k
-            i1, i2 = (i + 1) % 3, (i + 2) % 3
-            for k in range(3):
-                length = np.sqrt(max(1.0 - R[i, k] * R[i, k], 0.0))
-                if length <= EDGE_AXIS_MIN:  # parallel edges: the face normals cover them
-                    continue
-                k1, k2 = (k + 1) % 3, (k + 2) % 3
-                p = abs(T[i2] * R[i1, k] - T[i1] * R[i2, k])
-                r = ha[n, i1] * A[i2, k] + ha[n, i2] * A[i1, k] + hb[n, k1] * A[i, k2] + hb[n, k2] * A[i, k1]
-                best = max(best, (p - r) / length)
-        out[n] = best
+        out[n] = box_gap_one(Ra[n], ca[n], ha[n], Rb[n], cb[n], hb[n], R, A, T)
     return out
+
+
+@njit(cache=True)
+def box_gap_one(Ra, ca, ha, Rb, cb, hb, R, A, T):  # pragma: no cover - compiled
+    """`box_gaps` of one pair of boxes (rotation (3, 3), centre (3,), half extents (3,) each);
+    R, A (3, 3) and T (3,) are scratch."""
+    for i in range(3):
+        t = 0.0
+        for j in range(3):
+            t += Ra[j, i] * (cb[j] - ca[j])
+        T[i] = t
+        for k in range(3):
+            s = 0.0
+            for j in range(3):
+                s += Ra[j, i] * Rb[j, k]
+            R[i, k] = s
+            A[i, k] = abs(s)
+    best = -np.inf
+    for i in range(3):  # a's face normals
+        r = 0.0
+        for k in range(3):
+            r += A[i, k] * hb[k]
+        best = max(best, abs(T[i]) - ha[i] - r)
+    for k in range(3):  # b's face normals
+        p = 0.0
+        for j in range(3):
+            p += Rb[j, k] * (cb[j] - ca[j])
+        r = 0.0
+        for i in range(3):
+            r += A[i, k] * ha[i]
+        best = max(best, abs(p) - hb[k] - r)
+    for i in range(3):  # a's edge i crossed with b's edge k
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for k in range(3):
+            length = np.sqrt(max(1.0 - R[i, k] * R[i, k], 0.0))
+            if length <= EDGE_AXIS_MIN:  # parallel edges: the face normals cover them
+                continue
+            k1, k2 = (k + 1) % 3, (k + 2) % 3
+            p = abs(T[i2] * R[i1, k] - T[i1] * R[i2, k])
+            r = ha[i1] * A[i2, k] + ha[i2] * A[i1, k] + hb[k1] * A[i, k2] + hb[k2] * A[i, k1]
+            best = max(best, (p - r) / length)
+    return best
 
 
 EDGE_AXIS_MIN = 1e-6
 """`box_gaps`: an edge cross product shorter than this is skipped (the edges are parallel)."""
-
-
-@njit(cache=True)
-def sphere_level(boxes, b_idx, p_idx, pad, counts, starts, sphere_a, sphere_b, W, b_local, radius, inner,
-                 obj_pose, rotation, centre, half, owner_object, index):  # pragma: no cover - compiled
-    """The second level for candidates (state b_idx[c], pair p_idx[c]) of one table: (keep,
-    certain) (C,) each, whether any of the pair's sphere pairs overlap grown by pad[c], and
-    whether two inner spheres do (a sure contact; a zero inner radius says nothing). Sphere
-    pairs of pair p: starts[p] .. starts[p] + counts[p] of sphere_a (centres W[b_local[c]],
-    radii `radius`, `inner`) against sphere_b: spheres of W too, or with `boxes` the box
-    geometries they are (posed as `box_frames` poses them)."""
-    C = b_idx.shape[0]
-    keep = np.zeros(C, np.bool_)
-    certain = np.zeros(C, np.bool_)
-    for c in range(C):
-        p, b, row = p_idx[c], b_idx[c], b_local[c]
-        for off in range(starts[p], starts[p] + counts[p]):
-            sa, sb = sphere_a[off], sphere_b[off]
-            if boxes:
-                if owner_object[sb]:
-                    P = obj_pose[b, index[sb]]
-                    R = P[:3, :3]
-                    o = P[:3, 3]
-                else:
-                    R = rotation[sb]
-                    o = centre[sb]
-                d2 = 0.0
-                for j in range(3):
-                    local = R[0, j] * (W[row, sa, 0] - o[0]) + R[1, j] * (W[row, sa, 1] - o[1]) \
-                        + R[2, j] * (W[row, sa, 2] - o[2])
-                    e = abs(local) - half[sb, j]
-                    if e > 0.0:
-                        d2 += e * e
-                rr = radius[sa] + pad[c]
-                ri = inner[sa]
-                if d2 < rr * rr:
-                    keep[c] = True
-                if ri > 0 and d2 < (ri + pad[c]) ** 2:
-                    certain[c] = True
-            else:
-                dx = W[row, sa, 0] - W[row, sb, 0]
-                dy = W[row, sa, 1] - W[row, sb, 1]
-                dz = W[row, sa, 2] - W[row, sb, 2]
-                d2 = dx * dx + dy * dy + dz * dz
-                rr = radius[sa] + radius[sb] + pad[c]
-                if d2 < rr * rr:
-                    keep[c] = True
-                ia, ib = inner[sa], inner[sb]
-                if ia > 0 and ib > 0 and d2 < (ia + ib + pad[c]) ** 2:
-                    certain[c] = True
-    return keep, certain
 
 
 @njit(cache=True)

@@ -2,27 +2,29 @@
 batch at once, so that only pairs that may touch reach FCL.
 
 Level 1 tests every geometry's bounding sphere against the others' and against the boxes
-(oriented boxes, exactly), dense over the batch and compiled (`core.collision.kernels`);
-level 2 tests the candidates' own spheres (long shapes cut into slabs). Both are grown by
-a margin (the clearance), so a pair they clear is at least that far apart. Spheres inside
-the shapes (not of convex hulls) that overlap prove a contact without FCL. `_near` turns
-the same levels into lower bounds on the distances of the pairs that come near.
+(oriented boxes, exactly); level 2 tests the candidates' own spheres (long shapes cut into
+slabs); box-shaped links and objects are then held to their box gaps. All are grown by a
+margin (the clearance), so a pair they clear is at least that far apart. Spheres inside
+the shapes (not of convex hulls) that overlap prove a contact without FCL. A check runs
+all of it in one compiled pass (`core.collision.candidate_kernel`); the numpy levels here
+are its reference (`compiled=False`). `_near` turns level 1 (compiled,
+`core.collision.kernels`) into lower bounds on the distances of the pairs that come near.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
+from core.collision.candidate_kernel import GAP_TOL_M, fused_candidates
 from core.collision.kernels import (
     EDGE_AXIS_MIN,
     box_frames,
     box_gaps,
     points_on_links,
     sphere_box_candidates,
-    sphere_level,
     sphere_pair_candidates,
 )
-from core.collision.model import KIND, CollisionModel, PairTable
+from core.collision.model import KIND, PAIR_CLASSES, CollisionModel, PairTable
 from core.model.scene import Scene
 
 
@@ -104,6 +106,8 @@ class SphereLevels:
         link_poses = batch.poses(self.scene)  # (B, L_r, 4, 4) per arm
         obj_pose, holder = self._object_poses(batch)
         tables = self._tables_for(focus, exempt)
+        if broad_phase and self.compiled:
+            return link_poses, obj_pose, self._fused(link_poses, obj_pose, holder, focus, exempt, tables, margin)
         if broad_phase:
             level1 = self._level1(link_poses, obj_pose, holder, focus, exempt, tables, margin)
         else:
@@ -128,6 +132,84 @@ class SphereLevels:
                 candidates.append((t, b_idx, p_idx, certain))
         return link_poses, obj_pose, candidates
 
+
+    def _fused(self, link_poses, obj_pose, holder, focus, exempt, tables, margin) -> list:
+        """`_candidates`' list, from one pass of `fused_candidates` over the batch."""
+        cls, p_of, args = self._flat_table(focus, exempt, margin)
+        if not len(cls):
+            return []
+        L = max(P.shape[1] for P in link_poses)
+        if len(link_poses) == 1:
+            LP = link_poses[0][None]
+        elif all(P.shape[1] == L for P in link_poses):
+            LP = np.stack(link_poses)
+        else:
+            LP = np.zeros((len(link_poses), link_poses[0].shape[0], L, 4, 4))
+            for r, P in enumerate(link_poses):
+                LP[r, :, :P.shape[1]] = P
+        m = self.model
+        if obj_pose is None:
+            obj_pose, holder = _NO_POSES, _NO_HOLDER
+        b, row, certain = fused_candidates(
+            LP, np.ascontiguousarray(obj_pose), np.ascontiguousarray(holder, np.int64),
+            -1 if focus is None else int(focus), m.geom_arm, m.geom_link, m.geom_origin, m.bound_centre, m.robot_box,
+            m.geom_touch, m.sphere_arm, m.sphere_link, m.sphere_centre, m.sphere_radius, m.sphere_inner,
+            m.box_rotation, m.box_centre, m.box_half, m.geom_owner_object, m.geom_index, *args)
+        out = []
+        k = cls[row]
+        for j, name in enumerate(PAIR_CLASSES):
+            sel = k == j
+            if sel.any():
+                out.append((tables[name], b[sel], p_of[row[sel]], certain[sel]))
+        return out
+
+    def _flat_table(self, focus, exempt, margin):
+        """The rows `fused_candidates` reads, per focus, exemptions and margin: the tables of
+        `_tables_for` one after another (the box tables box by box, as the first level lists
+        them), each row's class, its pair in its table, and the kernel's per-row arrays."""
+        key = ("flat", focus, exempt, margin)
+        if key not in self._cache:
+            m = self.model
+            tables = self._tables_for(focus, exempt)
+            cls, ga, gb, pad, thr, reach2, p_of, starts, counts, sa, sb = ([] for _ in range(11))
+            offset = 0
+            for j, name in enumerate(PAIR_CLASSES):
+                t = tables[name]
+                order = np.arange(len(t))
+                if name in ("arm-static", "arm-object"):
+                    order = np.lexsort((t.a, t.b))  # box by box, geometries in order
+                req = self._required(t, order) if margin == self.clearance_m else np.full(len(order), margin)
+                r = m.bound_radius[t.a[order]] if name != "object-static" and name != "object-object" else None
+                if name == "arm-arm":
+                    th = (r + m.bound_radius[t.b[order]] + req) ** 2
+                    rc2 = np.zeros(len(order))
+                elif r is not None:
+                    th = (r + margin) ** 2
+                    reach = np.sqrt(th) + np.linalg.norm(m.box_half[t.b[order]], axis=1)
+                    rc2 = (reach * (1.0 + 1e-9) + 1e-12) ** 2
+                else:
+                    th = rc2 = np.zeros(len(order))
+                    req = np.full(len(order), margin)
+                cls.append(np.full(len(order), j))
+                ga.append(t.a[order])
+                gb.append(t.b[order])
+                pad.append(req)
+                thr.append(th)
+                reach2.append(rc2)
+                p_of.append(order)
+                starts.append(t.starts[order] + offset)
+                counts.append(t.counts[order])
+                sa.append(t.sphere_a)
+                sb.append(t.sphere_b)
+                offset += len(t.sphere_a)
+            cat = (lambda xs, dt: np.ascontiguousarray(np.concatenate(xs), dt))
+            cls_ = cat(cls, np.int64)
+            bounds = np.searchsorted(cls_, np.arange(len(PAIR_CLASSES) + 1)).astype(np.int64)
+            args = (bounds, cat(ga, np.int64), cat(gb, np.int64), cat(pad, float), cat(thr, float),
+                    cat(reach2, float), cat(starts, np.int64), cat(counts, np.int64), cat(sa, np.int64),
+                    cat(sb, np.int64))
+            self._cache[key] = (cls_, cat(p_of, np.int64), args)
+        return self._cache[key]
 
     def _kernel_inputs(self, focus, exempt, margin):
         """Per focus, what the compiled first level reads and that never changes: the squared
@@ -308,16 +390,7 @@ class SphereLevels:
 
     def _level2(self, name, t, b_idx, p_idx, link_poses, obj_pose, cache, margin):
         """The geometries' own spheres, grown by `margin`, for the candidates whose bounding
-        spheres met."""
-        if self.compiled:
-            W, b_local = self._sphere_centres(b_idx, link_poses, cache)
-            m = self.model
-            pad = self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin)
-            keep, certain = sphere_level(name != "arm-arm", b_idx, p_idx, pad, t.counts, t.starts, t.sphere_a,
-                                         t.sphere_b, W, b_local, m.sphere_radius, m.sphere_inner,
-                                         obj_pose if obj_pose is not None else _NO_POSES, m.box_rotation,
-                                         m.box_centre, m.box_half, m.geom_owner_object, m.geom_index)
-            return b_idx[keep], p_idx[keep], certain[keep]
+        spheres met (the numpy reference of what `fused_candidates` does)."""
         rep, offs, W, sa, bs = self._sphere_pairs(t, b_idx, p_idx, link_poses, cache)
         pad = (self._required(t, p_idx) if margin == self.clearance_m else np.full(len(p_idx), margin))[rep]
         # spheres inside the shapes nearer than the margin: the shapes are too (a sure contact)
@@ -389,11 +462,7 @@ class SphereLevels:
 
 _NO_POSES = np.zeros((1, 1, 4, 4))
 """What the compiled box frames read when the scene has no objects (never indexed then)."""
-
-
-GAP_TOL_M = 1e-6
-"""Added to the margin a box gap must reach to clear a pair: the pairs it clears are those
-FCL's distance (less its tolerance, `checker.FCL_TOL_M`) would clear too."""
+_NO_HOLDER = np.full((1, 1), -1, np.int64)
 
 
 def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
