@@ -79,19 +79,20 @@ class _PairLists:
     """A pair table being built."""
 
     def __init__(self):
-        self.kinds, self.a, self.b, self.sa, self.sb, self.starts, self.counts = [], [], [], [], [], [], []
+        self.kinds, self.a, self.b, self.sa, self.sb, self.counts = [], [], [], [], [], []
 
-    def add(self, kind: str, a: int, b: int, sa, sb) -> None:
+    def add(self, kind: str, a: int, b: int, sa: np.ndarray, sb: np.ndarray) -> None:
         self.kinds.append(KIND[kind])
         self.a.append(a)
         self.b.append(b)
-        self.starts.append(len(self.sa))
         self.counts.append(len(sa))
-        self.sa.extend(int(x) for x in sa)
-        self.sb.extend(int(x) for x in sb)
+        self.sa.append(sa)
+        self.sb.append(sb)
 
     def table(self) -> PairTable:
-        return PairTable(self.kinds, self.a, self.b, self.sa, self.sb, self.starts, self.counts)
+        counts = np.array(self.counts, np.int64)
+        cat = (lambda xs: np.concatenate(xs).astype(np.int64) if xs else np.zeros(0, np.int64))
+        return PairTable(self.kinds, self.a, self.b, cat(self.sa), cat(self.sb), np.cumsum(counts) - counts, counts)
 
 
 @dataclass(frozen=True)
@@ -229,8 +230,8 @@ def _pair_tables(scene, G, geom_arm, geom_link, moving, sphere_geom, static_ids,
     disabled in the URDF, links of different arms unless both are welded to their bases,
     moving links against every static box, every robot geometry against every object, and
     objects against boxes and each other."""
-    def spheres_of(g: int) -> np.ndarray:
-        return np.flatnonzero(sphere_geom == g)
+    by_geom = [np.flatnonzero(sphere_geom == g) for g in range(G)]
+    spheres_of = by_geom.__getitem__
 
     arm_arm = _PairLists()
     for ga in range(G):
@@ -245,28 +246,38 @@ def _pair_tables(scene, G, geom_arm, geom_link, moving, sphere_geom, static_ids,
                 if not moving[ra][la] and not moving[rb][lb]:
                     continue
                 kind = "robot-robot"
-            A, B = np.meshgrid(spheres_of(ga), spheres_of(gb), indexing="ij")
-            arm_arm.add(kind, ga, gb, A.ravel(), B.ravel())
-    arm_static, arm_object = _PairLists(), _PairLists()
-    for g in range(G):
-        if not moving[geom_arm[g]][geom_link[g]]:
-            continue  # welded to the table: checked once when the scene is designed, not per state
-        s = spheres_of(g)
-        for k in static_ids:
-            arm_static.add("robot-environment", g, int(k), s, np.full(len(s), int(k)))
-    for g in range(G):
-        s = spheres_of(g)
-        for k in object_ids:
-            arm_object.add("robot-object", g, int(k), s, np.full(len(s), int(k)))
-    object_static, object_object = _PairLists(), _PairLists()
-    for k in object_ids:
-        for j in static_ids:
-            object_static.add("object-environment", int(k), int(j), [], [])
-    for i, k in enumerate(object_ids):
-        for j in object_ids[i + 1 :]:
-            object_object.add("object-object", int(k), int(j), [], [])
-    tables = (arm_arm, arm_static, arm_object, object_static, object_object)
-    return {name: t.table() for name, t in zip(PAIR_CLASSES, tables)}
+            sa, sb = spheres_of(ga), spheres_of(gb)
+            arm_arm.add(kind, ga, gb, np.repeat(sa, len(sb)), np.tile(sb, len(sa)))
+    # welded to the table: checked once when the scene is designed, not per state
+    movers = [g for g in range(G) if moving[geom_arm[g]][geom_link[g]]]
+    arm_static = _against_boxes("robot-environment", movers, static_ids, by_geom)
+    arm_object = _against_boxes("robot-object", range(G), object_ids, by_geom)
+    o, k = np.meshgrid(object_ids, static_ids, indexing="ij")
+    object_static = _bare("object-environment", o.ravel(), k.ravel())
+    i, j = np.triu_indices(len(object_ids), 1)
+    object_object = _bare("object-object", object_ids[i], object_ids[j])
+    return {name: t for name, t in zip(PAIR_CLASSES, (arm_arm.table(), arm_static, arm_object, object_static,
+                                                        object_object))}
+
+
+def _against_boxes(kind: str, geoms, boxes: np.ndarray, by_geom: list[np.ndarray]) -> PairTable:
+    """The table of robot geometries `geoms` against boxes, geometry by geometry: each
+    geometry's spheres against the box."""
+    geoms = np.asarray(list(geoms), np.int64)
+    K = len(boxes)
+    per = np.array([len(by_geom[g]) for g in geoms], np.int64)
+    counts = np.repeat(per, K)
+    sa = [np.tile(by_geom[g], K) for g in geoms]
+    return PairTable(np.full(len(counts), KIND[kind]), np.repeat(geoms, K), np.tile(boxes, len(geoms)),
+                     np.concatenate(sa) if sa else np.zeros(0, np.int64),
+                     np.repeat(np.tile(boxes, len(geoms)), counts), np.cumsum(counts) - counts, counts)
+
+
+def _bare(kind: str, a: np.ndarray, b: np.ndarray) -> PairTable:
+    """A table of box pairs, without spheres."""
+    n = len(a)
+    return PairTable(np.full(n, KIND[kind]), a, b, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(n, np.int64),
+                     np.zeros(n, np.int64))
 
 
 def _group_by_link(arm_of: np.ndarray, link_of: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
