@@ -203,13 +203,15 @@ class StaticPaths:
         """`layout` reduced to the objects path p runs into (None: it runs into none): those
         in contact at one of the samples its check looks at, at the search's step or the
         final one. Path p is free of the static scene, so these are exactly the objects that
-        would block it each alone; one pass over the samples names them all."""
-        if self._free(arm, carry, layout, p):
-            return None
+        would block it each alone; one pass over the samples names them all. (A sample is in
+        collision exactly where it has a contact, so no contact is `_free`'s verdict too.)"""
         qs = [self.world(arm, carry, layout).samples(p[:-1], p[1:])[1]]
         if self.final_resolution_m < self.resolution_m:
             qs.append(self.world(arm, carry, layout, self.final_resolution_m).samples(p[:-1], p[1:])[1])
-        names = {c for x in self.world(arm, carry, layout).contacts(np.vstack(qs)) for c in (x.a, x.b)}
+        found = self.world(arm, carry, layout).contacts(np.vstack(qs))
+        if not found:
+            return None
+        names = {c for x in found for c in (x.a, x.b)}
         hit = tuple(x if x is not None and self.scene.objects[m].name in names else None
                     for m, x in enumerate(layout))
         return hit if any(x is not None for x in hit) else layout
