@@ -171,12 +171,14 @@ EDGE_AXIS_MIN = 1e-6
 def moved_bound(P, radii):  # pragma: no cover - compiled
     """(C-1,) how far any geometry point moves between consecutive link-pose sets P (C, L, 4,
     4), at most: per link, its origin's shift plus `radii` (L,) times its rotation angle; the
-    worst link (see `core.collision.worlds.moved`)."""
+    worst link (see `core.collision.worlds.moved`). Links from the tip down, so that the
+    arccos of a link that cannot be the worst (by the bound angle <= pi sin(angle / 2)) is
+    skipped."""
     C, L = P.shape[0], P.shape[1]
     out = np.empty(max(C - 1, 0))
     for c in range(C - 1):
         best = -np.inf
-        for l in range(L):
+        for l in range(L - 1, -1, -1):
             dx = P[c + 1, l, 0, 3] - P[c, l, 0, 3]
             dy = P[c + 1, l, 1, 3] - P[c, l, 1, 3]
             dz = P[c + 1, l, 2, 3] - P[c, l, 2, 3]
@@ -185,8 +187,10 @@ def moved_bound(P, radii):  # pragma: no cover - compiled
             for i in range(3):
                 for j in range(3):
                     tr += P[c, l, i, j] * P[c + 1, l, i, j]
-            ang = np.arccos(min(max((tr - 1.0) / 2.0, -1.0), 1.0))
-            best = max(best, shift + radii[l] * ang)
+            cos = min(max((tr - 1.0) / 2.0, -1.0), 1.0)
+            if (shift + radii[l] * np.pi * np.sqrt(max((1.0 - cos) / 2.0, 0.0))) * (1.0 + 1e-12) + 1e-15 <= best:
+                continue
+            best = max(best, shift + radii[l] * np.arccos(cos))
         out[c] = best
     return out
 
