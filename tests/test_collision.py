@@ -70,7 +70,7 @@ def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
     near = (d > 0) & (d < 0.03)
     assert near.sum() > 20 and np.mean(d[near] - np.maximum(gap[near], 0.0)) < 0.0005  # face normals alone: 3 mm
     # the compiled gap is numpy's, up to the order of its sums
-    from core.collision.sphere_levels import _box_gap_numpy
+    from core.model.separation import box_gap as _box_gap_numpy
 
     np.testing.assert_allclose(gap, _box_gap_numpy(R[:, 0], c[:, 0], h[:, 0], R[:, 1], c[:, 1], h[:, 1]),
                                rtol=0, atol=1e-13)

@@ -147,3 +147,47 @@ def test_missing_or_unreached_tasks_are_reported(grid2, goals):
     plan = Plan.initial(grid2.scene).with_arm(0, tr, task=rec)
     rep = verify(plan, [grid2.tasks[0]])
     assert any(v.kind == "task" and "does not reach" in v.what for v in rep.violations)
+
+
+@pytest.mark.parametrize("name", ["bin-2", "grid-2"])
+def test_the_verifiers_bounds_never_exceed_the_distance(name):
+    """What the certificate stands on: at random configurations (objects carried and
+    resting), the verifier's cheap and tighter lower bounds of every candidate pair are at
+    most FCL's distance (capsules, containing boxes and separating axes included), and the
+    tighter ones decide many pairs the cheap ones leave to FCL."""
+    import fcl
+
+    from core.io.scenario import load
+    from core.verify.shapes import candidate_pairs, lower_bounds, scene_shapes, tighter_bounds
+
+    scene = load(name).scene
+    shapes = scene_shapes(scene)
+    pairs = candidate_pairs(scene, shapes)
+    rng = np.random.default_rng(5)
+    T = 40
+    qs = [a.rest + rng.normal(scale=0.5, size=(T, a.model.dof)) for a in scene.arms]
+    lps = [a.fk(q) for a, q in zip(scene.arms, qs)]
+    P = np.empty((T, len(shapes), 4, 4))
+    for s, sh in enumerate(shapes):
+        if sh.owner == "robot":
+            P[:, s] = lps[sh.index][:, sh.link] @ sh.local
+        elif sh.owner == "static":
+            P[:, s] = sh.local
+        else:  # objects: half of the instants in the first arm's hand, the others where they rest
+            P[:, s] = scene.objects[sh.index].pose
+            P[::2, s] = scene.arms[0].tcp_pose(qs[0][::2])
+    req = fcl.DistanceRequest()
+    near, tighter = 0, 0
+    for i, j in pairs:
+        a, b = shapes[i], shapes[j]
+        cheap, tight = lower_bounds(a, b, P[:, i], P[:, j]), tighter_bounds(a, b, P[:, i], P[:, j])
+        assert np.all(tight >= cheap)
+        for k in range(0, T, 3):
+            a.obj.setTransform(fcl.Transform(P[k, i, :3, :3], P[k, i, :3, 3]))
+            b.obj.setTransform(fcl.Transform(P[k, j, :3, :3], P[k, j, :3, 3]))
+            d = fcl.distance(a.obj, b.obj, req, fcl.DistanceResult())
+            exact = d if d >= 0 else 0.0
+            assert tight[k] <= exact + 1e-7, (a.name, b.name, k, tight[k], exact)
+            near += cheap[k] < 0.02
+            tighter += cheap[k] < 0.02 <= tight[k]
+    assert near > 50 and tighter > near // 10

@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from core.model.separation import EDGE_AXIS_MIN
+
 
 @njit(cache=True)
 def sphere_pair_candidates(C, pa, pb, thr):  # pragma: no cover - compiled
@@ -110,7 +112,7 @@ def box_frames(geom_ids, b_idx, obj_pose, rotation, centre, half, owner_object, 
 def box_gaps(Ra, ca, ha, Rb, cb, hb):  # pragma: no cover - compiled
     """(N,) the largest gap between the projections of oriented boxes a and b onto the 15
     separating axes (six face normals, nine edge cross products; see `sphere_levels.box_gap`),
-    in the order `sphere_levels._box_gap_numpy` computes them."""
+    in the order `core.model.separation.box_gap` computes them."""
     N = Ra.shape[0]
     out = np.empty(N)
     R = np.empty((3, 3))
@@ -163,8 +165,6 @@ def box_gap_one(Ra, ca, ha, Rb, cb, hb, R, A, T):  # pragma: no cover - compiled
     return best
 
 
-EDGE_AXIS_MIN = 1e-6
-"""`box_gaps`: an edge cross product shorter than this is skipped (the edges are parallel)."""
 
 
 @njit(cache=True)

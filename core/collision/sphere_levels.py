@@ -17,7 +17,6 @@ import numpy as np
 from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
 from core.collision.candidate_kernel import GAP_TOL_M, fused_candidates
 from core.collision.kernels import (
-    EDGE_AXIS_MIN,
     box_frames,
     box_gaps,
     points_on_links,
@@ -466,36 +465,9 @@ _NO_HOLDER = np.full((1, 1), -1, np.int64)
 
 
 def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
-    """(N,) a lower bound on the distance between oriented boxes a and b (rotation (N, 3, 3),
-    centre (N, 3), half extents (N, 3) each; <= 0 where they may touch): the largest gap
-    between their projections onto the 15 separating axes, the six face normals and the
-    nine cross products of their edges (the gap along any unit axis is at most the
-    distance). With the edge axes the bound is within a fraction of a millimetre of the
-    distance where a box passes over another's edge, where the face normals alone fall
-    millimetres short and FCL had to decide. Compiled (`kernels.box_gaps`); `_box_gap_numpy`
-    is the same in numpy."""
+    """`core.model.separation.box_gap` (the same bound, the same arithmetic), compiled
+    (`kernels.box_gaps`)."""
     return box_gaps(*(np.ascontiguousarray(x, float) for x in (Ra, ca, ha, Rb, cb, hb)))
-
-
-def _box_gap_numpy(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
-    d = (cb - ca)[:, :, None]
-    At = np.swapaxes(Ra, 1, 2)
-    R = At @ Rb  # R[n, i, k] = Ra_i . Rb_k
-    A = np.abs(R)
-    T = (At @ d)[..., 0]  # b's centre in a's frame
-    along_a = np.abs(T) - ha - (A @ hb[:, :, None])[..., 0]
-    along_b = np.abs(np.swapaxes(Rb, 1, 2) @ d)[..., 0] - hb - (np.swapaxes(A, 1, 2) @ ha[:, :, None])[..., 0]
-    best = np.maximum(along_a.max(axis=1), along_b.max(axis=1))
-    for i in range(3):
-        i1, i2 = (i + 1) % 3, (i + 2) % 3
-        for k in range(3):
-            k1, k2 = (k + 1) % 3, (k + 2) % 3
-            length = np.sqrt(np.maximum(1.0 - R[:, i, k] ** 2, 0.0))
-            p = np.abs(T[:, i2] * R[:, i1, k] - T[:, i1] * R[:, i2, k])
-            r = ha[:, i1] * A[:, i2, k] + ha[:, i2] * A[:, i1, k] + hb[:, k1] * A[:, i, k2] + hb[:, k2] * A[:, i, k1]
-            edge = length > EDGE_AXIS_MIN
-            best = np.maximum(best, np.where(edge, (p - r) / np.where(edge, length, 1.0), -np.inf))
-    return best
 
 
 def _cat(parts):

@@ -27,7 +27,7 @@ import numpy as np
 from core.model.contacts import ZONE_M, designed_contacts
 from core.model.polyline import polyline_distance
 from core.verify.report import ClearanceRecord, Violation
-from core.verify.shapes import Shape, World, candidate_pairs, lower_bounds, pair_names, scene_shapes
+from core.verify.shapes import Shape, World, candidate_pairs, lower_bounds, pair_names, scene_shapes, tighter_bounds
 
 FCL_SLACK_M = 1e-6
 """Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
@@ -80,6 +80,12 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
         need = 0.0 if cls == "self" else clearance_m
         record = out.clearance[cls]
         lb = lower_bounds(a, b, P[:, i], P[:, j])
+        # the dearer bounds where the cheap ones are near enough to matter: an instant whose
+        # bound could leave one of its intervals undecided, or its pair among the nearest
+        Lab = L[:, i] + L[:, j]
+        sel = np.flatnonzero(lb < need + REPORT_MARGIN_M + np.maximum(np.append(Lab, 0.0), np.insert(Lab, 0, 0.0)))
+        if len(sel):
+            lb[sel] = tighter_bounds(a, b, P[sel, i], P[sel, j])
         at, iv = _checked(a, b, holder, T, mid, spans.get((i, j), ()))
         out.intervals += int(iv.sum())
         exact: dict[int, float] = {}

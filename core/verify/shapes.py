@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from core.model.separation import box_gap as separating_gap
+
 FCL_SLACK_M = 1e-6
 """Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
 CERTIFY_TOL_M = 1e-5
@@ -39,6 +41,9 @@ class Shape:
     lever: np.ndarray | None = None  # robot shapes: (n,) per joint [m per rad or m]
     capsule: tuple[np.ndarray, np.ndarray, float] | None = None
     """A capsule that contains the shape: segment ends (3,) and (3,) in the shape's frame, radius."""
+    box: tuple[np.ndarray, np.ndarray] | None = None
+    """An oriented box that contains the shape: its (4, 4) pose in the shape's frame and (3,)
+    half extents (the box itself for boxes; about the capsule for the others)."""
 
 
 def _fcl_geometry(kind, size, vertices, faces):
@@ -142,18 +147,20 @@ def scene_shapes(scene) -> list[Shape]:
         for s in arm.model.shapes:
             rad = _radius(s.kind, s.size, s.vertices) + 1e-4
             reach = float(np.linalg.norm(s.origin[:3, 3])) + rad
+            cap = _capsule(s.kind, s.size, s.vertices)
+            box = (np.eye(4), np.asarray(s.size, float) / 2) if s.kind == "box" else _box_about(cap)
             shapes.append(Shape("robot", r, s.link, f"{arm.name}:{arm.model.link_names[s.link]}",
                                  fcl.CollisionObject(_fcl_geometry(s.kind, s.size, s.vertices, s.faces)),
-                                 s.origin, rad, lever=_levers(arm.model, s.link, reach),
-                                 capsule=_capsule(s.kind, s.size, s.vertices)))
+                                 s.origin, rad, lever=_levers(arm.model, s.link, reach), capsule=cap, box=box))
     for k, b in enumerate(scene.obstacles):
         size = np.asarray(b.size, float)
         shapes.append(Shape("static", k, -1, b.name, fcl.CollisionObject(fcl.Box(*size)), b.pose,
-                             float(np.linalg.norm(size) / 2), half=size / 2))
+                             float(np.linalg.norm(size) / 2), half=size / 2, box=(np.eye(4), size / 2)))
     for m, o in enumerate(scene.objects):
         size = np.asarray(o.size, float)
         shapes.append(Shape("object", m, -1, o.name, fcl.CollisionObject(fcl.Box(*size)), np.eye(4),
-                             float(np.linalg.norm(size) / 2), half=size / 2, capsule=_capsule("box", size, None)))
+                             float(np.linalg.norm(size) / 2), half=size / 2, capsule=_capsule("box", size, None),
+                             box=(np.eye(4), size / 2)))
     return shapes
 
 
@@ -265,9 +272,41 @@ def box_gap(centres: np.ndarray, box: np.ndarray, half: np.ndarray) -> np.ndarra
 
 
 def lower_bounds(a: Shape, b: Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
-    """(T,) lower bounds on the distance of two shapes at T instants (posed Pa, Pb)."""
+    """(T,) lower bounds on the distance of two shapes at T instants (posed Pa, Pb): their
+    bounding spheres, or a sphere against a box."""
     if a.half is not None and b.half is None:
         a, b, Pa, Pb = b, a, Pb, Pa
     if b.half is not None and a.half is None:
         return box_gap(Pa[:, :3, 3], Pb, b.half) - a.radius
     return np.linalg.norm(Pa[:, :3, 3] - Pb[:, :3, 3], axis=1) - a.radius - b.radius
+
+
+def tighter_bounds(a: Shape, b: Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
+    """(T,) lower bounds at least those of `lower_bounds`, dearer: the larger of those, the
+    gap between the containing capsules' segments less their radii, and the separating-axis
+    gap of the containing boxes (`core.model.separation.box_gap`). Where the bounding
+    spheres of two long links overlap, the capsules are often still apart by centimetres."""
+    out = lower_bounds(a, b, Pa, Pb)
+    if a.capsule is not None and b.capsule is not None:
+        ends = [P[:, :3, :3] @ c + P[:, :3, 3] for P, sh in ((Pa, a), (Pb, b)) for c in sh.capsule[:2]]
+        out = np.maximum(out, segment_distances(*ends) - a.capsule[2] - b.capsule[2])
+    if a.box is not None and b.box is not None:
+        Ba, Bb = Pa @ a.box[0], Pb @ b.box[0]
+        T = len(Ba)
+        out = np.maximum(out, separating_gap(Ba[:, :3, :3], Ba[:, :3, 3], np.broadcast_to(a.box[1], (T, 3)),
+                                             Bb[:, :3, :3], Bb[:, :3, 3], np.broadcast_to(b.box[1], (T, 3))))
+    return out
+
+
+def _box_about(capsule) -> tuple[np.ndarray, np.ndarray]:
+    """The box about a capsule (segment p0-p1, radius r): pose (4, 4) and half extents (3,)."""
+    p0, p1, r = capsule
+    u = p1 - p0
+    length = float(np.linalg.norm(u))
+    x = u / length if length > 0 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(x, [0.0, 0.0, 1.0] if abs(x[2]) < 0.9 else [1.0, 0.0, 0.0])
+    y /= np.linalg.norm(y)
+    pose = np.eye(4)
+    pose[:3, :3] = np.column_stack([x, y, np.cross(x, y)])
+    pose[:3, 3] = (p0 + p1) / 2
+    return pose, np.array([length / 2 + r, r, r])
