@@ -158,7 +158,8 @@ def test_the_verifiers_bounds_never_exceed_the_distance(name):
     import fcl
 
     from core.io.scenario import load
-    from core.verify.shapes import candidate_pairs, lower_bounds, scene_shapes, tighter_bounds
+    from core.verify.pair_bounds import PairBounds
+    from core.verify.shapes import candidate_pairs, scene_shapes
 
     scene = load(name).scene
     shapes = scene_shapes(scene)
@@ -177,11 +178,15 @@ def test_the_verifiers_bounds_never_exceed_the_distance(name):
             P[:, s] = scene.objects[sh.index].pose
             P[::2, s] = scene.arms[0].tcp_pose(qs[0][::2])
     req = fcl.DistanceRequest()
+    bounds = PairBounds(shapes, pairs)
+    cheap_all = bounds.cheap(P)
+    t_all, p_all = np.nonzero(np.ones_like(cheap_all, bool))
+    tight_all = bounds.tighter(P, t_all, p_all, cheap_all[t_all, p_all]).reshape(cheap_all.shape)
+    assert np.all(tight_all >= cheap_all)
     near, tighter = 0, 0
-    for i, j in pairs:
+    for p, (i, j) in enumerate(pairs):
         a, b = shapes[i], shapes[j]
-        cheap, tight = lower_bounds(a, b, P[:, i], P[:, j]), tighter_bounds(a, b, P[:, i], P[:, j])
-        assert np.all(tight >= cheap)
+        cheap, tight = cheap_all[:, p], tight_all[:, p]
         for k in range(0, T, 3):
             a.obj.setTransform(fcl.Transform(P[k, i, :3, :3], P[k, i, :3, 3]))
             b.obj.setTransform(fcl.Transform(P[k, j, :3, :3], P[k, j, :3, 3]))

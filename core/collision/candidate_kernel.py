@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from core.collision.kernels import box_gap_one
+from core.model.separation import box_gap_one
 
 ARM_ARM, ARM_STATIC, ARM_OBJECT, OBJECT_STATIC, OBJECT_OBJECT = 0, 1, 2, 3, 4
 """Row classes of the flat table (`model.PAIR_CLASSES`, in that order)."""

@@ -16,15 +16,10 @@ import numpy as np
 
 from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
 from core.collision.candidate_kernel import GAP_TOL_M, fused_candidates
-from core.collision.kernels import (
-    box_frames,
-    box_gaps,
-    points_on_links,
-    sphere_box_candidates,
-    sphere_pair_candidates,
-)
+from core.collision.kernels import box_frames, points_on_links, sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KIND, PAIR_CLASSES, CollisionModel, PairTable
 from core.model.scene import Scene
+from core.model.separation import box_gaps
 
 
 class SphereLevels:
@@ -466,7 +461,7 @@ _NO_HOLDER = np.full((1, 1), -1, np.int64)
 
 def box_gap(Ra, ca, ha, Rb, cb, hb) -> np.ndarray:
     """`core.model.separation.box_gap` (the same bound, the same arithmetic), compiled
-    (`kernels.box_gaps`)."""
+    (`core.model.separation.box_gaps`)."""
     return box_gaps(*(np.ascontiguousarray(x, float) for x in (Ra, ca, ha, Rb, cb, hb)))
 
 

@@ -26,8 +26,9 @@ import numpy as np
 
 from core.model.contacts import ZONE_M, designed_contacts
 from core.model.polyline import polyline_distance
+from core.verify.pair_bounds import PairBounds
 from core.verify.report import ClearanceRecord, Violation
-from core.verify.shapes import Shape, World, candidate_pairs, lower_bounds, pair_names, scene_shapes, tighter_bounds
+from core.verify.shapes import Shape, World, candidate_pairs, pair_names, scene_shapes
 
 FCL_SLACK_M = 1e-6
 """Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
@@ -74,23 +75,38 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
     mid = (T[:-1] + T[1:]) / 2
     req = fcl.DistanceRequest()
     lows = []  # (class, lower bound, pair, instant) of checked instants nearer than the clearance plus the margin
-    for i, j in pairs:
+    classes = [pair_names(shapes[i], shapes[j])[0] for i, j in pairs]
+    need = np.array([0.0 if c == "self" else clearance_m for c in classes])
+    bounds = PairBounds(shapes, pairs)
+    lb_all = bounds.cheap(P)  # (T, N)
+    Lab = L[:, bounds.I] + L[:, bounds.J]  # (T-1, N): how much nearer each pair can come per interval
+    # the dearer bounds where the cheap ones are near enough to matter: an instant whose bound
+    # could leave one of its intervals undecided, or its pair among the nearest
+    zero = np.zeros((1, len(pairs)))
+    reach = np.maximum(np.vstack([Lab, zero]), np.vstack([zero, Lab]))
+    te, pe = np.nonzero(lb_all < need + REPORT_MARGIN_M + reach)
+    lb_all[te, pe] = bounds.tighter(P, te, pe, lb_all[te, pe])
+    # a pair checked at every instant (not objects alone, no designed contact) whose bounds
+    # decide every interval and come nowhere near: proven here, for all such pairs at once
+    iv_bound = (lb_all[:-1] + lb_all[1:] - Lab) / 2  # (T-1, N)
+    plain = np.array([shapes[i].owner == "robot" or shapes[j].owner == "robot" for i, j in pairs], bool)
+    plain &= np.array([(i, j) not in spans for i, j in pairs], bool)
+    settled = plain & (iv_bound >= need - CERTIFY_TOL_M).all(axis=0) & (lb_all >= need + REPORT_MARGIN_M).all(axis=0)
+    for p in np.flatnonzero(settled):
+        out.intervals += len(mid)
+        if len(mid):
+            out.clearance[classes[p]].bound(float(iv_bound[:, p].min()))
+    for p in np.flatnonzero(~settled):
+        i, j = pairs[p]
         a, b = shapes[i], shapes[j]
-        cls = pair_names(a, b)[0]
-        need = 0.0 if cls == "self" else clearance_m
+        cls = classes[p]
         record = out.clearance[cls]
-        lb = lower_bounds(a, b, P[:, i], P[:, j])
-        # the dearer bounds where the cheap ones are near enough to matter: an instant whose
-        # bound could leave one of its intervals undecided, or its pair among the nearest
-        Lab = L[:, i] + L[:, j]
-        sel = np.flatnonzero(lb < need + REPORT_MARGIN_M + np.maximum(np.append(Lab, 0.0), np.insert(Lab, 0, 0.0)))
-        if len(sel):
-            lb[sel] = tighter_bounds(a, b, P[sel, i], P[sel, j])
+        lb = lb_all[:, p]
         at, iv = _checked(a, b, holder, T, mid, spans.get((i, j), ()))
         out.intervals += int(iv.sum())
         exact: dict[int, float] = {}
 
-        def dist(k: int, a=a, b=b, i=i, j=j, exact=exact, record=record) -> float:
+        def dist(k: int, a=a, b=b, i=i, j=j, exact=exact, record=record, at=at) -> float:
             if k not in exact:
                 exact[k] = _fcl_distance(a, b, P[k, i], P[k, j], req)
                 out.distance_queries += 1
@@ -98,28 +114,28 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
                     record.note(exact[k], a.name, b.name, float(T[k]))
             return exact[k]
 
-        undecided = iv & ((lb[:-1] + lb[1:] - L[:, i] - L[:, j]) / 2 < need - CERTIFY_TOL_M)
-        bad = [(float(T[k]), dist(int(k))) for k in np.flatnonzero(at & (lb < need))
-               if dist(int(k)) < need - CERTIFY_TOL_M]
+        undecided = iv & (iv_bound[:, p] < need[p] - CERTIFY_TOL_M)
+        bad = [(float(T[k]), dist(int(k))) for k in np.flatnonzero(at & (lb < need[p]))
+               if dist(int(k)) < need[p] - CERTIFY_TOL_M]
         work = []
         for k in np.flatnonzero(undecided):
             d0, d1 = dist(int(k)), dist(int(k) + 1)
-            bound = (d0 + d1 - L[k, i] - L[k, j]) / 2
-            if bound >= need - CERTIFY_TOL_M:
+            bound = (d0 + d1 - Lab[k, p]) / 2
+            if bound >= need[p] - CERTIFY_TOL_M:
                 record.bound(bound)
             else:
                 work.append((float(T[k]), float(T[k + 1]), d0, d1))
         certain = iv & ~undecided
         if certain.any():
-            record.bound(float(((lb[:-1] + lb[1:] - L[:, i] - L[:, j]) / 2)[certain].min()))
-        bad += _split(world, a, b, i, j, work, need, req, out, record)
-        near = np.flatnonzero(at & (lb < need + REPORT_MARGIN_M))
+            record.bound(float(iv_bound[certain, p].min()))
+        bad += _split(world, a, b, i, j, work, need[p], req, out, record)
+        near = np.flatnonzero(at & (lb < need[p] + REPORT_MARGIN_M))
         lows += [(cls, float(lb[k]), i, j, int(k)) for k in near if int(k) not in exact]
         if bad:
             out.certified = False
             # collisions by time, the first ones first; a pair only too near, at its nearest
             bad.sort(key=lambda x: (x[1] > 0, x[0] if x[1] <= 0 else x[1]))
-            out.violations += [_violation(scene, a, b, cls, t, d, need) for t, d in bad[:max_per_pair]]
+            out.violations += [_violation(scene, a, b, cls, t, d, need[p]) for t, d in bad[:max_per_pair]]
     _measure_nearest(out, lows, shapes, P, T, req)
     return out
 

@@ -1,7 +1,7 @@
 """The verifier's own geometry: every collision shape of the scene as its own FCL object with
 a bounding sphere about its origin, the pairs the world rules check, where every shape is
-at a set of instants, how far its points can travel between two, and lower bounds on the
-distances of pairs from their spheres and boxes."""
+at a set of instants, and how far its points can travel between two (the bounds on the
+distances of pairs: `core.verify.pair_bounds`)."""
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -9,8 +9,7 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
-
-from core.model.separation import box_gap as separating_gap
+from numba import njit
 
 FCL_SLACK_M = 1e-6
 """Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
@@ -43,7 +42,8 @@ class Shape:
     """A capsule that contains the shape: segment ends (3,) and (3,) in the shape's frame, radius."""
     box: tuple[np.ndarray, np.ndarray] | None = None
     """An oriented box that contains the shape: its (4, 4) pose in the shape's frame and (3,)
-    half extents (the box itself for boxes; about the capsule for the others)."""
+    half extents (the box itself for boxes; about the capsule for the others). The capsule
+    and the box give `core.verify.pair_bounds` its tighter bounds."""
 
 
 def _fcl_geometry(kind, size, vertices, faces):
@@ -101,25 +101,49 @@ def segment_point_distance(p0: np.ndarray, p1: np.ndarray, x: np.ndarray) -> np.
 
 def segment_distances(p0, p1, q0, q1) -> np.ndarray:
     """(...,) distance between segments p0-p1 and q0-q1 ((..., 3) each): the closest points
-    with both parameters clamped to [0, 1], the clamped one solved again (exact)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.einsum("...i,...i", d1, d1)
-    e = np.einsum("...i,...i", d2, d2)
-    f = np.einsum("...i,...i", d2, r)
-    c = np.einsum("...i,...i", d1, r)
-    b = np.einsum("...i,...i", d1, d2)
-    den = a * e - b * b
+    with both parameters clamped to [0, 1], the clamped one solved again (exact). Compiled
+    (`segment_distance`, one pair at a time)."""
+    shape = np.broadcast_shapes(*(np.shape(x) for x in (p0, p1, q0, q1)))
+    flat = [np.ascontiguousarray(np.broadcast_to(x, shape), float).reshape(-1, 3) for x in (p0, p1, q0, q1)]
+    out = np.empty(len(flat[0]))
+    _segment_distances(*flat, out)
+    return out.reshape(shape[:-1])
+
+
+@njit(cache=True)
+def _segment_distances(p0, p1, q0, q1, out):  # pragma: no cover - compiled
+    for n in range(out.shape[0]):
+        out[n] = segment_distance(p0[n], p1[n], q0[n], q1[n])
+
+
+@njit(cache=True)
+def segment_distance(p0, p1, q0, q1):  # pragma: no cover - compiled
+    """The distance between segments p0-p1 and q0-q1 ((3,) each), as `segment_distances`."""
     tiny = 1e-15
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_alone = np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0)  # q a point
-        s = np.where(den > tiny, np.clip((b * f - c * e) / np.where(den > tiny, den, 1.0), 0.0, 1.0), 0.0)
-        s = np.where(e > tiny, s, s_alone)
-        t = np.where(e > tiny, (b * s + f) / np.where(e > tiny, e, 1.0), 0.0)
-        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0), s)
-        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0), s)
-    t = np.clip(t, 0.0, 1.0)
-    gap = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
-    return np.linalg.norm(gap, axis=-1)
+    a = e = f = c = b = 0.0
+    for k in range(3):
+        d1, d2, r = p1[k] - p0[k], q1[k] - q0[k], p0[k] - q0[k]
+        a += d1 * d1
+        e += d2 * d2
+        f += d2 * r
+        c += d1 * r
+        b += d1 * d2
+    den = a * e - b * b
+    s_alone = min(max(-c / a, 0.0), 1.0) if a > tiny else 0.0  # q a point
+    s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > tiny else 0.0
+    if not e > tiny:
+        s = s_alone
+    t = (b * s + f) / e if e > tiny else 0.0
+    if t < 0:
+        s = min(max(-c / a, 0.0), 1.0) if a > tiny else 0.0
+    if t > 1:
+        s = min(max((b - c) / a, 0.0), 1.0) if a > tiny else 0.0
+    t = min(max(t, 0.0), 1.0)
+    g2 = 0.0
+    for k in range(3):
+        g = (p0[k] + s * (p1[k] - p0[k])) - (q0[k] + t * (q1[k] - q0[k]))
+        g2 += g * g
+    return np.sqrt(g2)
 
 
 def _levers(model, link: int, reach: float) -> np.ndarray:
@@ -263,39 +287,6 @@ class World:
             if c.arm == arm:
                 held |= (t1 > c.t_pick) & (t0 < c.t_place)
         return held
-
-
-def box_gap(centres: np.ndarray, box: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(T,) distance from points (T, 3) to a box posed by box (T, 4, 4) with half extents."""
-    local = np.einsum("tij,ti->tj", box[:, :3, :3], centres - box[:, :3, 3])
-    return np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
-
-
-def lower_bounds(a: Shape, b: Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
-    """(T,) lower bounds on the distance of two shapes at T instants (posed Pa, Pb): their
-    bounding spheres, or a sphere against a box."""
-    if a.half is not None and b.half is None:
-        a, b, Pa, Pb = b, a, Pb, Pa
-    if b.half is not None and a.half is None:
-        return box_gap(Pa[:, :3, 3], Pb, b.half) - a.radius
-    return np.linalg.norm(Pa[:, :3, 3] - Pb[:, :3, 3], axis=1) - a.radius - b.radius
-
-
-def tighter_bounds(a: Shape, b: Shape, Pa: np.ndarray, Pb: np.ndarray) -> np.ndarray:
-    """(T,) lower bounds at least those of `lower_bounds`, dearer: the larger of those, the
-    gap between the containing capsules' segments less their radii, and the separating-axis
-    gap of the containing boxes (`core.model.separation.box_gap`). Where the bounding
-    spheres of two long links overlap, the capsules are often still apart by centimetres."""
-    out = lower_bounds(a, b, Pa, Pb)
-    if a.capsule is not None and b.capsule is not None:
-        ends = [P[:, :3, :3] @ c + P[:, :3, 3] for P, sh in ((Pa, a), (Pb, b)) for c in sh.capsule[:2]]
-        out = np.maximum(out, segment_distances(*ends) - a.capsule[2] - b.capsule[2])
-    if a.box is not None and b.box is not None:
-        Ba, Bb = Pa @ a.box[0], Pb @ b.box[0]
-        T = len(Ba)
-        out = np.maximum(out, separating_gap(Ba[:, :3, :3], Ba[:, :3, 3], np.broadcast_to(a.box[1], (T, 3)),
-                                             Bb[:, :3, :3], Bb[:, :3, 3], np.broadcast_to(b.box[1], (T, 3))))
-    return out
 
 
 def _box_about(capsule) -> tuple[np.ndarray, np.ndarray]:
