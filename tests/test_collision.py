@@ -324,3 +324,23 @@ def test_a_clearance_makes_near_states_not_free_and_exemptions_lift_it(grid2):
     table = next(k for k, b in enumerate(grid2.scene.obstacles) if b.name == "table")
     pen = roomy.exempt_pairs(arm=0, links=arm.touch_links, target=("static", table))
     assert not roomy.check_arm(0, q[None], others, exempt=pen)[0]
+
+
+def test_arms_fk_fills_one_array_the_broad_phase_reads_as_it_is(grid2):
+    """Link poses of several arms computed into views of one array (what a check reads
+    without copying them together) equal each arm's own FK; poses from elsewhere are not
+    taken for such views."""
+    from core.collision.batch import arms_fk, stacked
+
+    arms = grid2.scene.arms
+    rng = np.random.default_rng(2)
+    qs = [random_configs(a.model, 9, rng) for a in arms]
+    views = arms_fk(arms, qs)
+    for a, q, P in zip(arms, qs, views):
+        np.testing.assert_array_equal(P, a.fk(q))
+    base = stacked(views)
+    assert base is not None and base.shape == (len(arms),) + views[0].shape
+    assert stacked([a.fk(q) for a, q in zip(arms, qs)]) is None
+    assert stacked(views[::-1]) is None
+    with pytest.raises(ValueError, match="out must be"):
+        arms[0].fk(qs[0], out=np.empty((3, 2, 4, 4)))

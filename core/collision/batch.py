@@ -75,7 +75,36 @@ class WorldBatch:
         """Per arm of `scene`, (B, L_r, 4, 4) link poses at q."""
         if self.link_poses is not None:
             return list(self.link_poses)
-        return [arm.fk(q) for arm, q in zip(scene.arms, self.q)]
+        return arms_fk(scene.arms, self.q)
+
+
+def arms_fk(arms, qs) -> list[np.ndarray]:
+    """Per arm, (B, L_r, 4, 4) link poses at qs[r] (B, n_r): where the arms have as many
+    links, views of one (R, B, L, 4, 4) array (`stacked`), which the broad phase reads as it
+    is instead of copying the arms' poses together."""
+    B = {len(q) for q in qs}
+    L = {len(a.model.link_names) for a in arms}
+    if len(arms) < 2 or len(B) != 1 or len(L) != 1:
+        return [arm.fk(q) for arm, q in zip(arms, qs)]
+    out = np.empty((len(arms), B.pop(), L.pop(), 4, 4))
+    for r, (arm, q) in enumerate(zip(arms, qs)):
+        arm.fk(q, out=out[r])
+    return list(out)
+
+
+def stacked(link_poses) -> np.ndarray | None:
+    """The (R, B, L, 4, 4) array that per-arm link poses (B, L, 4, 4) are the views of, in
+    order (`arms_fk`), or None."""
+    base = link_poses[0].base
+    if base is None or base.ndim != 5 or base.shape != (len(link_poses),) + link_poses[0].shape:
+        return None
+    if not base.flags.c_contiguous:
+        return None
+    step = base.strides[0]
+    start = base.__array_interface__["data"][0]
+    ok = all(P.base is base and P.__array_interface__["data"][0] == start + r * step
+             for r, P in enumerate(link_poses))
+    return base if ok else None
 
 
 CHUNK_STATES = 512

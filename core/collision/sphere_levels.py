@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch
+from core.collision.batch import NO_EXEMPT, Exempt, WorldBatch, stacked
 from core.collision.candidate_kernel import GAP_TOL_M, fused_candidates
 from core.collision.kernels import box_frames, points_on_links, sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KIND, PAIR_CLASSES, CollisionModel, PairTable
@@ -133,11 +133,10 @@ class SphereLevels:
         if not len(cls):
             return []
         L = max(P.shape[1] for P in link_poses)
-        if len(link_poses) == 1:
-            LP = link_poses[0][None]
-        elif all(P.shape[1] == L for P in link_poses):
+        LP = stacked(link_poses) if len(link_poses) > 1 else link_poses[0][None]
+        if LP is None and all(P.shape[1] == L for P in link_poses):
             LP = np.stack(link_poses)
-        else:
+        elif LP is None:
             LP = np.zeros((len(link_poses), link_poses[0].shape[0], L, 4, 4))
             for r, P in enumerate(link_poses):
                 LP[r, :, :P.shape[1]] = P

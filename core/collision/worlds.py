@@ -17,6 +17,7 @@ import copy
 
 import numpy as np
 
+from core.collision.batch import arms_fk
 from core.collision.certify import Certificate, CertifiedMotion, certify, initial_times
 from core.collision.checker import NO_EXEMPT, CollisionChecker, Contact, Exempt, WorldBatch
 from core.collision.edges import edges_free, first_free
@@ -92,7 +93,7 @@ class PlanWorld:
         arms = self.checker.scene.arms
         if not len(self.plan.objects):
             return WorldBatch(tuple(qs))
-        lp = tuple(a.fk(x) for a, x in zip(arms, qs))  # for the carried objects and the checker alike
+        lp = tuple(arms_fk(arms, qs))  # for the carried objects and the checker alike
         poses, holder = self.plan.objects_at(t, tuple(qs), lp)
         if self.carry is not None:
             m, grasp = self.carry

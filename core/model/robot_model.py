@@ -224,12 +224,14 @@ class RobotModel:
             moving[i] = moving[self.parent[i]] or self.joint_type[i] != FIXED
         return moving
 
-    def fk(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    def fk(self, q: np.ndarray, base: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Poses of every link for a batch of configurations.
 
         Args:
             q: (..., n) joint positions.
             base: optional (4, 4) pose of the root link in the world.
+            out: a C-contiguous (B, L, 4, 4) array to fill (B configurations: q is (B, n)),
+                a slice of a larger one, say; None: a new one.
         Returns:
             (..., L, 4, 4) link poses (world frame if `base` is given, else root frame).
         """
@@ -240,12 +242,15 @@ class RobotModel:
         batch = q.shape[:-1]
         qf = q.reshape(-1, n)
         L = len(self.link_names)
-        out = self._fk_compiled(qf, base)
+        out = self._fk_compiled(qf, base, out)
         return out.reshape(batch + (L, 4, 4))
 
-    def _fk_compiled(self, qf: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+    def _fk_compiled(self, qf: np.ndarray, base: np.ndarray | None, out: np.ndarray | None = None) -> np.ndarray:
         """FK in one compiled loop (`core.model.fk_kernel`): the quickest at every batch size."""
-        out = np.empty((qf.shape[0], len(self.link_names), 4, 4))
+        if out is None:
+            out = np.empty((qf.shape[0], len(self.link_names), 4, 4))
+        elif out.shape != (qf.shape[0], len(self.link_names), 4, 4) or not out.flags.c_contiguous:
+            raise ValueError(f"fk: out must be C-contiguous {(qf.shape[0], len(self.link_names), 4, 4)}")
         fk_tree(np.ascontiguousarray(qf), _EYE4 if base is None else np.asarray(base, dtype=float),
                 *self._kernel_tree, out)
         return out

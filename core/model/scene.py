@@ -64,9 +64,9 @@ class Arm:
         """(n,) usable joint jerk [rad/s^3]."""
         return self.limits.jerk
 
-    def fk(self, q: np.ndarray) -> np.ndarray:
-        """(..., L, 4, 4) world link poses."""
-        return self.model.fk(q, self.base)
+    def fk(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """(..., L, 4, 4) world link poses (into `out`, see `RobotModel.fk`)."""
+        return self.model.fk(q, self.base, out)
 
     def tcp_pose(self, q: np.ndarray) -> np.ndarray:
         """(..., 4, 4) world pose of the tool centre point."""
