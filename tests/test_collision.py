@@ -43,7 +43,8 @@ def test_broad_phase_never_clears_a_colliding_state(name, n, clearance):
 def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
     """The separating-axis gap of two oriented boxes never exceeds FCL's distance, is that
     distance when the boxes are apart along a face normal, and with the edge axes within a
-    fraction of a millimetre of it for boxes that come near in any pose."""
+    fraction of a millimetre of it for boxes that come near in any pose; the distance of the
+    points the projections find (what proves a pair too near) never falls below it."""
     import fcl
 
     from core.collision.sphere_levels import box_gap
@@ -69,6 +70,16 @@ def test_the_box_gap_bounds_the_distance_of_two_boxes_from_below():
     assert (gap > 0).sum() > N // 4  # most apart pairs are told apart
     near = (d > 0) & (d < 0.03)
     assert near.sum() > 20 and np.mean(d[near] - np.maximum(gap[near], 0.0)) < 0.0005  # face normals alone: 3 mm
+    # two points, one in each box: never nearer than the boxes are, 0 where they overlap, and
+    # mostly near the distance when they come near
+    from core.model.separation import box_distance_above
+
+    x, y = np.empty(3), np.empty(3)
+    above = np.array([box_distance_above(R[k, 0], c[k, 0], h[k, 0], R[k, 1], c[k, 1], h[k, 1], x, y)
+                      for k in range(N)])
+    assert np.all(above >= d - 1e-9)
+    assert np.all(above[d == 0] < 0.02) and (above[d == 0] < 1e-9).mean() > 0.5
+    assert np.median(above[near] - d[near]) < 0.002
     # the compiled gap is numpy's, up to the order of its sums
     from core.model.separation import box_gap as _box_gap_numpy
 

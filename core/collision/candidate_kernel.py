@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from core.model.separation import box_gap_one
+from core.model.separation import box_distance_above, box_gap_one
 
 ARM_ARM, ARM_STATIC, ARM_OBJECT, OBJECT_STATIC, OBJECT_OBJECT = 0, 1, 2, 3, 4
 """Row classes of the flat table (`model.PAIR_CLASSES`, in that order)."""
@@ -66,6 +66,8 @@ def fused_candidates(LP, obj_pose, holder, focus, geom_arm, geom_link, geom_orig
     R = np.empty((3, 3))
     A = np.empty((3, 3))
     T = np.empty(3)
+    pt_a = np.empty(3)
+    pt_b = np.empty(3)
     for b in range(B):
         if n + P > cap:  # room for every row of this state
             cap = 2 * cap + P
@@ -175,6 +177,8 @@ def fused_candidates(LP, obj_pose, holder, focus, geom_arm, geom_link, geom_orig
                     ca[i] = acc
                     ha[i] = box_half[a, i]
                 keep = box_gap_one(Ra, ca, ha, Rb, cb, hb, R, A, T) < pad[row] + GAP_TOL_M
+                # two points, one in each box, nearer than the margin: too near for sure, no FCL
+                sure = keep and box_distance_above(Ra, ca, ha, Rb, cb, hb, pt_a, pt_b) < pad[row]
             if keep:
                 out_b[n], out_r[n], out_c[n] = b, row, sure
                 n += 1
@@ -195,7 +199,8 @@ def fused_candidates(LP, obj_pose, holder, focus, geom_arm, geom_link, geom_orig
                 else:
                     _static_frame(box_rotation, box_centre, box_half, o, Rb, cb, hb)
                 if box_gap_one(Ra, ca, ha, Rb, cb, hb, R, A, T) < pad[row] + GAP_TOL_M:
-                    out_b[n], out_r[n], out_c[n] = b, row, False
+                    out_b[n], out_r[n] = b, row
+                    out_c[n] = box_distance_above(Ra, ca, ha, Rb, cb, hb, pt_a, pt_b) < pad[row]
                     n += 1
     return out_b[:n], out_r[:n], out_c[:n]
 

@@ -19,7 +19,7 @@ from core.collision.candidate_kernel import GAP_TOL_M, fused_candidates
 from core.collision.kernels import box_frames, points_on_links, sphere_box_candidates, sphere_pair_candidates
 from core.collision.model import KIND, PAIR_CLASSES, CollisionModel, PairTable
 from core.model.scene import Scene
-from core.model.separation import box_gaps
+from core.model.separation import box_distance_above, box_gaps
 
 
 class SphereLevels:
@@ -122,9 +122,33 @@ class SphereLevels:
             if len(b_idx) and broad_phase and name in ("arm-static", "arm-object"):
                 keep = certain | self._boxes_near(t, b_idx, p_idx, link_poses, obj_pose, margin)
                 b_idx, p_idx, certain = b_idx[keep], p_idx[keep], certain[keep]
+            if len(b_idx) and broad_phase and name != "arm-arm":
+                certain = certain | self._boxes_too_near(name, t, b_idx, p_idx, link_poses, obj_pose, margin)
             if len(b_idx):
                 candidates.append((t, b_idx, p_idx, certain))
         return link_poses, obj_pose, candidates
+
+    def _boxes_too_near(self, name, t, b_idx, p_idx, link_poses, obj_pose, margin) -> np.ndarray:
+        """(C,) which candidates are two boxes (a box-shaped link or an object against a box)
+        with a point in each nearer than the margin (`box_distance_above`): too near for sure."""
+        out = np.zeros(len(b_idx), bool)
+        if name in ("arm-static", "arm-object"):
+            sel, _ = self._robot_box_gaps(t, b_idx, p_idx, link_poses, obj_pose)
+            if not len(sel):
+                return out
+            ga, bs = t.a[p_idx[sel]], b_idx[sel]
+            Pa = np.stack([link_poses[self.model.geom_arm[g]][b, self.model.geom_link[g]] @ self.model.geom_origin[g]
+                           for g, b in zip(ga, bs)])
+            Ra, ca, ha = Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga]
+        else:
+            sel = np.arange(len(b_idx))
+            Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
+        Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], b_idx[sel], obj_pose)
+        pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
+        x, y = np.empty(3), np.empty(3)
+        out[sel] = [box_distance_above(*(np.ascontiguousarray(v[k], float) for v in (Ra, ca, ha, Rb, cb, hb)), x, y)
+                    < pad[k] for k in range(len(sel))]
+        return out
 
 
     def _fused(self, link_poses, obj_pose, holder, focus, exempt, tables, margin) -> list:

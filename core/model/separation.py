@@ -96,3 +96,37 @@ def box_gap_one(Ra, ca, ha, Rb, cb, hb, R, A, T):  # pragma: no cover - compiled
             r = ha[i1] * A[i2, k] + ha[i2] * A[i1, k] + hb[k1] * A[i, k2] + hb[k2] * A[i, k1]
             best = max(best, (p - r) / length)
     return best
+
+
+ROUNDS = 6
+"""`box_distance_above`: projections back and forth (each brings the points nearer)."""
+
+
+@njit(cache=True)
+def box_distance_above(Ra, ca, ha, Rb, cb, hb, x, y):  # pragma: no cover - compiled
+    """An upper bound on the distance between oriented boxes a and b (rotation (3, 3), centre
+    (3,), half extents (3,) each): the distance of two points, one in each box, found by
+    projecting a's centre onto b and back onto a, `ROUNDS` times, and once more onto b (0
+    where a point of one lies in the other). x, y (3,) are scratch."""
+    for i in range(3):
+        x[i] = ca[i]
+    for _ in range(ROUNDS):
+        _closest_in_box(Rb, cb, hb, x, y)
+        _closest_in_box(Ra, ca, ha, y, x)
+    _closest_in_box(Rb, cb, hb, x, y)
+    d2 = 0.0
+    for i in range(3):
+        d2 += (x[i] - y[i]) ** 2
+    return np.sqrt(d2)
+
+
+@njit(cache=True)
+def _closest_in_box(R, c, h, p, out):  # pragma: no cover - compiled
+    """out (3,): the point of the box (R, c, h) nearest p (3,)."""
+    for i in range(3):
+        out[i] = c[i]
+    for j in range(3):
+        s = R[0, j] * (p[0] - c[0]) + R[1, j] * (p[1] - c[1]) + R[2, j] * (p[2] - c[2])
+        s = min(max(s, -h[j]), h[j])
+        for i in range(3):
+            out[i] += R[i, j] * s
