@@ -46,10 +46,14 @@ rm -f "$log"
 # the compiled kernels (numba, cached beside their modules), once here: a new machine would
 # otherwise compile them during its first plan (about 12 s, a third of the app's default
 # budget). A bin-picking plan runs every kernel; quietly, as a failure shows in the first run.
-# Caches of an earlier version go first: numba checks a kernel's own file for changes, not
-# those of the kernels it calls from other modules, so after an update it could run a stale one.
-find core app -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null || true
-warm=$(mktemp -d)
-.venv/bin/python -m core solve bin-2 --method greedy --no-baselines --no-png --no-ros2 --no-schedule -q \
-  --out "$warm" >/dev/null 2>&1 || true
-rm -rf "$warm"
+# Caches of another version of the code go first: numba checks a kernel's own file for
+# changes, not those of the kernels it calls from other modules, so after an update it could
+# run a stale one. The sources the caches were built from are stamped in .venv.
+stamp=$(find core -name '*.py' -print0 | sort -z | xargs -0 cat | sha1sum | cut -d' ' -f1)
+if [ "$(cat .venv/.kernels-built-from 2>/dev/null)" != "$stamp" ]; then
+  find core app -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null || true
+  warm=$(mktemp -d)
+  .venv/bin/python -m core solve bin-2 --method greedy --no-baselines --no-png --no-ros2 --no-schedule -q \
+    --out "$warm" >/dev/null 2>&1 && echo "$stamp" > .venv/.kernels-built-from
+  rm -rf "$warm"
+fi
