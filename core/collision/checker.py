@@ -58,6 +58,8 @@ class CollisionChecker(SphereLevels):
         self._request = fcl.CollisionRequest()
         self._dist_request = fcl.DistanceRequest()
         self._cache: dict = {}
+        self._posed_for: tuple = (None, None, {})
+        """The poses the FCL objects were last set from, and per geometry the state."""
 
     def __reduce__(self):
         # FCL objects do not pickle: a checker travels as its scene and is rebuilt (Ray workers)
@@ -282,13 +284,18 @@ class CollisionChecker(SphereLevels):
 
     def _posed(self, ga, gb, b, link_poses, obj_pose):
         """The FCL objects of geometries ga and gb, posed as in state b (static boxes are
-        posed once, when the model is built)."""
+        posed once, when the model is built). A geometry already posed for state b of the
+        same poses (the same arrays: one check's) is not posed again."""
+        if self._posed_for[0] is not link_poses or self._posed_for[1] is not obj_pose:
+            self._posed_for = (link_poses, obj_pose, {})  # held, so that no other arrays get their ids
+        at = self._posed_for[2]
         out = []
         for g in (ga, gb):
             geo = self.model.geoms[g]
-            if geo.owner != "static":
+            if geo.owner != "static" and at.get(g) != b:
                 T = self._pose_of(g, b, link_poses, obj_pose)
                 geo.fcl_object.setTransform(fcl.Transform(T[:3, :3], T[:3, 3]))
+                at[g] = b
             out.append(geo.fcl_object)
         return out
 
