@@ -133,17 +133,14 @@ class SphereLevels:
         with a point in each nearer than the margin (`box_distance_above`): too near for sure."""
         out = np.zeros(len(b_idx), bool)
         if name in ("arm-static", "arm-object"):
-            sel, _ = self._robot_box_gaps(t, b_idx, p_idx, link_poses, obj_pose)
+            sel, a, b = self._robot_box_pairs(t, b_idx, p_idx, link_poses, obj_pose)
             if not len(sel):
                 return out
-            ga, bs = t.a[p_idx[sel]], b_idx[sel]
-            Pa = np.stack([link_poses[self.model.geom_arm[g]][b, self.model.geom_link[g]] @ self.model.geom_origin[g]
-                           for g, b in zip(ga, bs)])
-            Ra, ca, ha = Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga]
+            (Ra, ca, ha), (Rb, cb, hb) = a, b
         else:
             sel = np.arange(len(b_idx))
             Ra, ca, ha = self._box_frames(t.a[p_idx], b_idx, obj_pose)
-        Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], b_idx[sel], obj_pose)
+            Rb, cb, hb = self._box_frames(t.b[p_idx], b_idx, obj_pose)
         pad = self._required(t, p_idx[sel]) if margin == self.clearance_m else np.full(len(sel), margin)
         x, y = np.empty(3), np.empty(3)
         out[sel] = [box_distance_above(*(np.ascontiguousarray(v[k], float) for v in (Ra, ca, ha, Rb, cb, hb)), x, y)
@@ -156,12 +153,9 @@ class SphereLevels:
         cls, p_of, args = self._flat_table(focus, exempt, margin)
         if not len(cls):
             return []
-        L = max(P.shape[1] for P in link_poses)
         LP = stacked(link_poses) if len(link_poses) > 1 else link_poses[0][None]
-        if LP is None and all(P.shape[1] == L for P in link_poses):
-            LP = np.stack(link_poses)
-        elif LP is None:
-            LP = np.zeros((len(link_poses), link_poses[0].shape[0], L, 4, 4))
+        if LP is None:  # copied together, padded to the most links
+            LP = np.zeros((len(link_poses), link_poses[0].shape[0], max(P.shape[1] for P in link_poses), 4, 4))
             for r, P in enumerate(link_poses):
                 LP[r, :, :P.shape[1]] = P
         m = self.model
@@ -373,17 +367,23 @@ class SphereLevels:
     def _robot_box_gaps(self, t, b_idx, p_idx, link_poses, obj_pose) -> tuple[np.ndarray, np.ndarray]:
         """Of candidates (state b_idx, pair p_idx of table t: an arm geometry against a box),
         those whose arm geometry is a box too (indices (S,)), and their box gaps (S,)."""
-        box = self.model.robot_box[t.a[p_idx]]
-        if not box.any():
-            return np.zeros(0, np.int64), np.zeros(0)
-        sel = np.flatnonzero(box)
+        sel, a, b = self._robot_box_pairs(t, b_idx, p_idx, link_poses, obj_pose)
+        return sel, (box_gap(*a, *b) if len(sel) else np.zeros(0))
+
+    def _robot_box_pairs(self, t, b_idx, p_idx, link_poses, obj_pose):
+        """Of candidates (state b_idx, pair p_idx of table t: an arm geometry against a box),
+        those whose arm geometry is a box too (indices (S,)), and both boxes' frames:
+        (rotation (S, 3, 3), centre (S, 3), half extents (S, 3)) each (None when S is 0)."""
+        sel = np.flatnonzero(self.model.robot_box[t.a[p_idx]])
+        if not len(sel):
+            return sel, None, None
         ga, bs = t.a[p_idx[sel]], b_idx[sel]
         Pa = np.empty((len(sel), 4, 4))
         for r in np.unique(self.model.geom_arm[ga]):
             of = self.model.geom_arm[ga] == r
             Pa[of] = link_poses[r][bs[of], self.model.geom_link[ga[of]]] @ self.model.geom_origin[ga[of]]
-        Rb, cb, hb = self._box_frames(t.b[p_idx[sel]], bs, obj_pose)
-        return sel, box_gap(Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga], Rb, cb, hb)
+        return sel, (Pa[:, :3, :3], Pa[:, :3, 3], self.model.box_half[ga]), self._box_frames(t.b[p_idx[sel]], bs,
+                                                                                            obj_pose)
 
     def _active_at(self, name, t, b_idx, p_idx, holder, focus) -> np.ndarray:
         """Which (state, pair) candidates apply, given who holds which object in that state:

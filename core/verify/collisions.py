@@ -92,10 +92,11 @@ def certified_collisions(plan, tasks, times: np.ndarray, positions: Callable, sp
     plain = np.array([shapes[i].owner == "robot" or shapes[j].owner == "robot" for i, j in pairs], bool)
     plain &= np.array([(i, j) not in spans for i, j in pairs], bool)
     settled = plain & (iv_bound >= need - CERTIFY_TOL_M).all(axis=0) & (lb_all >= need + REPORT_MARGIN_M).all(axis=0)
-    for p in np.flatnonzero(settled):
-        out.intervals += len(mid)
-        if len(mid):
-            out.clearance[classes[p]].bound(float(iv_bound[:, p].min()))
+    out.intervals += len(mid) * int(settled.sum())
+    if len(mid):
+        for cls in {classes[p] for p in np.flatnonzero(settled)}:
+            of = settled & np.array([c == cls for c in classes], bool)
+            out.clearance[cls].bound(float(iv_bound[:, of].min()))
     for p in np.flatnonzero(~settled):
         i, j = pairs[p]
         a, b = shapes[i], shapes[j]

@@ -4,7 +4,7 @@ Two grades. `cheap`: bounding spheres about the shapes' origins, or a sphere aga
 for every pair at every instant (one compiled loop over them all). `tighter` (compiled too), for
 the (instant, pair) entries where the cheap bound comes near enough to matter: the larger of
 that, the gap between the containing capsules' segments less their radii, and the
-separating-axis gap of the containing boxes (`core.model.separation.box_gap`); where the
+separating-axis gap of the containing boxes (`core.model.separation.box_gap_one`); where the
 bounding spheres of two long links overlap, their capsules are often centimetres apart.
 """
 from __future__ import annotations

@@ -11,14 +11,6 @@ import fcl
 import numpy as np
 from numba import njit
 
-FCL_SLACK_M = 1e-6
-"""Taken off every FCL distance (its convergence tolerance is about 1e-9 m)."""
-CERTIFY_TOL_M = 1e-5
-"""A pair proven at least the clearance less this apart counts as keeping it: a pair exactly
-at the clearance would otherwise need endless splitting."""
-MAX_SPLITS = 40
-CLASSES = ("self", "arm-arm", "arm-obstacle", "arm-object", "object-obstacle", "object-object")
-
 _NAMES = {  # owners of the two shapes -> (pair class, contact kind)
     frozenset({"robot", "static"}): ("arm-obstacle", "robot-environment"),
     frozenset({"robot", "object"}): ("arm-object", "robot-object"),
