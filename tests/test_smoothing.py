@@ -65,3 +65,23 @@ def test_impossible_limits_keep_the_planned_motion(grid2, detour_plan):
     smoothed, report = smooth_plan(plan, [task], slow)
     assert report.smoothed == () and report.kept and report.kept[0][0] == "left"
     assert smoothed.trajectories[0] is plan.trajectories[0]
+
+
+def test_a_path_along_a_joint_limit_is_smoothed_within_it(grid2):
+    """Waypoints with the last joint at its upper limit: the smoothed cubic pieces between
+    knots kept at the limit would pass beyond it unless the knots are held inside."""
+    arm = grid2.scene.arms[0]
+    top = arm.model.upper[6]
+    q0 = arm.rest.copy()
+    a, b = q0 + np.array([0.3, 0.2, 0.0, 0.2, 0.0, 0.0, 0.0]), q0 + np.array([0.6, 0.1, 0.0, 0.3, 0.0, 0.0, 0.0])
+    a[6] = b[6] = top
+    path = np.vstack([q0, a, b, q0])
+    d = min_duration(np.diff(path, axis=0), arm.limits) * 1.3
+    tr = rest_to_rest(np.concatenate([[0.0], np.cumsum(d)]), path, arm.limits)
+    sm, why = smooth_trajectory(tr, [], arm.limits, arm.model.lower, arm.model.upper)
+    assert sm is not None, why
+    lo, hi = sm.position_range()
+    assert np.all(hi <= arm.model.upper + 1e-9) and np.all(lo >= arm.model.lower - 1e-9)
+    ts = np.linspace(tr.start_time, tr.end_time, 20001)
+    assert sm.at(ts)[:, 6].max() <= top + 1e-9
+    assert np.abs(sm.velocity_at(float(tr.times[tr.rest_knots()[1]]))).max() > 0.05  # still smoothed

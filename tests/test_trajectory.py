@@ -148,3 +148,34 @@ def test_shifted_and_reversed_keep_the_motion_and_its_limits():
     np.testing.assert_allclose(back.at(tr.start_time + tr.end_time - ts), tr.at(ts), atol=1e-12)
     for f in ("peak_speed", "peak_acceleration", "peak_jerk"):
         np.testing.assert_allclose(getattr(back, f)(), getattr(tr, f)())
+
+
+def test_position_range_is_exact_between_knots():
+    """A piece that overshoots both of its knots: the range is where its velocity is zero."""
+    tr = _free_cubic(0.5, np.random.default_rng(3).normal(size=(6, 3)) * 10.0)
+    dense = tr.at(np.linspace(tr.start_time, tr.end_time, 300001))
+    lo, hi = tr.position_range()
+    np.testing.assert_allclose(lo, dense.min(axis=0), atol=1e-9)
+    np.testing.assert_allclose(hi, dense.max(axis=0), atol=1e-9)
+    knots_lo, knots_hi = tr.positions.min(axis=0), tr.positions.max(axis=0)
+    assert np.any(hi > knots_hi + 1e-3) or np.any(lo < knots_lo - 1e-3)  # the knots alone would miss it
+
+
+def _integrate(h: float, jerks: np.ndarray):
+    """Knots (K,), positions, velocities and accelerations (K, n) of constant jerks (K-1, n)
+    from rest at 0."""
+    q, v, a = [np.zeros(jerks.shape[1])], [np.zeros(jerks.shape[1])], [np.zeros(jerks.shape[1])]
+    for j in jerks:
+        q.append(q[-1] + h * (v[-1] + h * (a[-1] / 2 + h * j / 6)))
+        v.append(v[-1] + h * (a[-1] + h * j / 2))
+        a.append(a[-1] + h * j)
+    return h * np.arange(len(jerks) + 1), np.array(q), np.array(v), np.array(a)
+
+
+def _free_cubic(h: float, jerks: np.ndarray) -> Trajectory:
+    """A trajectory of (about) the given jerks that ends at rest: the jerks projected onto
+    those whose final velocity and acceleration are zero (both linear in the jerks)."""
+    K = len(jerks)
+    ends = np.array([[_integrate(h, np.eye(K)[:, [k]])[m][-1, 0] for k in range(K)] for m in (2, 3)])  # (2, K)
+    null = np.linalg.svd(ends)[2][2:].T  # (K, K-2) jerks that end at rest
+    return Trajectory(*_integrate(h, null @ (null.T @ jerks)))

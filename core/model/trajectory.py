@@ -151,6 +151,25 @@ class Trajectory:
         vx = v[:-1] + x * (a[:-1] + x * j / 2)
         return np.where(inside, np.maximum(out, np.abs(vx)), out)
 
+    def position_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) lowest and (n,) highest position of each joint over the whole trajectory,
+        exact: the knots, or where the velocity crosses zero inside an interval (a cubic
+        piece can pass beyond both of its knots)."""
+        lo, hi = self.positions.min(axis=0), self.positions.max(axis=0)
+        if len(self.times) == 1:
+            return lo, hi
+        q, v, a, j = self.positions[:-1], self.velocities[:-1], self.accelerations[:-1], self.jerks
+        h = np.diff(self.times)[:, None]
+        # roots of v + a x + j x^2 / 2 (the linear equation where the jerk is zero)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = np.sqrt(np.maximum(a * a - 2.0 * j * v, 0.0))
+            roots = [np.where(j != 0, (-a + sgn * disc) / j, np.where(a != 0, -v / a, -1.0)) for sgn in (-1.0, 1.0)]
+        for x in roots:
+            inside = (x > 0) & (x < h) & (a * a - 2.0 * j * v >= 0)
+            qx = np.where(inside, q + x * (v + x * (a / 2 + x * j / 6)), q)
+            lo, hi = np.minimum(lo, qx.min(axis=0)), np.maximum(hi, qx.max(axis=0))
+        return lo, hi
+
     def variation(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         """(I, n) total variation of each joint over [t0[i], t1[i]] (t0 <= t1): the joint
         path length, exact (a cubic piece is monotone between the roots of its velocity).

@@ -7,7 +7,8 @@ rest at each) this solves a small QP: knots every `dt_s` with positions, velocit
 accelerations, constant jerk in between (exact integration, so acceleration is linear and
 its knot values bound it), minimizing squared acceleration and jerk and the distance to
 the planned path, subject to the jerk, acceleration and velocity limits (velocity at knots
-and interval midpoints, then checked exactly), joint limits, rest at the fixed anchor
+and interval midpoints, then checked exactly), joint limits (at the knots, held further
+inside where a cubic piece between knots would pass beyond one), rest at the fixed anchor
 positions and times, and a tube around the planned path at the same instants: the planned
 path is collision-free against the others at those instants, and the tube keeps the
 smoothed one near it. The tube widens step by step when the QP is infeasible. A stretch the
@@ -29,6 +30,9 @@ from core.model.limits import JointLimits
 from core.model.timing import min_duration
 from core.model.trajectory import Trajectory
 
+POSITION_TOL = 1e-9
+"""How far past a joint's position limit a smoothed trajectory may go [rad] (rounding;
+what the verifier allows)."""
 _LIMIT_MARGIN = 0.98
 """The QP keeps to this fraction of every limit (the exact check after it allows 1.0)."""
 
@@ -132,13 +136,18 @@ def _segment(traj, ta, tb, limits, lower, upper, s: SmoothingSettings, collides)
     h = (tb - ta) / N
     for tube in s.tubes_rad:
         width = np.full(N + 1, tube)
+        inset = np.zeros(ref.shape[1])  # how far inside the joint limits the knots are kept
         for _ in range(s.repair_rounds + 1):
-            sol = _qp(ref, h, limits, lower, upper, width, s)
+            sol = _qp(ref, h, limits, lower + inset, upper - inset, width, s)
             if sol is None:
                 break
             cand = _exact(tau, sol, ref, limits)
             if cand is None:
                 break
+            over = _beyond_limits(cand, lower, upper)
+            if over.any():  # the cubic pieces pass beyond a limit their knots keep to
+                inset = inset + 2.0 * over
+                continue
             if collides is None:
                 return tau, cand.positions, cand.velocities, cand.accelerations
             ts = np.linspace(ta, tb, 4 * N + 1)
@@ -148,6 +157,14 @@ def _segment(traj, ta, tb, limits, lower, upper, s: SmoothingSettings, collides)
             near = np.any(np.abs(tau[:, None] - ts[hit][None, :]) <= s.repair_window_s, axis=1)
             width = np.where(near, np.minimum(width, s.repair_tube_rad), width)
     return None
+
+
+def _beyond_limits(tr: Trajectory, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(n,) how far [rad] each joint of `tr` goes below `lower` or above `upper` anywhere
+    (0 within them, up to `POSITION_TOL`)."""
+    lo, hi = tr.position_range()
+    over = np.maximum(lower - lo, hi - upper)
+    return np.where(over > POSITION_TOL, over, 0.0)
 
 
 def _exact(tau, acc, ref, limits: JointLimits) -> Trajectory | None:
