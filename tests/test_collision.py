@@ -221,6 +221,23 @@ def test_batched_motions_match_one_by_one(grid2):
     assert 0 < batched.sum() < len(a)
 
 
+@pytest.mark.parametrize("name,clearance", [("grid-4", 0.0), ("bin-2", 0.01)])
+def test_contacts_once_name_the_same_pairs_each_once(name, clearance):
+    """What is in the way along many states: the pairs every state's contacts name, each
+    named once, with the states it names being states where that pair is in contact."""
+    from core.io import scenario
+
+    sc = scenario.load(name)
+    checker = CollisionChecker(sc.scene, clearance_m=clearance)
+    batch = _random_batch(sc.scene, 400, np.random.default_rng(5), objects=True)
+    every = checker.contacts(batch)
+    once = checker.contacts(batch, once=True)
+    pairs = [(c.a, c.b) for c in once]
+    assert len(pairs) == len(set(pairs)) and set(pairs) == {(c.a, c.b) for c in every}
+    assert len(once) < len(every)
+    assert {(c.state, c.a, c.b) for c in once} <= {(c.state, c.a, c.b) for c in every}
+
+
 @pytest.mark.parametrize("name,clearance", [("grid-2", 0.0), ("grid-4", 0.0), ("bin-2", 0.0), ("bin-2", 0.01)])
 def test_compiled_broad_phase_agrees_with_the_numpy_reference(name, clearance):
     """The compiled broad phase (one loop over states and pairs) passes on exactly the

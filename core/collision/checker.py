@@ -107,13 +107,20 @@ class CollisionChecker(SphereLevels):
             self._run(part, focus, exempt, broad_phase, hit[lo : lo + part.size], None)
         return hit
 
-    def contacts(self, batch: WorldBatch, *, focus: int | None = None, exempt: Exempt = NO_EXEMPT) -> list[Contact]:
+    def contacts(self, batch: WorldBatch, *, focus: int | None = None, exempt: Exempt = NO_EXEMPT,
+                 once: bool = False) -> list[Contact]:
         """Every colliding (or too near) pair of every state, named (one entry per state and
-        pair of names)."""
+        pair of names).
+
+        Args:
+            once: name each pair of names once, at one state where it is found, without its
+                distance: what is in the way along many states, for a fraction of the
+                narrow-phase calls (a pair already named is not measured again)."""
         out: list[Contact] = []
+        named: set | None = set() if once else None
         for lo, part in _chunks(batch):
             found: list[Contact] = []
-            self._run(part, focus, exempt, True, np.zeros(part.size, dtype=bool), found)
+            self._run(part, focus, exempt, True, np.zeros(part.size, dtype=bool), found, named)
             out.extend(Contact(c.state + lo, c.kind, c.a, c.b, c.distance_m) for c in found)
         return list(dict.fromkeys(out))
 
@@ -232,7 +239,10 @@ class CollisionChecker(SphereLevels):
             out[sel] = np.maximum(out[sel], box - GAP_TOL_M)
         return out, proven
 
-    def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts):
+    def _run(self, batch: WorldBatch, focus, exempt, broad_phase, hit, contacts, named: set | None = None):
+        """Flags `hit` where a state collides; with `contacts`, names every colliding pair
+        into it; with `named` too (a set of pairs of names), each pair of names once,
+        without its distance (`contacts(once=True)`)."""
         link_poses, obj_pose, candidates = self._candidates(batch, focus, exempt, self.clearance_m, broad_phase)
         queue = []
         for t, b_idx, p_idx, certain in candidates:
@@ -240,8 +250,13 @@ class CollisionChecker(SphereLevels):
             hit[b_idx[certain]] = True
             if contacts is not None:  # named with their distance when they only come too near
                 for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
-                    d = self._distance(int(t.a[p]), int(t.b[p]), b, link_poses, obj_pose)
-                    contacts.append(self._contact(b, t, p, d if d > 0 else None))
+                    ga, gb = int(t.a[p]), int(t.b[p])
+                    if named is None:
+                        d = self._distance(ga, gb, b, link_poses, obj_pose)
+                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
+                    elif self._names(ga, gb) not in named:
+                        named.add(self._names(ga, gb))
+                        contacts.append(self._contact(b, t, p))
             if (~certain).any():
                 queue.append((b_idx[~certain], t, p_idx[~certain]))
         if not queue:
@@ -256,18 +271,23 @@ class CollisionChecker(SphereLevels):
                 continue
             t = queue[ti][1]
             ga, gb = int(t.a[p]), int(t.b[p])
+            if named is not None and self._names(ga, gb) in named:
+                continue
             need = 0.0 if t.kind_ids[p] == KIND["self"] else self.clearance_m
-            if need > 0:
-                d = self._distance(ga, gb, b, link_poses, obj_pose)
-                if d < need:
-                    hit[b] = True
-                    if contacts is not None:
-                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
-            elif self._narrow(ga, gb, b, link_poses, obj_pose):
+            d = self._distance(ga, gb, b, link_poses, obj_pose) if need > 0 else None
+            if (d < need) if d is not None else self._narrow(ga, gb, b, link_poses, obj_pose):
                 hit[b] = True
-                if contacts is not None:
+                if contacts is None:
+                    continue
+                if named is None:
+                    contacts.append(self._contact(b, t, p, d if d is not None and d > 0 else None))
+                else:
+                    named.add(self._names(ga, gb))
                     contacts.append(self._contact(b, t, p))
 
+
+    def _names(self, ga: int, gb: int) -> tuple[str, str]:
+        return self.model.geoms[ga].name, self.model.geoms[gb].name
 
     def _contact(self, b: int, t: PairTable, p: int, distance: float | None = None) -> Contact:
         g = self.model.geoms

@@ -287,9 +287,10 @@ class SoloWorld:
     def states_free(self, q, t=None) -> np.ndarray:
         return ~self.checker.check(self._batch(q))
 
-    def contacts(self, q: np.ndarray) -> list[Contact]:
-        """Every colliding (or too near) pair in configurations q (C, n), named."""
-        return self.checker.contacts(self._batch(q))
+    def contacts(self, q: np.ndarray, *, once: bool = False) -> list[Contact]:
+        """Every colliding (or too near) pair in configurations q (C, n), named (`once`: each
+        pair once, as `CollisionChecker.contacts`)."""
+        return self.checker.contacts(self._batch(q), once=once)
 
     def _batch(self, q) -> WorldBatch:
         q = np.atleast_2d(q)

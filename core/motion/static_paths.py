@@ -208,7 +208,7 @@ class StaticPaths:
         qs = [self.world(arm, carry, layout).samples(p[:-1], p[1:])[1]]
         if self.final_resolution_m < self.resolution_m:
             qs.append(self.world(arm, carry, layout, self.final_resolution_m).samples(p[:-1], p[1:])[1])
-        found = self.world(arm, carry, layout).contacts(np.vstack(qs))
+        found = self.world(arm, carry, layout).contacts(np.vstack(qs), once=True)
         if not found:
             return None
         names = {c for x in found for c in (x.a, x.b)}
