@@ -202,3 +202,42 @@ def test_the_graph_built_in_another_process_is_the_one_built_here_and_its_errors
     too_near = evaluate(five_dots, greedy_sequence(five_dots)).plan  # planned without a clearance
     with pytest.raises(CoreError, match="no plan graph: left and right pass within"):
         Forked(build_schedule, too_near, 0.005).result()
+
+
+def test_segment_bounds_never_exceed_the_distance(bin2_problem):
+    """What the plan graph stands on: for cells of two arms' clocks (a cube carried, others
+    resting), the bound `SegmentBounds` gives is at most the distance FCL measures between
+    the two arms' groups at instants anywhere inside the cell, each arm at its own instant;
+    and it proves some cells apart."""
+    import fcl
+
+    from core.search.baselines import greedy_sequence
+    from core.search.sequence import evaluate
+    from core.verify.sweeps import SegmentBounds
+
+    plan = evaluate(bin2_problem, greedy_sequence(bin2_problem), upto=3).plan
+    assert plan.objects and any(track.carries for track in plan.objects)
+    sb = SegmentBounds(plan)
+    rng = np.random.default_rng(2)
+    C = 40
+    ends = [tr.end_time for tr in plan.trajectories]
+    a0, b0 = rng.uniform(0, ends[0], C), rng.uniform(0, ends[1], C)
+    a1, b1 = a0 + rng.uniform(0.0, 0.4, C), b0 + rng.uniform(0.0, 0.4, C)
+    margin, _, _ = sb.bounds(0, 1, a0, a1, b0, b1, 0.0)
+    req = fcl.DistanceRequest()
+    pairs = sb.cross[(0, 1)]
+    slot_x, slot_y = sb.slot[(0, 1)]
+    for c in range(C):
+        s, u = rng.uniform(a0[c], a1[c], 4), rng.uniform(b0[c], b1[c], 4)
+        Ps, Pu = sb._group_poses(0, s), sb._group_poses(1, u)
+        nearest = np.inf
+        for k in range(4):
+            for p, (x, y) in enumerate(pairs):
+                a, b = sb.shapes[x], sb.shapes[y]
+                A, B = Ps[k, slot_x[p]], Pu[k, slot_y[p]]
+                a.obj.setTransform(fcl.Transform(A[:3, :3], A[:3, 3]))
+                b.obj.setTransform(fcl.Transform(B[:3, :3], B[:3, 3]))
+                d = fcl.distance(a.obj, b.obj, req, fcl.DistanceResult())
+                nearest = min(nearest, max(d, 0.0))  # FCL says -1 where they overlap
+        assert margin[c] <= nearest + 1e-9, (c, margin[c], nearest)
+    assert (margin > 0).sum() >= C // 4

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
+from numba import njit
 
 from core.model.errors import CoreError
 from core.verify.collisions import _fcl_distance
 from core.verify.dynamics import plan_speeds
-from core.verify.shapes import World, candidate_pairs, scene_shapes, segment_distances
+from core.verify.shapes import World, candidate_pairs, scene_shapes, segment_distance
 
 
 @dataclass(frozen=True)
@@ -149,22 +150,11 @@ class SegmentBounds:
         Ri = np.maximum(self._travel(i, a0, s), self._travel(i, s, a1))[:, self.group[i]]
         Rj = np.maximum(self._travel(j, b0, u), self._travel(j, u, b1))[:, self.group[j]]
         gx, gy = self.slot[(i, j)][0][p], self.slot[(i, j)][1][p]
-        a_i, b_i = self._capsule_ends(i, Ps[cell, gx], gx)
-        a_j, b_j = self._capsule_ends(j, Pu[cell, gy], gy)
-        d = segment_distances(a_i, b_i, a_j, b_j)
-        d -= self.cap_r[i][gx] + self.cap_r[j][gy]
+        d = np.empty(len(p))
+        _pair_gaps(Ps, Pu, cell, gx, gy, self.cap_a[i], self.cap_b[i], self.cap_r[i], self.cap_a[j], self.cap_b[j],
+                   self.cap_r[j], self.pair_kind[(i, j)][p], self.pair_half[(i, j)][p], self.pair_ball[(i, j)][p], d)
         X, Y = pairs[p, 0], pairs[p, 1]
         need = np.full(len(p), need_m)
-        kind = self.pair_kind[(i, j)][p]
-        e = np.flatnonzero(kind != 0)  # a link against an object: the box itself, where that says more
-        if len(e):
-            box_is_x = kind[e] == 1
-            Pbox = np.where(box_is_x[:, None, None], Ps[cell[e], gx[e]], Pu[cell[e], gy[e]])
-            Pball = np.where(box_is_x[:, None, None], Pu[cell[e], gy[e]], Ps[cell[e], gx[e]])
-            half = self.pair_half[(i, j)][p[e]]
-            local = np.einsum("eji,ej->ei", Pbox[:, :3, :3], Pball[:, :3, 3] - Pbox[:, :3, 3])
-            gap = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1) - self.pair_ball[(i, j)][p[e]]
-            d[e] = np.maximum(d[e], gap)
         for q in self._both_objects[(i, j)]:  # resting objects need only not touch
             e = np.flatnonzero(p == q)
             if len(e):
@@ -182,14 +172,39 @@ class SegmentBounds:
         worst = np.argmin(full, axis=1)
         return full[np.arange(C), worst], worst, full < 0
 
-    def _capsule_ends(self, r: int, P: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World segment ends (E, 3) twice of capsules g (E,) of arm r's group posed by P (E, 4, 4)."""
-        R, o = P[:, :3, :3], P[:, :3, 3]
-        return (np.einsum("eij,ej->ei", R, self.cap_a[r][g]) + o, np.einsum("eij,ej->ei", R, self.cap_b[r][g]) + o)
-
     def pair_names(self, i: int, j: int, p: int) -> tuple[str, str]:
         x, y = self.cross[(i, j)][p]
         return self.shapes[x].name, self.shapes[y].name
+
+
+@njit(cache=True)
+def _pair_gaps(Ps, Pu, cell, gx, gy, a_i, b_i, r_i, a_j, b_j, r_j, kind, half, ball, out):  # pragma: no cover
+    """Per entry e, the distance of shape gx[e] of arm i's group posed by Ps[cell[e]] and
+    shape gy[e] of arm j's posed by Pu[cell[e]] (poses (C, S, 4, 4)), bounded from below: the
+    gap between their capsules (segment ends a, b (S, 3) in the shape's frame, radius r),
+    and for a link against an object (kind 1: the object is the first, 2: the second) the
+    larger of that and the gap between the object's box (half sizes `half`) and the link's
+    bounding ball (radius `ball`)."""
+    p0, p1, q0, q1 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for e in range(out.shape[0]):
+        A, B = Ps[cell[e], gx[e]], Pu[cell[e], gy[e]]
+        x, y = gx[e], gy[e]
+        for k in range(3):
+            p0[k] = A[k, 0] * a_i[x, 0] + A[k, 1] * a_i[x, 1] + A[k, 2] * a_i[x, 2] + A[k, 3]
+            p1[k] = A[k, 0] * b_i[x, 0] + A[k, 1] * b_i[x, 1] + A[k, 2] * b_i[x, 2] + A[k, 3]
+            q0[k] = B[k, 0] * a_j[y, 0] + B[k, 1] * a_j[y, 1] + B[k, 2] * a_j[y, 2] + B[k, 3]
+            q1[k] = B[k, 0] * b_j[y, 0] + B[k, 1] * b_j[y, 1] + B[k, 2] * b_j[y, 2] + B[k, 3]
+        d = segment_distance(p0, p1, q0, q1) - r_i[x] - r_j[y]
+        if kind[e] != 0:
+            box, ball_at = (A, B) if kind[e] == 1 else (B, A)
+            g2 = 0.0
+            for k in range(3):  # the ball's centre in the box's frame, outside the box
+                local = (box[0, k] * (ball_at[0, 3] - box[0, 3]) + box[1, k] * (ball_at[1, 3] - box[1, 3])
+                         + box[2, k] * (ball_at[2, 3] - box[2, 3]))
+                over = max(abs(local) - half[e, k], 0.0)
+                g2 += over * over
+            d = max(d, np.sqrt(g2) - ball[e])
+        out[e] = d
 
 
 Cells = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
