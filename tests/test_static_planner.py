@@ -160,10 +160,6 @@ def test_over_a_bin_wall_the_lifted_guides_answer_without_a_tree_search(bin2, mo
     np.testing.assert_allclose(z[1:] - z[0], LIFT_HEIGHTS_M, atol=1e-3)
     guides = paths.guides(0, pick, place)
     assert guides and all(np.array_equal(g[0], pick) and np.array_equal(g[-1], place) for g in guides)
-    # some go over through the lifted midpoint of the two configurations
-    mid = [m for m in paths.lifted(0, (pick + place) / 2) if m is not None]
-    assert len(mid) == len(LIFT_HEIGHTS_M)
-    assert sum(any(np.array_equal(w, m) for w in g[1:-1] for m in mid) for g in guides) >= 3 * len(mid)
 
     def no_tree(*args, **kwargs):
         raise AssertionError("a tree search was started")

@@ -10,9 +10,8 @@ them without stopping where that is free, `core.motion.nonstop`).
 
 Most blocked motions in such scenes are blocked by something low (a bin's wall, an object
 on the table), and the way round is up and over: before any tree search, each query tries
-guides through the configurations that lift its start, its goal and their joint-space
-midpoint straight up (`LIFT_HEIGHTS_M`), and the quickest free one is polished like a tree's
-path.
+guides through the configurations that lift its start and its goal straight up
+(`LIFT_HEIGHTS_M`), and the quickest free one is polished like a tree's path.
 """
 from __future__ import annotations
 
@@ -159,19 +158,11 @@ class StaticPaths:
 
     def guides(self, arm: int, qa: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, ...]:
         """Candidate paths qa -> qb up and over: per lift height, through both lifted
-        configurations, through the start's alone and through the goal's alone; then through
-        the lifted joint-space midpoint, alone or after the start's or before the goal's
-        lift (those that the arm can reach). The midpoint's lift is often nearer the quickest
-        way over a wall than either end's: a better start for the polish."""
+        configurations, through the start's alone and through the goal's alone (those that
+        the arm can reach)."""
         out = []
-        mid = self.lifted(arm, (np.asarray(qa, float) + np.asarray(qb, float)) / 2)
-        lifts = list(zip(self.lifted(arm, qa), self.lifted(arm, qb), mid))
-        for la, lb, _ in lifts:
+        for la, lb in zip(self.lifted(arm, qa), self.lifted(arm, qb)):
             for way in ((la, lb), (la,), (lb,)):
-                if all(q is not None for q in way):
-                    out.append(np.vstack([qa, *way, qb]))
-        for la, lb, lm in lifts:
-            for way in ((lm,), (la, lm), (lm, lb)):
                 if all(q is not None for q in way):
                     out.append(np.vstack([qa, *way, qb]))
         return tuple(out)
