@@ -88,6 +88,30 @@ def test_plan_world_and_solo_world_agree_when_the_other_arm_is_far(grid2):
     assert np.array_equal(free_plan <= free_solo, np.ones(40, bool))  # the other arm only adds obstacles
 
 
+def test_the_first_free_timed_group_is_the_one_motions_free_would_pick(grid2):
+    """Departures along a path, as direct motions try them: the first group (a candidate's
+    motions) free by `motions_free` is the one `first_free_timed` names; motions too quick
+    for the joint limits are never free in either."""
+    checker = CollisionChecker(grid2.scene)
+    arm = grid2.scene.arms[0]
+    m = arm.model
+    other = rest_to_rest(np.array([0.0, 1.0]), np.vstack([grid2.scene.arms[1].rest, grid2.scene.arms[1].rest
+                                                           + np.array([0.8, 0.6, 0.0, 0.6, 0.0, 0.0, 0.0])]),
+                         grid2.scene.arms[1].limits)
+    world = PlanWorld(checker, Plan.initial(grid2.scene).with_arm(1, other), 0)
+    rng = np.random.default_rng(8)
+    for _ in range(12):
+        C = int(rng.integers(2, 7))
+        qa = np.clip(arm.rest + rng.normal(scale=0.4, size=(C, 2, m.dof)), m.lower, m.upper)
+        qb = np.clip(qa + rng.normal(scale=0.5, size=qa.shape), m.lower, m.upper)
+        ta = rng.uniform(0.0, 1.5, (C, 2))
+        tb = ta + min_duration(qb - qa, arm.limits) * rng.choice([0.5, 1.0, 1.5], (C, 2))
+        flat = [x.reshape(-1, *x.shape[2:]) for x in (qa, ta, qb, tb)]
+        free = world.motions_free(*flat).reshape(C, 2).all(axis=1)
+        expect = int(np.argmax(free)) if free.any() else -1
+        assert world.first_free_timed(*flat, [(2 * c, 2 * c + 1) for c in range(C)]) == expect
+
+
 def test_hold_free_sees_an_obstacle_arriving_during_the_dwell():
     w = ToyWorld([(4.5, 5.5, 4.5, 5.5, 3.0, 4.0)], horizon=4.0)
     q = np.array([5.0, 5.0])

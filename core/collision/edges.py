@@ -39,7 +39,7 @@ def edges_free(edge: np.ndarray, n_edges: int, free_at: Callable[[np.ndarray], n
 
 
 def first_free(edge: np.ndarray, n_edges: int, free_at: Callable[[np.ndarray], np.ndarray],
-               groups: Sequence[Sequence[int]], stride: int = COARSE_STRIDE) -> int:
+               groups: Sequence[Sequence[int]], stride: int = COARSE_STRIDE, known: np.ndarray | None = None) -> int:
     """Index of the first of `groups` (motion indices, in order of preference) whose motions
     are all free, or -1: the coarse samples of every motion in one batch, then the other
     samples group by group, in order, until a group is free. The answer of checking every
@@ -47,12 +47,12 @@ def first_free(edge: np.ndarray, n_edges: int, free_at: Callable[[np.ndarray], n
     (a polish that keeps the best of eight free moves checks about a quarter of them).
 
     Args:
-        edge, free_at: as `edges_free`.
+        edge, free_at, known: as `edges_free`.
     """
     edge = np.asarray(edge, np.int64)
-    ok = np.ones(n_edges, bool)
+    ok = np.ones(n_edges, bool) if known is None else np.asarray(known, bool).copy()
     coarse = _coarse(edge, stride)
-    idx = np.flatnonzero(coarse)
+    idx = np.flatnonzero(coarse & ok[edge])
     np.logical_and.at(ok, edge[idx], free_at(idx))
     whole = np.zeros(n_edges, bool)  # every sample checked
     for i, g in enumerate(groups):

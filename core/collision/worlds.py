@@ -135,11 +135,25 @@ class PlanWorld:
             free[1:] &= self._free(q[:-1], t[:-1], q[1:], t[1:], None, np.ones(len(t) - 1, bool))
         return free
 
+    def first_free_timed(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray, groups) -> int:
+        """Of the timed motions (qa, ta) -> (qb, tb) (E each), the first of `groups` (motion
+        indices, in order of preference) whose motions are all free, as `motions_free`
+        would say, or -1; the samples of the groups after it go unchecked
+        (`edges.first_free`)."""
+        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
+        ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
+        prof, feasible = motion_profiles(qa, ta, qb, tb, self.limits)
+        edge, q, t = self._samples(qa, ta, qb, tb, prof)
+        return first_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]), groups, known=feasible)
+
     def _free(self, qa, ta, qb, tb, prof, feasible) -> np.ndarray:
-        edge, u, s = self.sample_fractions(qa, ta, qb, tb, prof)
-        q = qa[edge] + s[:, None] * (qb - qa)[edge]
-        t = ta[edge] + u * (tb - ta)[edge]
+        edge, q, t = self._samples(qa, ta, qb, tb, prof)
         return edges_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]), known=feasible)
+
+    def _samples(self, qa, ta, qb, tb, prof):
+        """(K,) motion index, (K, n) configuration and (K,) time of every instant checked."""
+        edge, u, s = self.sample_fractions(qa, ta, qb, tb, prof)
+        return edge, qa[edge] + s[:, None] * (qb - qa)[edge], ta[edge] + u * (tb - ta)[edge]
 
     def sample_fractions(self, qa, ta, qb, tb, prof: Profiles | None = None
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

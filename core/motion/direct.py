@@ -143,27 +143,32 @@ class _Direct:
             deps = deps[1:]
         if len(deps) == 0:
             return None
-        K, n = len(path), path.shape[1]
         T = deps[:, None] + cum[None, :]  # (C, K)
-        k = None
         # the earliest departure alone first (it usually works), then the rest in one batch
-        for group in (np.arange(1), np.arange(1, len(deps))):
-            if len(group) == 0:
-                continue
-            C = len(group)
-            qa = np.broadcast_to(path[:-1], (C, K - 1, n)).reshape(-1, n)
-            qb = np.broadcast_to(path[1:], (C, K - 1, n)).reshape(-1, n)
-            Tg = T[group]
-            free = self.world.motions_free(qa, Tg[:, :-1].ravel(), qb, Tg[:, 1:].ravel()).reshape(C, K - 1).all(axis=1)
-            if free.any():
-                k = int(group[int(np.argmax(free))])
-                break
-        if k is None:
+        # (the first free one: the later ones are not checked in full where the world can)
+        k = self._first_departure(path, T[:1])
+        if k < 0 and len(deps) > 1:
+            k = self._first_departure(path, T[1:])
+            k = k + 1 if k >= 0 else -1
+        if k < 0:
             return None
         t = np.concatenate([[t0], T[k]])
         q = np.vstack([path[:1], path])
         keep = np.concatenate([[True], np.diff(t) > EPS])
         return t[keep], q[keep]
+
+    def _first_departure(self, path: np.ndarray, T: np.ndarray) -> int:
+        """The first of C departures (waypoint times T (C, K)) along `path` (K, n) whose
+        motions are all free, or -1."""
+        C, K, n = len(T), len(path), path.shape[1]
+        qa = np.broadcast_to(path[:-1], (C, K - 1, n)).reshape(-1, n)
+        qb = np.broadcast_to(path[1:], (C, K - 1, n)).reshape(-1, n)
+        ta, tb = T[:, :-1].ravel(), T[:, 1:].ravel()
+        if hasattr(self.world, "first_free_timed"):  # `PlanWorld`
+            return self.world.first_free_timed(qa, ta, qb, tb, [range(c * (K - 1), (c + 1) * (K - 1))
+                                                                for c in range(C)])
+        free = self.world.motions_free(qa, ta, qb, tb).reshape(C, K - 1).all(axis=1)
+        return int(np.argmax(free)) if free.any() else -1
 
     def wait_midway(self, path: np.ndarray, candidates: int = 12):
         """Leave at once, stop at an interior waypoint of `path`, wait there, go on: the
