@@ -195,14 +195,10 @@ class _Direct:
             deps = deps[self.goal.valid_many(deps + c2[-1])] if len(deps) else deps
             if len(deps) == 0 or (best is not None and deps[0] + c2[-1] >= best[0][-1]):
                 continue
-            C, K2, n = len(deps), len(rest), path.shape[1]
             T2 = deps[:, None] + c2[None, :]
-            qa = np.broadcast_to(rest[:-1], (C, K2 - 1, n)).reshape(-1, n)
-            qb = np.broadcast_to(rest[1:], (C, K2 - 1, n)).reshape(-1, n)
-            free = self.world.motions_free(qa, T2[:, :-1].ravel(), qb, T2[:, 1:].ravel()).reshape(C, K2 - 1).all(axis=1)
-            if not free.any():
+            j = self._first_departure(rest, T2)
+            if j < 0:
                 continue
-            j = int(np.argmax(free))
             t = np.concatenate([T1, T2[j]])
             q = np.vstack([first, rest])
             keep = np.concatenate([[True], np.diff(t) > EPS])
