@@ -1,26 +1,33 @@
 """Another revision of the code, run beside this one in the same benchmark run (this
 machine's speed drifts, so only figures taken side by side are compared).
 
-    tree = checkout("f57c8de")
-    result = run_in(tree, SCRIPT, "bin-2", json.dumps(...))   # SCRIPT prints one JSON line last
+    with checkout("f57c8de") as tree:
+        result = run_in(tree, SCRIPT, "bin-2", json.dumps(...))   # SCRIPT prints one JSON line last
 """
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def checkout(rev: str) -> str:
-    """A fresh directory holding revision `rev`'s files (the caller removes it)."""
+@contextmanager
+def checkout(rev: str) -> Iterator[str]:
+    """A fresh directory holding revision `rev`'s files, removed when the block ends."""
     tree = tempfile.mkdtemp(prefix="base-")
-    archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True).stdout
-    subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
-    return tree
+    try:
+        archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
+        yield tree
+    finally:
+        shutil.rmtree(tree, ignore_errors=True)
 
 
 def run_in(tree: str, script: str, *args: str):

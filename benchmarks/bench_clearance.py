@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import statistics
 import sys
 import time
@@ -84,13 +83,12 @@ def main() -> None:
     ap.add_argument("--sequences", type=int, nargs="+", default=[6, 3, 2], help="per scenario, in order")
     ap.add_argument("--base", default="474a67c", help="the revision to compare with (before certified checks)")
     args = ap.parse_args()
-    tree = checkout(args.base)
     c = DEFAULT_CLEARANCE_M
     lines = [f"| scenario | sequences | s/sequence {args.base} | s/sequence 0 mm | s/sequence {c * 1000:g} mm | "
              f"time {c * 1000:g} mm / {args.base} | makespan {args.base} | makespan 0 mm | makespan {c * 1000:g} mm | "
              f"makespan {c * 1000:g} mm / 0 mm | verified 0 mm | verified {c * 1000:g} mm |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    try:
+    with checkout(args.base) as tree:
         for k, name in enumerate(args.scenarios):
             n = args.sequences[min(k, len(args.sequences) - 1)]
             sc = scenario(name)
@@ -105,8 +103,6 @@ def main() -> None:
                    f"{mc:.2f} | {mc / m0:.3f} | {sum(x[2] for x in zero)}/{n} | {sum(x[2] for x in dflt)}/{n} |")
             print(row, flush=True)
             lines.append(row)
-    finally:
-        shutil.rmtree(tree, ignore_errors=True)
     how = "python -m benchmarks.bench_clearance " + " ".join(sys.argv[1:])
     print(write_section("bench_clearance", how.strip(), lines))
 

@@ -21,7 +21,6 @@ revision REV and by this code, one after the other in subprocesses of this run.
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import time
 from dataclasses import replace
@@ -87,13 +86,12 @@ print(json.dumps(out))
 
 def side_by_side(base: str, scenarios, seeds: int) -> list[str]:
     """Table rows: per scenario, revision `base` then this code on the same cold sequences."""
-    tree = checkout(base)
     lines = [f"Side by side, cold static paths: the greedy sequence and {seeds} random round-robin sequences per "
              f"scenario, revision {base} against this code, one after the other in this run (each after an untimed "
              "run of the greedy sequence that compiles its numba kernels).", "",
              "| scenario | code | greedy [s] | greedy makespan [s] | per task median [s] | p90 | "
              "per sequence mean [s] | mean makespan [s] |", "|---|---|---|---|---|---|---|---|"]
-    try:
+    with checkout(base) as tree:
         for name in scenarios:
             for where in (tree, ROOT):  # compile and cache each tree's numba kernels first: not timed
                 run_in(where, _SIDE_SCRIPT, name, "0")
@@ -106,8 +104,6 @@ def side_by_side(base: str, scenarios, seeds: int) -> list[str]:
                        f"{np.mean(ms):.2f} |")
                 print(row, flush=True)
                 lines.append(row)
-    finally:
-        shutil.rmtree(tree, ignore_errors=True)
     return lines + [""]
 
 

@@ -11,7 +11,6 @@ kept) and shortcuts it once from cold static paths. The table lands in RESULTS.m
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 
 from benchmarks.base_revision import ROOT, checkout, run_in
@@ -45,12 +44,11 @@ def main():
     ap.add_argument("--base", required=True, help="the revision to time beside this code")
     ap.add_argument("--scenarios", nargs="+", default=["bin-2", "grid-2", "strokes-2"])
     args = ap.parse_args()
-    tree = checkout(args.base)
     lines = [f"Greedy plans verified (quickest of three) and shortcut from cold static paths, revision {args.base} "
              "and this code one after the other in this run.", "",
              "| scenario | code | makespan [s] | verify [s] | verified | ratio | shortcut [s] | after [s] | ratio |",
              "|---|---|---|---|---|---|---|---|---|"]
-    try:
+    with checkout(args.base) as tree:
         for name in args.scenarios:
             base = run_in(tree, _SCRIPT, name)
             this = run_in(ROOT, _SCRIPT, name)
@@ -59,8 +57,6 @@ def main():
                        f"{r[4]:.2f} | {r[3] / base[3]:.2f} |")
                 print(row, flush=True)
                 lines.append(row)
-    finally:
-        shutil.rmtree(tree, ignore_errors=True)
     write_section("bench_verify", "python -m benchmarks.bench_verify " + " ".join(sys.argv[1:]), lines + [""])
 
 
