@@ -250,13 +250,9 @@ class CollisionChecker(SphereLevels):
             hit[b_idx[certain]] = True
             if contacts is not None:  # named with their distance when they only come too near
                 for b, p in zip(b_idx[certain].tolist(), p_idx[certain].tolist()):
-                    ga, gb = int(t.a[p]), int(t.b[p])
-                    if named is None:
-                        d = self._distance(ga, gb, b, link_poses, obj_pose)
-                        contacts.append(self._contact(b, t, p, d if d > 0 else None))
-                    elif self._names(ga, gb) not in named:
-                        named.add(self._names(ga, gb))
-                        contacts.append(self._contact(b, t, p))
+                    d = None if named is not None else self._distance(int(t.a[p]), int(t.b[p]), b, link_poses,
+                                                                      obj_pose)
+                    self._name(contacts, named, b, t, p, d)
             if (~certain).any():
                 queue.append((b_idx[~certain], t, p_idx[~certain]))
         if not queue:
@@ -274,17 +270,27 @@ class CollisionChecker(SphereLevels):
             if named is not None and self._names(ga, gb) in named:
                 continue
             need = 0.0 if t.kind_ids[p] == KIND["self"] else self.clearance_m
-            d = self._distance(ga, gb, b, link_poses, obj_pose) if need > 0 else None
-            if (d < need) if d is not None else self._narrow(ga, gb, b, link_poses, obj_pose):
+            if need > 0:
+                d = self._distance(ga, gb, b, link_poses, obj_pose)
+                touching = d < need
+            else:
+                d, touching = None, self._narrow(ga, gb, b, link_poses, obj_pose)
+            if touching:
                 hit[b] = True
-                if contacts is None:
-                    continue
-                if named is None:
-                    contacts.append(self._contact(b, t, p, d if d is not None and d > 0 else None))
-                else:
-                    named.add(self._names(ga, gb))
-                    contacts.append(self._contact(b, t, p))
+                if contacts is not None:
+                    self._name(contacts, named, b, t, p, d)
 
+    def _name(self, contacts: list, named: set | None, b: int, t: PairTable, p: int, d: float | None) -> None:
+        """Name pair p of table t in state b into `contacts`, with its distance d where that
+        is more than zero (it only comes too near); with `named`, only a pair of names not
+        named yet, and without a distance."""
+        if named is None:
+            contacts.append(self._contact(b, t, p, d if d is not None and d > 0 else None))
+            return
+        names = self._names(int(t.a[p]), int(t.b[p]))
+        if names not in named:
+            named.add(names)
+            contacts.append(self._contact(b, t, p))
 
     def _names(self, ga: int, gb: int) -> tuple[str, str]:
         return self.model.geoms[ga].name, self.model.geoms[gb].name

@@ -102,10 +102,13 @@ class PlanWorld:
         return WorldBatch(tuple(qs), poses, holder, lp)
 
     def motions_free(self, qa: np.ndarray, ta: np.ndarray, qb: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        return self._free(*self._timed(qa, ta, qb, tb))
+
+    def _timed(self, qa, ta, qb, tb):
+        """Timed motions (qa, ta) -> (qb, tb) as arrays, their profiles, and which are feasible."""
         qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
         ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
-        prof, feasible = motion_profiles(qa, ta, qb, tb, self.limits)
-        return self._free(qa, ta, qb, tb, prof, feasible)
+        return (qa, ta, qb, tb) + motion_profiles(qa, ta, qb, tb, self.limits)
 
     def certified(self, traj: Trajectory, hold_s: float = 0.0, forever: bool = False,
                   step_m: float | None = None) -> Certificate:
@@ -140,9 +143,7 @@ class PlanWorld:
         indices, in order of preference) whose motions are all free, as `motions_free`
         would say, or -1; the samples of the groups after it go unchecked
         (`edges.first_free`)."""
-        qa, qb = np.atleast_2d(qa), np.atleast_2d(qb)
-        ta, tb = np.atleast_1d(np.asarray(ta, float)), np.atleast_1d(np.asarray(tb, float))
-        prof, feasible = motion_profiles(qa, ta, qb, tb, self.limits)
+        qa, ta, qb, tb, prof, feasible = self._timed(qa, ta, qb, tb)
         edge, q, t = self._samples(qa, ta, qb, tb, prof)
         return first_free(edge, len(qa), lambda i: self.states_free(q[i], t[i]), groups, known=feasible)
 

@@ -161,11 +161,12 @@ class Trajectory:
         q, v, a, j = self.positions[:-1], self.velocities[:-1], self.accelerations[:-1], self.jerks
         h = np.diff(self.times)[:, None]
         # roots of v + a x + j x^2 / 2 (the linear equation where the jerk is zero)
+        d2 = a * a - 2.0 * j * v  # the discriminant
         with np.errstate(divide="ignore", invalid="ignore"):
-            disc = np.sqrt(np.maximum(a * a - 2.0 * j * v, 0.0))
+            disc = np.sqrt(np.maximum(d2, 0.0))
             roots = [np.where(j != 0, (-a + sgn * disc) / j, np.where(a != 0, -v / a, -1.0)) for sgn in (-1.0, 1.0)]
         for x in roots:
-            inside = (x > 0) & (x < h) & (a * a - 2.0 * j * v >= 0)
+            inside = (x > 0) & (x < h) & (d2 >= 0)
             qx = np.where(inside, q + x * (v + x * (a / 2 + x * j / 6)), q)
             lo, hi = np.minimum(lo, qx.min(axis=0)), np.maximum(hi, qx.max(axis=0))
         return lo, hi
